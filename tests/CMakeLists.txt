@@ -1,0 +1,34 @@
+# aware_add_test(NAME LABELS l1 [l2 ...] SOURCES s1 [s2 ...] [LIBS lib ...])
+# One executable per name; Catch2's discovery registers every test case with ctest, labelled.
+function(aware_add_test name)
+  cmake_parse_arguments(T "" "" "LABELS;SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE Catch2::Catch2WithMain ${T_LIBS})
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/tests)
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  catch_discover_tests(${name} TEST_PREFIX "${name}: " TEST_LIST ${name}_TESTS)
+  # Catch2 2.13 passes PROPERTIES through a command line that splits lists, so a test with two
+  # labels would lose the second; label the discovered tests in a ctest include file instead.
+  set(label_file ${CMAKE_CURRENT_BINARY_DIR}/${name}_labels.cmake)
+  file(WRITE ${label_file} "if(${name}_TESTS)\n  set_tests_properties(\${${name}_TESTS} PROPERTIES LABELS \"${T_LABELS}\")\nendif()\n")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${label_file})
+endfunction()
+
+add_library(aware_test_support INTERFACE)
+target_link_libraries(aware_test_support INTERFACE aware_core aware_hal)
+target_include_directories(aware_test_support INTERFACE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/tests)
+
+aware_add_test(test_containers LABELS unit SOURCES core/test_containers.cpp LIBS aware_core)
+aware_add_test(test_perf_counter LABELS unit timing SOURCES core/test_perf_counter.cpp LIBS aware_core)
+aware_add_test(test_scheduling LABELS unit SOURCES core/test_scheduling.cpp LIBS aware_test_support)
+aware_add_test(test_deadline LABELS timing SOURCES core/test_deadline.cpp LIBS aware_test_support)
+aware_add_test(test_clocks LABELS unit SOURCES hal/test_clocks.cpp LIBS aware_hal)
+aware_add_test(test_health LABELS unit fault SOURCES tasks/health/test_health.cpp LIBS aware_tasks)
+aware_add_test(test_board_stack LABELS unit SOURCES board/test_stack.cpp LIBS aware_board_common)
+
+# Counting allocators replace malloc and operator new; sanitizers replace them too, so this one is
+# built only without sanitizers.
+if(NOT AWARE_SANITIZE)
+  aware_add_test(test_nomalloc LABELS nomalloc SOURCES core/test_nomalloc.cpp support/alloc_counter.cpp
+                 LIBS aware_test_support aware_board_common)
+endif()

@@ -1,0 +1,16 @@
+// Counting replacements of malloc and the global operator new (linked only into nomalloc tests).
+#pragma once
+
+#include <cstdint>
+
+namespace aware::test {
+
+struct AllocCounts {
+  std::uint64_t total = 0;     // every allocation since reset
+  std::uint64_t in_cycle = 0;  // those made while a CycleGuard was active
+};
+
+AllocCounts alloc_counts();
+void reset_alloc_counts();
+
+}  // namespace aware::test

@@ -1,0 +1,11 @@
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace aware::tools {
+
+// Each returns the process exit status: 0 ok, 2 bad usage or input.
+int cmd_footprint(const std::vector<std::string>& args);
+
+}  // namespace aware::tools

@@ -1,0 +1,58 @@
+// `aware`: the command-line front end of the tools (simulation, benchmarks, training, plots).
+#include <cstdio>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "tools/aware/commands.hpp"
+
+namespace {
+
+struct Command {
+  const char* name;
+  const char* summary;
+  int (*run)(const std::vector<std::string>& args);  // nullptr: not available in this build yet
+  const char* pending;                               // why not, and where it is tracked
+};
+
+const Command kCommands[] = {
+    {"footprint", "print the static memory of the onboard stack", &aware::tools::cmd_footprint, nullptr},
+    {"scenes", "list the simulator's scenes", nullptr, "the simulator (issue #5)"},
+    {"sim", "fly one closed-loop simulation", nullptr, "closed-loop flights (issue #7)"},
+    {"bench", "micro and frame benchmarks (perception, mpc, policy, timing, accuracy)", nullptr,
+     "the benchmark subcommands arrive with their issues (#3, #4, #7, #8, #11)"},
+    {"train", "train the policy with PPO", nullptr, "the trainer"},
+    {"quantize", "quantize a float policy checkpoint to int8", nullptr, "the policy issue (#8)"},
+    {"plot", "plot flight results", nullptr, "closed-loop flights (issue #7)"},
+};
+
+void usage(FILE* out) {
+  std::fprintf(out, "usage: aware <command> [options]   (aware <command> --help for details)\n\ncommands:\n");
+  for (const auto& c : kCommands) {
+    std::fprintf(out, "  %-10s %s%s\n", c.name, c.summary, c.run ? "" : "  [not available yet]");
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    usage(stderr);
+    return 2;
+  }
+  const std::string name = argv[1];
+  if (name == "--help" || name == "-h" || name == "help") {
+    usage(stdout);
+    return 0;
+  }
+  for (const auto& c : kCommands) {
+    if (name != c.name) continue;
+    if (c.run == nullptr) {
+      std::fprintf(stderr, "aware %s: not available yet in this build; it comes with %s\n", c.name, c.pending);
+      return 3;
+    }
+    return c.run(std::vector<std::string>(argv + 2, argv + argc));
+  }
+  std::fprintf(stderr, "aware: unknown command '%s' (try aware --help)\n", name.c_str());
+  return 2;
+}
