@@ -29,6 +29,6 @@ aware_add_test(test_board_stack LABELS unit SOURCES board/test_stack.cpp LIBS aw
 # Counting allocators replace malloc and operator new; sanitizers replace them too, so this one is
 # built only without sanitizers.
 if(NOT AWARE_SANITIZE)
-  aware_add_test(test_nomalloc LABELS nomalloc SOURCES core/test_nomalloc.cpp support/alloc_counter.cpp
-                 LIBS aware_test_support aware_board_common)
+  aware_add_test(test_nomalloc LABELS nomalloc SOURCES core/test_nomalloc.cpp
+                 LIBS aware_test_support aware_board_common aware_alloc_counter)
 endif()

@@ -11,7 +11,7 @@
 #include "core/math.hpp"
 #include "core/ring_buffer.hpp"
 #include "hal/sim/sim_clock.hpp"
-#include "support/alloc_counter.hpp"
+#include "tools/alloc/alloc_counter.hpp"
 
 using namespace aware;
 

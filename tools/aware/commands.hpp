@@ -7,5 +7,7 @@ namespace aware::tools {
 
 // Each returns the process exit status: 0 ok, 2 bad usage or input.
 int cmd_footprint(const std::vector<std::string>& args);
+int cmd_bench(const std::vector<std::string>& args);
+int bench_mpc(const std::vector<std::string>& args);
 
 }  // namespace aware::tools

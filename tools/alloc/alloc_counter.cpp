@@ -1,7 +1,7 @@
 // Replaces malloc/calloc/realloc/memalign and operator new/delete with counting versions that
 // forward to glibc. Allocations inside an executive cycle (CycleGuard::active()) are counted
 // separately, which is how "malloc is switched off during cycles" is checked in test builds.
-#include "support/alloc_counter.hpp"
+#include "tools/alloc/alloc_counter.hpp"
 
 #include <atomic>
 #include <cerrno>

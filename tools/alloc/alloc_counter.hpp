@@ -1,4 +1,5 @@
-// Counting replacements of malloc and the global operator new (linked only into nomalloc tests).
+// Counting replacements of malloc and the global operator new, linked into the nomalloc tests and
+// the `aware` tool (benchmarks report allocations per call). Not linked in sanitizer builds.
 #pragma once
 
 #include <cstdint>

@@ -1,0 +1,598 @@
+// A primal-dual interior-point QP solver (Mehrotra predictor-corrector) whose Newton systems are
+// solved by a Riccati recursion over the horizon, in the spirit of HPIPM, on fixed-size Eigen.
+//
+// Problem (stage k = 0..N, w_k = [u_k; x_k], x_0 fixed):
+//   min  sum_k 1/2 x'Q x + x'S'u + 1/2 u'R u + q'x + r'u   +   sum soft penalties
+//   s.t. x_{k+1} = A x_k + B u_k                     (Model: structured A, B)
+//        lbu <= u_k <= ubu           k = 0..N-1     (box; +-inf entries are ignored)
+//        lbx <= x_k <= ubx           k = 1..N
+//        G_k p_k <= g_k + sigma_k    k = 1..N, sigma_k >= 0, cost rho_l sigma + 1/2 rho_q sigma^2
+// p_k are the first 3 state entries (position). The soft rows make a corridor that excludes the
+// current position a penalised violation instead of an infeasible QP. With rho_l above the
+// constraint's multiplier the penalty is exact: sigma = 0 whenever the hard problem is feasible.
+//
+// All memory is inside the object; sizes are template parameters (HPIPM-style discipline).
+#pragma once
+
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+
+#include <Eigen/Cholesky>
+
+#include "core/math.hpp"
+
+namespace aware::tasks::mpc {
+
+enum class QpStatus : std::uint8_t { kConverged, kIterationCap, kNumericalFailure, kInvalidInput };
+
+constexpr const char* to_string(QpStatus s) {
+  switch (s) {
+    case QpStatus::kConverged: return "converged";
+    case QpStatus::kIterationCap: return "iteration-cap";
+    case QpStatus::kNumericalFailure: return "numerical-failure";
+    case QpStatus::kInvalidInput: return "invalid-input";
+  }
+  return "unknown";
+}
+
+struct QpSettings {
+  int max_iters = 30;
+  double tol_stat = 1e-7;  // inf-norm of the Lagrangian gradient
+  double tol_ineq = 1e-8;  // inf-norm of the inequality residual
+  double tol_comp = 1e-8;  // mean complementarity
+  double tau = 0.995;      // fraction to the boundary
+  double init_slack = 3.0;
+  bool separate_steps = false;  // separate primal and dual step lengths (off: fewer iterations here)
+};
+
+struct QpStats {
+  int iterations = 0;
+  double res_stat = 0.0;
+  double res_ineq = 0.0;
+  double mu = 0.0;
+  double max_soft_violation = 0.0;  // largest sigma: how far the soft corridor was left
+  double max_general_multiplier = 0.0;  // the penalty is exact while this stays below soft_linear
+};
+
+template <class Model, int N, int NG>
+class RiccatiIpm {
+ public:
+  static constexpr int NX = Model::kNx;
+  static constexpr int NU = Model::kNu;
+  static constexpr int kHorizon = N;
+  static constexpr int kMaxGeneral = NG;
+  static constexpr int kMaxBoxX = 2 * NX;
+  static constexpr int kMaxBoxU = 2 * NU;
+  using VecX = Vec<NX>;
+  using VecU = Vec<NU>;
+  using MatXX = Mat<NX, NX>;
+  using MatUU = Mat<NU, NU>;
+  using MatUX = Mat<NU, NX>;
+  using MatXU = Mat<NX, NU>;
+  static constexpr int kNgStore = NG > 0 ? NG : 1;
+  static constexpr int kPd = NX >= 3 ? 3 : NX;  // position: the first three state entries
+  static_assert(NG == 0 || NX >= 3, "general constraints act on a 3-D position");
+  using MatG = Mat<kNgStore, kPd>;
+  using VecG = Vec<kNgStore>;
+
+  struct Problem {
+    Model model{};
+    VecX x0 = VecX::Zero();
+    std::array<MatXX, N + 1> Q{};
+    std::array<VecX, N + 1> q{};
+    std::array<MatUU, N> R{};
+    std::array<MatUX, N> S{};
+    std::array<VecU, N> r{};
+    VecX lbx = VecX::Constant(-kInf), ubx = VecX::Constant(kInf);
+    VecU lbu = VecU::Constant(-kInf), ubu = VecU::Constant(kInf);
+    std::array<MatG, N + 1> G{};
+    std::array<VecG, N + 1> g{};
+    std::array<int, N + 1> ng{};  // rows of G used at stage k (stage 0 ignored: x0 is fixed)
+    double soft_linear = 1e3;
+    double soft_quadratic = 1e2;
+  };
+
+  static constexpr double kInf = std::numeric_limits<double>::infinity();
+
+  QpStatus solve(const Problem& pb, const QpSettings& st) {
+    stats_ = QpStats{};
+    if (!setup(pb)) return QpStatus::kInvalidInput;
+    initialise(pb, st);
+    for (int it = 0; it < st.max_iters; ++it) {
+      compute_residuals(pb);
+      if (converged(st)) {
+        stats_.iterations = it;
+        finish();
+        return QpStatus::kConverged;
+      }
+      if (!factorize(pb)) {
+        stats_.iterations = it;
+        return QpStatus::kNumericalFailure;
+      }
+      // Predictor (affine scaling): complementarity target 0.
+      set_comp_rhs(false, 0.0);
+      solve_newton(pb);
+      const Steps alpha_aff = max_step(1.0, st.separate_steps);
+      const double mu_aff = mu_after(alpha_aff);
+      const double mu = stats_.mu;
+      const double centring = mu > 0.0 ? std::pow(std::min(mu_aff / mu, 1.0), 3) : 0.0;
+      // Corrector: second-order term and centring, same factorisation.
+      set_comp_rhs(true, centring * mu);
+      solve_newton(pb);
+      const Steps alpha = max_step(st.tau, st.separate_steps);
+      if (!step(alpha)) {
+        stats_.iterations = it + 1;
+        return QpStatus::kNumericalFailure;
+      }
+    }
+    compute_residuals(pb);
+    stats_.iterations = st.max_iters;
+    finish();
+    return converged(st) ? QpStatus::kConverged : QpStatus::kIterationCap;
+  }
+
+  const VecX& x(int k) const { return x_[k]; }
+  const VecU& u(int k) const { return u_[k]; }
+  const VecX& costate(int k) const { return pi_[k]; }  // multiplier of x_k = A x_{k-1} + B u_{k-1}
+  double sigma(int k, int i) const { return gs_[k].sig(i); }
+  double lambda_general(int k, int i) const { return gs_[k].l(i); }
+  // Multipliers of the box rows of stage k, in the order setup() found finite bounds.
+  int box_count_x() const { return nbx_; }
+  int box_count_u() const { return nbu_; }
+  const QpStats& stats() const { return stats_; }
+
+ private:
+  struct Box {
+    int idx = 0;        // component of x or u
+    double sign = 0.0;  // constraint sign * w[idx] <= bound; 0 for unused rows
+    double bound = 0.0;
+  };
+
+  // One set of inequality rows with their slacks and multipliers. Unused rows are neutral
+  // (s = 1, l = 0, mask = 0), so every update can run on the whole fixed-size array.
+  template <int M>
+  struct Rows {
+    using A = Eigen::Array<double, M, 1>;
+    A s, l, r, rc, ds, dl, is, mask;
+    void reset(int used) {
+      s.setOnes();
+      l.setZero();
+      r.setZero();
+      rc.setZero();
+      ds.setZero();
+      dl.setZero();
+      is.setOnes();
+      mask.setZero();
+      mask.head(used).setOnes();
+    }
+  };
+  // Soft general rows: row slack (in Rows) plus sigma >= 0 with its multiplier.
+  struct SoftRows : Rows<kNgStore> {
+    using A = typename Rows<kNgStore>::A;
+    A sig, ls, rsig, rcs, dsig, dls, isig, d1, idsig;
+    void reset(int used) {
+      Rows<kNgStore>::reset(used);
+      sig.setOnes();
+      ls.setZero();
+      rsig.setZero();
+      rcs.setZero();
+      dsig.setZero();
+      dls.setZero();
+      isig.setOnes();
+      d1.setZero();
+      idsig.setOnes();
+    }
+  };
+
+  // Collects the finite bounds once per solve; they hold at every stage.
+  bool setup(const Problem& pb) {
+    nbx_ = 0;
+    nbu_ = 0;
+    for (auto& b : bx_) b = Box{};
+    for (auto& b : bu_) b = Box{};
+    for (int j = 0; j < NX; ++j) {
+      if (std::isnan(pb.lbx(j)) || std::isnan(pb.ubx(j)) || pb.lbx(j) > pb.ubx(j)) return false;
+      if (std::isfinite(pb.ubx(j))) bx_[nbx_++] = Box{j, 1.0, pb.ubx(j)};
+      if (std::isfinite(pb.lbx(j))) bx_[nbx_++] = Box{j, -1.0, -pb.lbx(j)};
+    }
+    for (int j = 0; j < NU; ++j) {
+      if (std::isnan(pb.lbu(j)) || std::isnan(pb.ubu(j)) || pb.lbu(j) > pb.ubu(j)) return false;
+      if (std::isfinite(pb.ubu(j))) bu_[nbu_++] = Box{j, 1.0, pb.ubu(j)};
+      if (std::isfinite(pb.lbu(j))) bu_[nbu_++] = Box{j, -1.0, -pb.lbu(j)};
+    }
+    if (!pb.x0.allFinite()) return false;
+    if (!(pb.soft_linear >= 0.0) || !(pb.soft_quadratic > 0.0)) return false;
+    m_ = 0;
+    for (int k = 0; k <= N; ++k) {
+      ng_[k] = k == 0 ? 0 : pb.ng[k];
+      if (ng_[k] < 0 || ng_[k] > NG) return false;
+      if (ng_[k] > 0 && (!pb.G[k].topRows(ng_[k]).allFinite() || !pb.g[k].head(ng_[k]).allFinite())) return false;
+      m_ += (k < N ? nbu_ : 0) + (k > 0 ? nbx_ + 2 * ng_[k] : 0);
+    }
+    return true;
+  }
+
+  // Primal start: zero inputs rolled out from x0 (dynamics hold exactly from here on). Slacks are
+  // at least init_slack and multipliers put every pair on the central path at mu0 = init_slack^2,
+  // except sigma's multiplier, which starts where sigma's stationarity puts it (near rho_l).
+  void initialise(const Problem& pb, const QpSettings& st) {
+    const double s0 = st.init_slack;
+    const double mu0 = s0 * s0;
+    x_[0] = pb.x0;
+    for (int k = 0; k < N; ++k) {
+      u_[k].setZero();
+      x_[k + 1] = pb.model.A_mul(x_[k]);
+    }
+    for (int k = 0; k <= N; ++k) {
+      pi_[k].setZero();
+      bus_[k].reset(k < N ? nbu_ : 0);
+      bxs_[k].reset(k > 0 ? nbx_ : 0);
+      gs_[k].reset(ng_[k]);
+      if (k < N) {
+        for (int i = 0; i < nbu_; ++i) {
+          bus_[k].s(i) = std::max(bu_[i].bound - bu_[i].sign * u_[k](bu_[i].idx), s0);
+          bus_[k].l(i) = mu0 / bus_[k].s(i);
+        }
+      }
+      if (k > 0) {
+        for (int i = 0; i < nbx_; ++i) {
+          bxs_[k].s(i) = std::max(bx_[i].bound - bx_[i].sign * x_[k](bx_[i].idx), s0);
+          bxs_[k].l(i) = mu0 / bxs_[k].s(i);
+        }
+        SoftRows& g = gs_[k];
+        for (int i = 0; i < ng_[k]; ++i) {
+          const double ap = pb.G[k].row(i).dot(x_[k].template head<kPd>());
+          // sigma starts just above its bound (or at the violation) so that sigma * lambda_sigma,
+          // with lambda_sigma near rho_l, starts near mu0 instead of dwarfing it.
+          g.sig(i) = std::max(ap - pb.g[k](i), 0.0) + mu0 / std::max(pb.soft_linear, 1.0);
+          g.s(i) = std::max(pb.g[k](i) + g.sig(i) - ap, s0);
+          g.l(i) = mu0 / g.s(i);
+          // sigma's stationarity: rho_q sigma + rho_l = lambda_row + lambda_sigma.
+          g.ls(i) = std::max(pb.soft_linear + pb.soft_quadratic * g.sig(i) - g.l(i), mu0 / g.sig(i));
+        }
+      }
+    }
+  }
+
+  bool converged(const QpSettings& st) const {
+    return stats_.res_stat <= st.tol_stat && stats_.res_ineq <= st.tol_ineq && stats_.mu <= st.tol_comp;
+  }
+
+  // Residuals at the current point: the cost gradient (kept for the Newton steps), the Lagrangian
+  // gradient with the costates, the inequality residuals and the mean complementarity.
+  void compute_residuals(const Problem& pb) {
+    double rs = 0.0, ri = 0.0, comp = 0.0;
+    for (int k = 0; k <= N; ++k) {
+      if (k < N) {
+        auto& b = bus_[k];
+        gradu_[k].noalias() = pb.R[k].lazyProduct(u_[k]) + pb.S[k].lazyProduct(x_[k]) + pb.r[k];
+        VecU gu = gradu_[k] + pb.model.Bt_mul(pi_[k + 1]);
+        for (int i = 0; i < nbu_; ++i) {
+          gu(bu_[i].idx) += bu_[i].sign * b.l(i);
+          b.r(i) = bu_[i].sign * u_[k](bu_[i].idx) - bu_[i].bound + b.s(i);
+        }
+        ri = std::max(ri, b.r.abs().maxCoeff());
+        comp += (b.s * b.l).sum();
+        rs = std::max(rs, gu.cwiseAbs().maxCoeff());
+      }
+      if (k > 0) {
+        auto& b = bxs_[k];
+        gradx_[k].noalias() = pb.Q[k].lazyProduct(x_[k]) + pb.q[k];
+        if (k < N) gradx_[k].noalias() += pb.S[k].transpose().lazyProduct(u_[k]);
+        VecX gx = gradx_[k] - pi_[k];
+        if (k < N) gx += pb.model.At_mul(pi_[k + 1]);
+        for (int i = 0; i < nbx_; ++i) {
+          gx(bx_[i].idx) += bx_[i].sign * b.l(i);
+          b.r(i) = bx_[i].sign * x_[k](bx_[i].idx) - bx_[i].bound + b.s(i);
+        }
+        ri = std::max(ri, b.r.abs().maxCoeff());
+        comp += (b.s * b.l).sum();
+        if (ng_[k] > 0) {
+          SoftRows& g = gs_[k];
+          gx.template head<kPd>().noalias() += pb.G[k].transpose().lazyProduct(g.l.matrix());
+          g.r = (pb.G[k].lazyProduct(x_[k].template head<kPd>()) - pb.g[k]).array() - g.sig + g.s;
+          g.r *= g.mask;
+          g.rsig = g.mask * (pb.soft_quadratic * g.sig + pb.soft_linear - g.l - g.ls);
+          ri = std::max(ri, g.r.abs().maxCoeff());
+          rs = std::max(rs, g.rsig.abs().maxCoeff());
+          comp += (g.s * g.l).sum() + (g.mask * g.sig * g.ls).sum();
+        }
+        rs = std::max(rs, gx.cwiseAbs().maxCoeff());
+      }
+    }
+    stats_.res_stat = rs;
+    stats_.res_ineq = ri;
+    stats_.mu = m_ > 0 ? comp / m_ : 0.0;
+  }
+
+  // Riccati factorisation of the Newton system's Hessian (barrier terms added to Q and R). Also
+  // computes the reciprocals the two Newton solves of this iteration share.
+  bool factorize(const Problem& pb) {
+    ok_ = true;
+    for (int k = N; k >= 0; --k) {
+      if (k < N) bus_[k].is = bus_[k].s.inverse();
+      if (k == 0) break;
+      auto& b = bxs_[k];
+      b.is = b.s.inverse();
+      MatXX Qt = pb.Q[k];
+      for (int i = 0; i < nbx_; ++i) Qt(bx_[i].idx, bx_[i].idx) += b.l(i) * b.is(i);
+      if (ng_[k] > 0) {
+        SoftRows& g = gs_[k];
+        g.is = g.s.inverse();
+        g.isig = g.sig.inverse();
+        g.d1 = g.l * g.is;
+        const typename SoftRows::A d2 = g.ls * g.isig;
+        g.idsig = (pb.soft_quadratic + g.d1 + d2).inverse();
+        // sigma eliminated: effective curvature of a soft row (see solve_newton).
+        const typename SoftRows::A deff = g.mask * g.d1 * (pb.soft_quadratic + d2) * g.idsig;
+        Qt.template topLeftCorner<kPd, kPd>().noalias() +=
+            pb.G[k].transpose().lazyProduct(deff.matrix().asDiagonal() * pb.G[k]);
+      }
+      if (k == N) {
+        P_[N] = Qt;
+        continue;
+      }
+      riccati_step(pb, k, Qt);
+    }
+    riccati_step(pb, 0, MatXX::Zero());
+    return ok_;
+  }
+
+  void riccati_step(const Problem& pb, int k, const MatXX& Qt) {
+    const MatXX& P = P_[k + 1];
+    const MatXU PB = pb.model.mul_B(P);
+    MatUU Ru = pb.R[k] + pb.model.Bt_mul(PB);
+    for (int i = 0; i < nbu_; ++i) Ru(bu_[i].idx, bu_[i].idx) += bus_[k].l(i) * bus_[k].is(i);
+    const MatUX Sx = pb.S[k] + pb.model.At_mul(PB).transpose();
+    if (!spd_inverse(Ru, &Ruinv_[k])) {
+      ok_ = false;
+      return;
+    }
+    K_[k].noalias() = -Ruinv_[k].lazyProduct(Sx);
+    if (k > 0) {
+      MatXX Pk = Qt + pb.model.At_mul(pb.model.mul_A(P));
+      Pk.noalias() += Sx.transpose().lazyProduct(K_[k]);
+      P_[k] = 0.5 * (Pk + Pk.transpose());
+    }
+    ok_ = ok_ && K_[k].allFinite();
+  }
+
+  // Inverse of a small symmetric positive definite matrix through its Cholesky factor (unrolled
+  // for the fixed size; Eigen's LLT::solve goes through its general triangular-solve kernels).
+  static bool spd_inverse(const MatUU& a, MatUU* inv) {
+    MatUU l = MatUU::Zero();
+    for (int j = 0; j < NU; ++j) {
+      double d = a(j, j);
+      for (int m = 0; m < j; ++m) d -= l(j, m) * l(j, m);
+      if (!(d > 0.0)) return false;
+      l(j, j) = std::sqrt(d);
+      for (int i = j + 1; i < NU; ++i) {
+        double v = a(i, j);
+        for (int m = 0; m < j; ++m) v -= l(i, m) * l(j, m);
+        l(i, j) = v / l(j, j);
+      }
+    }
+    MatUU li = MatUU::Zero();  // L^-1, lower triangular
+    for (int j = 0; j < NU; ++j) {
+      li(j, j) = 1.0 / l(j, j);
+      for (int i = j + 1; i < NU; ++i) {
+        double v = 0.0;
+        for (int m = j; m < i; ++m) v -= l(i, m) * li(m, j);
+        li(i, j) = v / l(i, i);
+      }
+    }
+    inv->noalias() = li.transpose().lazyProduct(li);
+    return inv->allFinite();
+  }
+
+  // Right-hand sides of the complementarity equations: predictor (s*l) or corrector
+  // (s*l + ds_aff*dl_aff - centring*mu).
+  template <class R>
+  static void comp_rhs(R& b, bool corrector, double target) {
+    b.rc = b.s * b.l;
+    if (corrector) b.rc += b.ds * b.dl - target * b.mask;
+  }
+  void set_comp_rhs(bool corrector, double target) {
+    for (int k = 0; k <= N; ++k) {
+      if (k < N) comp_rhs(bus_[k], corrector, target);
+      if (k > 0) {
+        comp_rhs(bxs_[k], corrector, target);
+        if (ng_[k] > 0) {
+          SoftRows& g = gs_[k];
+          comp_rhs(static_cast<Rows<kNgStore>&>(g), corrector, target);
+          g.rcs = g.sig * g.ls;
+          if (corrector) g.rcs += g.dsig * g.dls - target * g.mask;
+        }
+      }
+    }
+  }
+
+  // Solves the Newton system with the stored factorisation and expands the step to all variables.
+  // Each row's dl = d * a'dw + e is substituted into the stationarity equation (hence Qt, qt);
+  // for soft rows sigma is eliminated first.
+  void solve_newton(const Problem& pb) {
+    for (int k = N; k >= 0; --k) {
+      if (k > 0) {
+        auto& b = bxs_[k];
+        const typename Rows<kMaxBoxX>::A e = (b.l * b.r - b.rc) * b.is;
+        VecX qt = gradx_[k];
+        for (int i = 0; i < nbx_; ++i) qt(bx_[i].idx) += bx_[i].sign * (b.l(i) + e(i));
+        if (ng_[k] > 0) {
+          SoftRows& g = gs_[k];
+          const typename SoftRows::A e1 = (g.l * g.r - g.rc) * g.is;
+          const typename SoftRows::A e2 = -g.rcs * g.isig;
+          const typename SoftRows::A eeff = e1 - g.d1 * (e1 + e2 - g.rsig) * g.idsig;
+          qt.template head<kPd>().noalias() += pb.G[k].transpose().lazyProduct((g.mask * (g.l + eeff)).matrix());
+        }
+        qx_[k] = qt;
+      }
+      if (k < N) {
+        auto& b = bus_[k];
+        const typename Rows<kMaxBoxU>::A e = (b.l * b.r - b.rc) * b.is;
+        VecU rt = gradu_[k];
+        for (int i = 0; i < nbu_; ++i) rt(bu_[i].idx) += bu_[i].sign * (b.l(i) + e(i));
+        ru_[k] = rt;
+      }
+    }
+    // Backward vector pass.
+    p_[N] = qx_[N];
+    for (int k = N - 1; k >= 0; --k) {
+      const VecU gu = ru_[k] + pb.model.Bt_mul(p_[k + 1]);
+      kff_[k].noalias() = -Ruinv_[k].lazyProduct(gu);
+      if (k > 0) p_[k] = qx_[k] + pb.model.At_mul(p_[k + 1]) + K_[k].transpose().lazyProduct(gu);
+    }
+    // Forward pass: dx_0 = 0 since x_0 is fixed.
+    dx_[0].setZero();
+    for (int k = 0; k < N; ++k) {
+      du_[k] = K_[k].lazyProduct(dx_[k]) + kff_[k];
+      dx_[k + 1] = pb.model.A_mul(dx_[k]) + pb.model.B_mul(du_[k]);
+      dpi_[k + 1] = P_[k + 1].lazyProduct(dx_[k + 1]) + p_[k + 1] - pi_[k + 1];
+    }
+    // Slacks and multipliers.
+    for (int k = 0; k <= N; ++k) {
+      if (k < N) {
+        auto& b = bus_[k];
+        for (int i = 0; i < nbu_; ++i) b.ds(i) = -b.r(i) - bu_[i].sign * du_[k](bu_[i].idx);
+        b.dl = (-b.rc - b.l * b.ds) * b.is;
+      }
+      if (k > 0) {
+        auto& b = bxs_[k];
+        for (int i = 0; i < nbx_; ++i) b.ds(i) = -b.r(i) - bx_[i].sign * dx_[k](bx_[i].idx);
+        b.dl = (-b.rc - b.l * b.ds) * b.is;
+        if (ng_[k] > 0) {
+          SoftRows& g = gs_[k];
+          const typename SoftRows::A e1 = (g.l * g.r - g.rc) * g.is;
+          const typename SoftRows::A e2 = -g.rcs * g.isig;
+          const typename SoftRows::A adp = pb.G[k].lazyProduct(dx_[k].template head<kPd>()).array();
+          g.dsig = g.mask * (g.d1 * adp + e1 + e2 - g.rsig) * g.idsig;
+          g.ds = g.mask * (-g.r - adp + g.dsig);
+          g.dl = (-g.rc - g.l * g.ds) * g.is;
+          g.dls = (-g.rcs - g.ls * g.dsig) * g.isig;
+        }
+      }
+    }
+  }
+
+  // Largest steps in (0, 1] keeping every slack (primal) and multiplier (dual) at least (1 - tau)
+  // of its value. Separate primal and dual lengths (settings.separate_steps) let a pair that
+  // nears its boundary on one side not stall the other.
+  struct Steps {
+    double primal = 1.0;
+    double dual = 1.0;
+  };
+  template <class A>
+  static double limit(const A& v, const A& dv, double tau, double alpha) {
+    const A ratio = (dv < 0.0).select(-tau * v / dv, A::Constant(1.0));
+    return std::min(alpha, ratio.minCoeff());
+  }
+  Steps max_step(double tau, bool separate) const {
+    Steps a;
+    for (int k = 0; k <= N; ++k) {
+      if (k < N) {
+        a.primal = limit(bus_[k].s, bus_[k].ds, tau, a.primal);
+        a.dual = limit(bus_[k].l, bus_[k].dl, tau, a.dual);
+      }
+      if (k > 0) {
+        a.primal = limit(bxs_[k].s, bxs_[k].ds, tau, a.primal);
+        a.dual = limit(bxs_[k].l, bxs_[k].dl, tau, a.dual);
+        if (ng_[k] > 0) {
+          const SoftRows& g = gs_[k];
+          a.primal = limit(g.s, g.ds, tau, a.primal);
+          a.primal = limit(g.sig, g.dsig, tau, a.primal);
+          a.dual = limit(g.l, g.dl, tau, a.dual);
+          a.dual = limit(g.ls, g.dls, tau, a.dual);
+        }
+      }
+    }
+    if (!separate) a.primal = a.dual = std::min(a.primal, a.dual);
+    return a;
+  }
+
+  double mu_after(Steps a) const {
+    if (m_ == 0) return 0.0;
+    const double ap = a.primal, ad = a.dual;
+    double comp = 0.0;
+    for (int k = 0; k <= N; ++k) {
+      if (k < N) comp += ((bus_[k].s + ap * bus_[k].ds) * (bus_[k].l + ad * bus_[k].dl)).sum();
+      if (k > 0) {
+        comp += ((bxs_[k].s + ap * bxs_[k].ds) * (bxs_[k].l + ad * bxs_[k].dl)).sum();
+        if (ng_[k] > 0) {
+          const SoftRows& g = gs_[k];
+          comp += ((g.s + ap * g.ds) * (g.l + ad * g.dl)).sum();
+          comp += (g.mask * (g.sig + ap * g.dsig) * (g.ls + ad * g.dls)).sum();
+        }
+      }
+    }
+    return comp / m_;
+  }
+
+  template <class R>
+  static void advance(R& b, Steps a) {
+    b.s += a.primal * b.ds;
+    b.l += a.dual * b.dl;
+  }
+  bool step(Steps a) {
+    bool finite = true;
+    for (int k = 0; k <= N; ++k) {
+      if (k < N) {
+        u_[k] += a.primal * du_[k];
+        finite = finite && u_[k].allFinite();
+        advance(bus_[k], a);
+      }
+      if (k > 0) {
+        x_[k] += a.primal * dx_[k];
+        pi_[k] += a.dual * dpi_[k];
+        finite = finite && x_[k].allFinite() && pi_[k].allFinite();
+        advance(bxs_[k], a);
+        if (ng_[k] > 0) {
+          SoftRows& g = gs_[k];
+          advance(static_cast<Rows<kNgStore>&>(g), a);
+          g.sig += a.primal * g.dsig;
+          g.ls += a.dual * g.dls;
+        }
+      }
+    }
+    return finite;
+  }
+
+  void finish() {
+    double v = 0.0, l = 0.0;
+    for (int k = 1; k <= N; ++k) {
+      if (ng_[k] == 0) continue;
+      v = std::max(v, (gs_[k].mask * gs_[k].sig).maxCoeff());
+      l = std::max(l, gs_[k].l.maxCoeff());
+    }
+    stats_.max_soft_violation = v;
+    stats_.max_general_multiplier = l;
+  }
+
+  // Constraint sets.
+  std::array<Box, kMaxBoxX> bx_{};
+  std::array<Box, kMaxBoxU> bu_{};
+  int nbx_ = 0;
+  int nbu_ = 0;
+  std::array<int, N + 1> ng_{};
+  int m_ = 0;
+  bool ok_ = true;
+
+  // Primal, dual and costate iterates; inequality rows per stage.
+  std::array<VecX, N + 1> x_{};
+  std::array<VecU, N> u_{};
+  std::array<VecX, N + 1> pi_{};
+  std::array<Rows<kMaxBoxU>, N> bus_{};
+  std::array<Rows<kMaxBoxX>, N + 1> bxs_{};
+  std::array<SoftRows, N + 1> gs_{};
+
+  // Riccati factorisation, gradients and the step.
+  std::array<MatXX, N + 1> P_{};
+  std::array<MatUX, N> K_{};
+  std::array<MatUU, N> Ruinv_{};
+  std::array<VecX, N + 1> gradx_{}, p_{}, qx_{}, dx_{}, dpi_{};
+  std::array<VecU, N> gradu_{}, ru_{}, kff_{}, du_{};
+
+  QpStats stats_{};
+};
+
+}  // namespace aware::tasks::mpc

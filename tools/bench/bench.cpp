@@ -1,0 +1,31 @@
+// `aware bench <what>`: dispatch to the benchmarks.
+#include <cstdio>
+
+#include "tools/aware/commands.hpp"
+
+namespace aware::tools {
+
+int cmd_bench(const std::vector<std::string>& args) {
+  const char* usage =
+      "usage: aware bench <mpc|perception|policy|timing|accuracy> [options]   (--help on each)\n"
+      "  mpc        reference MPC problem: speed, iterations, u0 error, allocations\n";
+  if (args.empty()) {
+    std::fprintf(stderr, "%s", usage);
+    return 2;
+  }
+  const std::string& what = args[0];
+  const std::vector<std::string> rest(args.begin() + 1, args.end());
+  if (what == "--help" || what == "-h") {
+    std::printf("%s", usage);
+    return 0;
+  }
+  if (what == "mpc") return bench_mpc(rest);
+  if (what == "perception" || what == "policy" || what == "timing" || what == "accuracy") {
+    std::fprintf(stderr, "aware bench %s: not available yet in this build; it comes with its issue\n", what.c_str());
+    return 3;
+  }
+  std::fprintf(stderr, "aware bench: unknown benchmark '%s'\n", what.c_str());
+  return 2;
+}
+
+}  // namespace aware::tools

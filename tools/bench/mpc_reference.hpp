@@ -1,0 +1,117 @@
+// The reference MPC problem of ../shared/bench (README there): its CSV files and a solver that
+// poses it to our Riccati IPM as two decoupled QPs (translation with the corridor, and yaw).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "core/math.hpp"
+#include "tasks/mpc/chain_integrator.hpp"
+#include "tasks/mpc/riccati_ipm.hpp"
+
+namespace aware::tools {
+
+struct MpcReference {
+  int horizon = 0;
+  Mat<10, 10> qf = Mat<10, 10>::Zero();
+  struct Row {
+    bool corridor = false;
+    int step = 0;
+    Vec<10> x0 = Vec<10>::Zero();  // [p, v, a, yaw]
+    Vec4 u0 = Vec4::Zero();        // [jerk, yaw rate] from HPIPM at tol 1e-10
+  };
+  std::vector<Row> rows;
+};
+
+// Reads a reference CSV; on failure returns false and sets a one-line reason.
+bool load_mpc_reference(const std::string& path, MpcReference* out, std::string* err);
+
+// The problem's constants (README of ../shared/bench).
+struct MpcReferenceSpec {
+  static constexpr double kDt = 0.1;
+  static constexpr int kCorridorFaces = 16;
+  static constexpr double kCorridorRadius = 0.6;
+};
+
+template <int N>
+class MpcReferenceSolver {
+ public:
+  using TransQp = tasks::mpc::RiccatiIpm<tasks::mpc::TranslationModel, N, MpcReferenceSpec::kCorridorFaces>;
+  using YawQp = tasks::mpc::RiccatiIpm<tasks::mpc::YawModel, N, 0>;
+
+  explicit MpcReferenceSolver(const Mat<10, 10>& qf) {
+    const tasks::mpc::TranslationModel tm(MpcReferenceSpec::kDt);
+    const tasks::mpc::YawModel ym(MpcReferenceSpec::kDt);
+    trans_.model = tm;
+    yaw_.model = ym;
+    // Cost (x - g)'Q(x - g) + u'Ru: Hessian 2Q, gradient -2Qg (the factor 2 does not move the optimum).
+    Vec<12> qdiag;
+    qdiag << 20, 20, 20, 1, 1, 1, 0.1, 0.1, 0.1, 0, 0, 0;
+    Vec<12> goal;
+    goal << 4.0, 1.2, 0.8, 0, 0, 0, 0, 0, 0, 0, 0, 0;
+    Mat<12, 12> qf_t = Mat<12, 12>::Zero();
+    qf_t.topLeftCorner<9, 9>() = qf.topLeftCorner<9, 9>();
+    for (int k = 0; k <= N; ++k) {
+      const Mat<12, 12> H = k < N ? Mat<12, 12>(2.0 * qdiag.asDiagonal()) : Mat<12, 12>(2.0 * qf_t);
+      trans_.Q[k] = H;
+      trans_.q[k] = -H * goal;
+      Mat<2, 2> Hy = Mat<2, 2>::Zero();
+      Hy(0, 0) = 2.0 * (k < N ? 5.0 : qf(9, 9));
+      yaw_.Q[k] = Hy;
+      yaw_.q[k] = Vec2(-Hy(0, 0) * 0.5, 0.0);
+      if (k < N) {
+        trans_.R[k] = Mat3::Identity() * 2.0 * 0.05;
+        trans_.S[k].setZero();
+        trans_.r[k].setZero();
+        yaw_.R[k] = Mat<1, 1>::Constant(2.0 * 0.5);
+        yaw_.S[k].setZero();
+        yaw_.r[k].setZero();
+      }
+      for (int i = 0; i < MpcReferenceSpec::kCorridorFaces; ++i) {
+        const double th = 2.0 * kPi * i / MpcReferenceSpec::kCorridorFaces;
+        trans_.G[k].row(i) << 0.0, std::cos(th), std::sin(th);
+        trans_.g[k](i) = MpcReferenceSpec::kCorridorRadius;
+      }
+    }
+    for (int j = 3; j < 9; ++j) {
+      const double lim = j < 6 ? 3.0 : 5.0;
+      trans_.lbx(j) = -lim;
+      trans_.ubx(j) = lim;
+    }
+    trans_.lbu = Vec3::Constant(-20.0);
+    trans_.ubu = Vec3::Constant(20.0);
+    yaw_.lbu = Vec<1>::Constant(-1.0);
+    yaw_.ubu = Vec<1>::Constant(1.0);
+  }
+
+  void set_soft(double linear, double quadratic) {
+    trans_.soft_linear = linear;
+    trans_.soft_quadratic = quadratic;
+  }
+
+  // Solves from x0 ([p, v, a, yaw]); returns u0 = [jerk, yaw rate].
+  Vec4 solve(const Vec<10>& x0, bool corridor, const tasks::mpc::QpSettings& st, int* iters,
+             tasks::mpc::QpStatus* status) {
+    trans_.x0 << x0.head<9>(), Vec3::Zero();
+    yaw_.x0 << x0(9), 0.0;
+    for (int k = 0; k <= N; ++k) trans_.ng[k] = corridor ? MpcReferenceSpec::kCorridorFaces : 0;
+    const auto s1 = tqp_.solve(trans_, st);
+    const auto s2 = yqp_.solve(yaw_, st);
+    if (iters != nullptr) *iters = std::max(tqp_.stats().iterations, yqp_.stats().iterations);
+    if (status != nullptr) *status = s1 != tasks::mpc::QpStatus::kConverged ? s1 : s2;
+    Vec4 u;
+    u << tqp_.u(0), yqp_.u(0)(0);
+    return u;
+  }
+
+  const TransQp& translation() const { return tqp_; }
+  const YawQp& yaw() const { return yqp_; }
+
+ private:
+  typename TransQp::Problem trans_{};
+  typename YawQp::Problem yaw_{};
+  TransQp tqp_;
+  YawQp yqp_;
+};
+
+}  // namespace aware::tools
