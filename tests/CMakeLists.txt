@@ -31,4 +31,19 @@ aware_add_test(test_board_stack LABELS unit SOURCES board/test_stack.cpp LIBS aw
 if(NOT AWARE_SANITIZE)
   aware_add_test(test_nomalloc LABELS nomalloc SOURCES core/test_nomalloc.cpp
                  LIBS aware_test_support aware_board_common aware_alloc_counter)
+  aware_add_test(test_mpc_nomalloc LABELS mpc nomalloc SOURCES tasks/mpc/test_mpc_nomalloc.cpp
+                 LIBS aware_tasks aware_alloc_counter)
+endif()
+
+aware_add_test(test_mpc_solver LABELS mpc SOURCES tasks/mpc/test_mpc_solver.cpp LIBS aware_tasks)
+aware_add_test(test_mpc_task LABELS mpc SOURCES tasks/mpc/test_mpc_task.cpp LIBS aware_tasks)
+
+# Tests on the shared data (../shared: reference MPC problem, real maps). Registered only where
+# that folder exists, so a checkout without it still builds and tests the rest.
+set(AWARE_SHARED_DIR "${PROJECT_SOURCE_DIR}/../shared" CACHE PATH "The shared data folder (bench, maps)")
+if(EXISTS "${AWARE_SHARED_DIR}/bench/mpc-reference-n30.csv")
+  aware_add_test(test_mpc_reference LABELS mpc SOURCES tasks/mpc/test_mpc_reference.cpp LIBS aware_tools_bench)
+  target_compile_definitions(test_mpc_reference PRIVATE AWARE_SHARED_DIR="${AWARE_SHARED_DIR}")
+else()
+  message(WARNING "${AWARE_SHARED_DIR} not found: the reference-data tests are not built")
 endif()

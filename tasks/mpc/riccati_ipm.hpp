@@ -39,7 +39,7 @@ constexpr const char* to_string(QpStatus s) {
 
 struct QpSettings {
   int max_iters = 30;
-  double tol_stat = 1e-7;  // inf-norm of the Lagrangian gradient
+  double tol_stat = 1e-8;  // inf-norm of the Lagrangian gradient, relative to its largest term
   double tol_ineq = 1e-8;  // inf-norm of the inequality residual
   double tol_comp = 1e-8;  // mean complementarity
   double tau = 0.995;      // fraction to the boundary
@@ -90,7 +90,7 @@ class RiccatiIpm {
     std::array<MatG, N + 1> G{};
     std::array<VecG, N + 1> g{};
     std::array<int, N + 1> ng{};  // rows of G used at stage k (stage 0 ignored: x0 is fixed)
-    double soft_linear = 1e3;
+    double soft_linear = 1e5;
     double soft_quadratic = 1e2;
   };
 
@@ -113,14 +113,14 @@ class RiccatiIpm {
       }
       // Predictor (affine scaling): complementarity target 0.
       set_comp_rhs(false, 0.0);
-      solve_newton(pb);
+      solve_newton(pb, false);  // the predictor's costates are never used
       const Steps alpha_aff = max_step(1.0, st.separate_steps);
       const double mu_aff = mu_after(alpha_aff);
       const double mu = stats_.mu;
       const double centring = mu > 0.0 ? std::pow(std::min(mu_aff / mu, 1.0), 3) : 0.0;
       // Corrector: second-order term and centring, same factorisation.
       set_comp_rhs(true, centring * mu);
-      solve_newton(pb);
+      solve_newton(pb, true);
       const Steps alpha = max_step(st.tau, st.separate_steps);
       if (!step(alpha)) {
         stats_.iterations = it + 1;
@@ -138,9 +138,20 @@ class RiccatiIpm {
   const VecX& costate(int k) const { return pi_[k]; }  // multiplier of x_k = A x_{k-1} + B u_{k-1}
   double sigma(int k, int i) const { return gs_[k].sig(i); }
   double lambda_general(int k, int i) const { return gs_[k].l(i); }
-  // Multipliers of the box rows of stage k, in the order setup() found finite bounds.
+  double lambda_sigma(int k, int i) const { return gs_[k].ls(i); }
+  // Box rows (sign * w[idx] <= bound) in the order setup() found finite bounds, and their
+  // multipliers at stage k.
+  struct BoxRow {
+    int idx;
+    double sign;
+    double bound;
+  };
   int box_count_x() const { return nbx_; }
   int box_count_u() const { return nbu_; }
+  BoxRow box_x(int i) const { return {bx_[i].idx, bx_[i].sign, bx_[i].bound}; }
+  BoxRow box_u(int i) const { return {bu_[i].idx, bu_[i].sign, bu_[i].bound}; }
+  double lambda_box_x(int k, int i) const { return bxs_[k].l(i); }
+  double lambda_box_u(int k, int i) const { return bus_[k].l(i); }
   const QpStats& stats() const { return stats_; }
 
  private:
@@ -256,18 +267,24 @@ class RiccatiIpm {
     }
   }
 
+  // Stationarity is relative to the size of the terms that cancel in it (cost gradient and
+  // costates): with a large corridor penalty the multipliers reach 1e4 and more, and an absolute
+  // 1e-7 would then sit below rounding.
   bool converged(const QpSettings& st) const {
-    return stats_.res_stat <= st.tol_stat && stats_.res_ineq <= st.tol_ineq && stats_.mu <= st.tol_comp;
+    return stats_.res_stat <= st.tol_stat * std::max(1.0, stat_scale_) && stats_.res_ineq <= st.tol_ineq &&
+           stats_.mu <= st.tol_comp;
   }
 
   // Residuals at the current point: the cost gradient (kept for the Newton steps), the Lagrangian
   // gradient with the costates, the inequality residuals and the mean complementarity.
   void compute_residuals(const Problem& pb) {
-    double rs = 0.0, ri = 0.0, comp = 0.0;
+    double rs = 0.0, ri = 0.0, comp = 0.0, scale = 0.0;
     for (int k = 0; k <= N; ++k) {
+      scale = std::max(scale, pi_[k].cwiseAbs().maxCoeff());
       if (k < N) {
         auto& b = bus_[k];
         gradu_[k].noalias() = pb.R[k].lazyProduct(u_[k]) + pb.S[k].lazyProduct(x_[k]) + pb.r[k];
+        scale = std::max(scale, gradu_[k].cwiseAbs().maxCoeff());
         VecU gu = gradu_[k] + pb.model.Bt_mul(pi_[k + 1]);
         for (int i = 0; i < nbu_; ++i) {
           gu(bu_[i].idx) += bu_[i].sign * b.l(i);
@@ -281,6 +298,7 @@ class RiccatiIpm {
         auto& b = bxs_[k];
         gradx_[k].noalias() = pb.Q[k].lazyProduct(x_[k]) + pb.q[k];
         if (k < N) gradx_[k].noalias() += pb.S[k].transpose().lazyProduct(u_[k]);
+        scale = std::max(scale, gradx_[k].cwiseAbs().maxCoeff());
         VecX gx = gradx_[k] - pi_[k];
         if (k < N) gx += pb.model.At_mul(pi_[k + 1]);
         for (int i = 0; i < nbx_; ++i) {
@@ -303,6 +321,7 @@ class RiccatiIpm {
       }
     }
     stats_.res_stat = rs;
+    stat_scale_ = scale;
     stats_.res_ineq = ri;
     stats_.mu = m_ > 0 ? comp / m_ : 0.0;
   }
@@ -337,36 +356,39 @@ class RiccatiIpm {
       riccati_step(pb, k, Qt);
     }
     riccati_step(pb, 0, MatXX::Zero());
-    return ok_;
+    return ok_ && std::isfinite(K_[0].sum() + P_[1].sum());  // a NaN anywhere reaches stage 0
   }
 
+  // One backward Riccati step. With Ru = L L', Y = L^-1 Sx: K = -L'^-1 Y, P = Qt + A'PA - Y'Y.
   void riccati_step(const Problem& pb, int k, const MatXX& Qt) {
     const MatXX& P = P_[k + 1];
     const MatXU PB = pb.model.mul_B(P);
     MatUU Ru = pb.R[k] + pb.model.Bt_mul(PB);
     for (int i = 0; i < nbu_; ++i) Ru(bu_[i].idx, bu_[i].idx) += bus_[k].l(i) * bus_[k].is(i);
     const MatUX Sx = pb.S[k] + pb.model.At_mul(PB).transpose();
-    if (!spd_inverse(Ru, &Ruinv_[k])) {
+    if (!cholesky_inverse(Ru, &Linv_[k])) {
       ok_ = false;
       return;
     }
-    K_[k].noalias() = -Ruinv_[k].lazyProduct(Sx);
+    // Small fixed sizes: coefficient-based (lazy) products unroll and vectorise; Eigen's
+    // triangular and rank-update kernels are built for large matrices.
+    const MatUX Y = Linv_[k].lazyProduct(Sx);
+    K_[k].noalias() = -Linv_[k].transpose().lazyProduct(Y);
     if (k > 0) {
       MatXX Pk = Qt + pb.model.At_mul(pb.model.mul_A(P));
-      Pk.noalias() += Sx.transpose().lazyProduct(K_[k]);
+      Pk.noalias() -= Y.transpose().lazyProduct(Y);
       P_[k] = 0.5 * (Pk + Pk.transpose());
     }
-    ok_ = ok_ && K_[k].allFinite();
   }
 
-  // Inverse of a small symmetric positive definite matrix through its Cholesky factor (unrolled
-  // for the fixed size; Eigen's LLT::solve goes through its general triangular-solve kernels).
-  static bool spd_inverse(const MatUU& a, MatUU* inv) {
+  // L^-1 for the Cholesky factor L of a small symmetric positive definite matrix (unrolled for
+  // the fixed size; Eigen's LLT::solve goes through its general triangular-solve kernels).
+  static bool cholesky_inverse(const MatUU& a, MatUU* linv) {
     MatUU l = MatUU::Zero();
     for (int j = 0; j < NU; ++j) {
       double d = a(j, j);
       for (int m = 0; m < j; ++m) d -= l(j, m) * l(j, m);
-      if (!(d > 0.0)) return false;
+      if (!(d > 0.0)) return false;  // also rejects NaN
       l(j, j) = std::sqrt(d);
       for (int i = j + 1; i < NU; ++i) {
         double v = a(i, j);
@@ -374,7 +396,8 @@ class RiccatiIpm {
         l(i, j) = v / l(j, j);
       }
     }
-    MatUU li = MatUU::Zero();  // L^-1, lower triangular
+    MatUU& li = *linv;
+    li.setZero();
     for (int j = 0; j < NU; ++j) {
       li(j, j) = 1.0 / l(j, j);
       for (int i = j + 1; i < NU; ++i) {
@@ -383,8 +406,7 @@ class RiccatiIpm {
         li(i, j) = v / l(i, i);
       }
     }
-    inv->noalias() = li.transpose().lazyProduct(li);
-    return inv->allFinite();
+    return std::isfinite(li.sum());
   }
 
   // Right-hand sides of the complementarity equations: predictor (s*l) or corrector
@@ -412,7 +434,7 @@ class RiccatiIpm {
   // Solves the Newton system with the stored factorisation and expands the step to all variables.
   // Each row's dl = d * a'dw + e is substituted into the stationarity equation (hence Qt, qt);
   // for soft rows sigma is eliminated first.
-  void solve_newton(const Problem& pb) {
+  void solve_newton(const Problem& pb, bool costates) {
     for (int k = N; k >= 0; --k) {
       if (k > 0) {
         auto& b = bxs_[k];
@@ -440,7 +462,7 @@ class RiccatiIpm {
     p_[N] = qx_[N];
     for (int k = N - 1; k >= 0; --k) {
       const VecU gu = ru_[k] + pb.model.Bt_mul(p_[k + 1]);
-      kff_[k].noalias() = -Ruinv_[k].lazyProduct(gu);
+      kff_[k].noalias() = -Linv_[k].transpose().lazyProduct(Linv_[k].lazyProduct(gu));
       if (k > 0) p_[k] = qx_[k] + pb.model.At_mul(p_[k + 1]) + K_[k].transpose().lazyProduct(gu);
     }
     // Forward pass: dx_0 = 0 since x_0 is fixed.
@@ -448,7 +470,7 @@ class RiccatiIpm {
     for (int k = 0; k < N; ++k) {
       du_[k] = K_[k].lazyProduct(dx_[k]) + kff_[k];
       dx_[k + 1] = pb.model.A_mul(dx_[k]) + pb.model.B_mul(du_[k]);
-      dpi_[k + 1] = P_[k + 1].lazyProduct(dx_[k + 1]) + p_[k + 1] - pi_[k + 1];
+      if (costates) dpi_[k + 1] = P_[k + 1].lazyProduct(dx_[k + 1]) + p_[k + 1] - pi_[k + 1];
     }
     // Slacks and multipliers.
     for (int k = 0; k <= N; ++k) {
@@ -534,17 +556,17 @@ class RiccatiIpm {
     b.l += a.dual * b.dl;
   }
   bool step(Steps a) {
-    bool finite = true;
+    double check = 0.0;  // NaN or Inf anywhere shows up in this sum
     for (int k = 0; k <= N; ++k) {
       if (k < N) {
         u_[k] += a.primal * du_[k];
-        finite = finite && u_[k].allFinite();
+        check += u_[k].sum();
         advance(bus_[k], a);
       }
       if (k > 0) {
         x_[k] += a.primal * dx_[k];
         pi_[k] += a.dual * dpi_[k];
-        finite = finite && x_[k].allFinite() && pi_[k].allFinite();
+        check += x_[k].sum() + pi_[k].sum();
         advance(bxs_[k], a);
         if (ng_[k] > 0) {
           SoftRows& g = gs_[k];
@@ -554,7 +576,7 @@ class RiccatiIpm {
         }
       }
     }
-    return finite;
+    return std::isfinite(check);
   }
 
   void finish() {
@@ -576,6 +598,7 @@ class RiccatiIpm {
   std::array<int, N + 1> ng_{};
   int m_ = 0;
   bool ok_ = true;
+  double stat_scale_ = 1.0;
 
   // Primal, dual and costate iterates; inequality rows per stage.
   std::array<VecX, N + 1> x_{};
@@ -588,7 +611,7 @@ class RiccatiIpm {
   // Riccati factorisation, gradients and the step.
   std::array<MatXX, N + 1> P_{};
   std::array<MatUX, N> K_{};
-  std::array<MatUU, N> Ruinv_{};
+  std::array<MatUU, N> Linv_{};  // inverse Cholesky factors of the input Hessians
   std::array<VecX, N + 1> gradx_{}, p_{}, qx_{}, dx_{}, dpi_{};
   std::array<VecU, N> gradu_{}, ru_{}, kff_{}, du_{};
 

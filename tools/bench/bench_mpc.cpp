@@ -2,7 +2,6 @@
 // of the CSV and compares u0 with u0*. Timing as in ../shared/bench: the median of R repeats of
 // each step, then the mean and max over the steps.
 #include <algorithm>
-#include <cstdlib>
 #include <chrono>
 #include <cstdio>
 #include <string>

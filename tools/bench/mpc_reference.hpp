@@ -84,11 +84,6 @@ class MpcReferenceSolver {
     yaw_.ubu = Vec<1>::Constant(1.0);
   }
 
-  void set_soft(double linear, double quadratic) {
-    trans_.soft_linear = linear;
-    trans_.soft_quadratic = quadratic;
-  }
-
   // Solves from x0 ([p, v, a, yaw]); returns u0 = [jerk, yaw rate].
   Vec4 solve(const Vec<10>& x0, bool corridor, const tasks::mpc::QpSettings& st, int* iters,
              tasks::mpc::QpStatus* status) {

@@ -1,0 +1,167 @@
+// MPC task: the paper's hybrid MPC with the human in the loop ("Hybrid MPC Formulation with
+// Human-in-the-Loop"). The pilot owns translation, the MPC owns yaw. Every frame it builds the
+// QP from the pilot's reference (paper's T_int), the five policy weights, the observability
+// quadratic and the corridor, solves it with the Riccati interior-point method and returns a
+// plan; when the solver fails it shifts the previous plan, then brakes.
+//
+// Frames: positions, velocities and pilot velocity commands are in the world frame (gravity
+// aligned, the odometry's frame), so a stick command means the same direction whatever the
+// heading the MPC chooses. Yaw is about the world z axis.
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "core/fixed_vector.hpp"
+#include "core/math.hpp"
+#include "core/status.hpp"
+#include "models/vehicle.hpp"
+#include "tasks/mpc/chain_integrator.hpp"
+#include "tasks/mpc/riccati_ipm.hpp"
+
+namespace aware::tasks {
+
+enum class YawMode : std::uint8_t {
+  kObservability,  // yaw is free: the observability term decides (AWARE and static:LAMBDA)
+  kFixedRate,      // constant yaw rate (fixed-slow / fixed-fast baselines)
+  kManual,         // the pilot's yaw-rate stick (the pilot takes yaw back with a mode switch)
+};
+
+struct PilotCommand {
+  Vec3 vel_world_m_s = Vec3::Zero();  // world frame
+  double yaw_rate_rad_s = 0.0;        // used in YawMode::kManual
+};
+
+// J_obs(psi) ~ 1/2 h d^2 + g d + c, d = psi - psi_now (paper's quadratic approximation).
+struct ObsQuadratic {
+  double h = 0.0;
+  double g = 0.0;
+  double c = 0.0;
+  bool valid = false;
+};
+
+struct Halfspace {
+  Vec3 n = Vec3::UnitX();  // n . p <= d, world frame
+  double d = 0.0;
+};
+
+template <int NG>
+using Corridor = FixedVector<Halfspace, NG>;
+
+struct VehicleState {
+  Vec3 p_world_m = Vec3::Zero();
+  Vec3 v_world_m_s = Vec3::Zero();
+  Vec3 a_world_m_s2 = Vec3::Zero();
+  double yaw_rad = 0.0;
+  Vec3 jerk_prev_m_s3 = Vec3::Zero();  // the last applied inputs (for the increment cost)
+  double yaw_rate_prev_rad_s = 0.0;
+};
+
+template <int NG>
+struct MpcInput {
+  VehicleState state{};
+  PilotCommand pilot{};
+  models::MpcWeights weights{};
+  ObsQuadratic obs{};
+  Corridor<NG> corridor{};
+  YawMode yaw_mode = YawMode::kObservability;
+  double fixed_yaw_rate_rad_s = 0.0;  // for YawMode::kFixedRate
+  bool hold = false;                  // safe action: hold position, yaw rate to zero
+};
+
+enum class PlanSource : std::uint8_t { kSolved, kShifted, kBraking };
+
+constexpr const char* to_string(PlanSource s) {
+  switch (s) {
+    case PlanSource::kSolved: return "solved";
+    case PlanSource::kShifted: return "shifted";
+    case PlanSource::kBraking: return "braking";
+  }
+  return "unknown";
+}
+
+template <int N>
+struct MpcPlan {
+  static constexpr int kSteps = N;
+  double dt_s = 0.1;
+  std::array<Vec3, N + 1> p{}, v{}, a{};
+  std::array<double, N + 1> yaw{};
+  std::array<Vec3, N> jerk{};
+  std::array<double, N> yaw_rate{};
+  PlanSource source = PlanSource::kBraking;
+  bool valid = false;
+};
+
+struct MpcStatus {
+  Status status = Status::kOk;
+  mpc::QpStatus translation = mpc::QpStatus::kConverged;
+  mpc::QpStatus yaw = mpc::QpStatus::kConverged;
+  PlanSource source = PlanSource::kBraking;
+  int iterations = 0;                 // the larger of the two QPs
+  double corridor_violation_m = 0.0;  // largest soft slack: the corridor could not be kept by this much
+  int shifts = 0;                     // consecutive frames served from the previous plan
+  std::uint64_t solves = 0, failures = 0, shifted = 0, braking = 0, invalid_inputs = 0;
+};
+
+// Maps the policy's actions in [-1, 1] to weights (paper's "Action Space" equation). Actions are
+// clipped; a NaN action takes the middle of its range. Returns the number of actions clipped or
+// replaced.
+int weights_from_actions(const std::array<double, 5>& actions, const models::MpcWeights& w_min,
+                         const models::MpcWeights& w_max, models::MpcWeights* out);
+
+struct MpcConfig {
+  models::VehicleModel vehicle{};
+  mpc::QpSettings qp{};
+  double soft_linear = 1e5;  // corridor slack penalty: exact while the multipliers stay below it
+  double soft_quadratic = 1e2;
+  double accept_violation_m = 0.05;  // an iteration-capped solution is used if its residuals are small
+  double brake_gain_v = 2.0;         // braking plan: jerk = -kv v - ka a, clamped
+  double brake_gain_a = 3.0;
+};
+
+template <int N, int NG>
+class MpcTask {
+ public:
+  explicit MpcTask(const MpcConfig& cfg = {}) { configure(cfg); }
+  void configure(const MpcConfig& cfg);
+
+  // Solves one frame. Always fills `plan` with something flyable: the solution, the previous plan
+  // shifted by one step, or a braking plan.
+  Status step(const MpcInput<NG>& in, MpcPlan<N>* plan);
+  // The executive's reuse fallback (overrun ladder): shift the previous plan one step.
+  Status shift(MpcPlan<N>* plan);
+
+  const MpcStatus& status() const { return status_; }
+  const MpcConfig& config() const { return cfg_; }
+  // The last QPs, for tests and diagnostics.
+  using TransQp = mpc::RiccatiIpm<mpc::TranslationModel, N, NG>;
+  using YawQp = mpc::RiccatiIpm<mpc::YawModel, N, 0>;
+  const TransQp& translation_qp() const { return tqp_; }
+  const YawQp& yaw_qp() const { return yqp_; }
+  const typename TransQp::Problem& translation_problem() const { return trans_; }
+  const typename YawQp::Problem& yaw_problem() const { return yaw_; }
+
+ private:
+  bool valid_input(const MpcInput<NG>& in) const;
+  void build_translation(const MpcInput<NG>& in);
+  void build_yaw(const MpcInput<NG>& in);
+  void terminal_cost(const models::MpcWeights& w);
+  void brake(const VehicleState& s, MpcPlan<N>* plan) const;
+
+  MpcConfig cfg_{};
+  typename TransQp::Problem trans_{};
+  typename YawQp::Problem yaw_{};
+  TransQp tqp_;
+  YawQp yqp_;
+  MpcPlan<N> last_{};
+  MpcStatus status_{};
+  Vec3 hold_p_world_m_ = Vec3::Zero();
+  bool holding_ = false;
+  // Terminal cost cache: the per-axis DARE solution for the weights it was computed with.
+  models::MpcWeights terminal_for_{-1, -1, -1, -1, -1};
+  Mat<4, 4> terminal_axis_ = Mat<4, 4>::Zero();
+};
+
+}  // namespace aware::tasks
+
+#include "tasks/mpc/mpc_impl.hpp"

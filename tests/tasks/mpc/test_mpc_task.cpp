@@ -1,0 +1,234 @@
+// The MPC task: reference from the pilot, yaw modes, observability term, soft corridor,
+// changing weights, fallbacks.
+#include <catch2/catch.hpp>
+
+#include <random>
+
+#include "tasks/mpc/mpc.hpp"
+
+using namespace aware;
+using namespace aware::tasks;
+
+namespace {
+constexpr int kN = 30;
+constexpr int kNg = 16;
+using Task = MpcTask<kN, kNg>;
+
+bool finite_plan(const MpcPlan<kN>& p) {
+  double s = 0.0;
+  for (int k = 0; k <= kN; ++k) s += p.p[k].sum() + p.v[k].sum() + p.a[k].sum() + p.yaw[k];
+  for (int k = 0; k < kN; ++k) s += p.jerk[k].sum() + p.yaw_rate[k];
+  return std::isfinite(s);
+}
+}  // namespace
+
+TEST_CASE("policy actions map to weights by the paper's linear scaling", "[mpc]") {
+  const models::MpcWeights lo{1, 2, 3, 4, 0}, hi{11, 12, 13, 14, 2000};
+  models::MpcWeights w;
+  CHECK(weights_from_actions({-1, -1, -1, -1, -1}, lo, hi, &w) == 0);
+  CHECK(w.lambda_p == 1.0);
+  CHECK(w.lambda_obs == 0.0);
+  CHECK(weights_from_actions({1, 1, 1, 1, 1}, lo, hi, &w) == 0);
+  CHECK(w.lambda_v == 12.0);
+  CHECK(w.lambda_obs == 2000.0);
+  CHECK(weights_from_actions({0, 0.5, 0, 0, 0}, lo, hi, &w) == 0);
+  CHECK(w.lambda_p == 6.0);
+  CHECK(w.lambda_v == 9.5);
+  CHECK(weights_from_actions({std::nan(""), 3.0, -7.0, 0, 0}, lo, hi, &w) == 3);  // replaced or clipped
+  CHECK(w.lambda_p == 6.0);
+  CHECK(w.lambda_v == 12.0);
+  CHECK(w.lambda_a == 3.0);
+}
+
+TEST_CASE("the reference follows the pilot's world-frame velocity", "[mpc]") {
+  static Task task;
+  static MpcPlan<kN> plan;
+  MpcInput<kNg> in;
+  in.pilot.vel_world_m_s = Vec3(1.0, -0.5, 0.2);
+  in.state.v_world_m_s = in.pilot.vel_world_m_s;  // already at the commanded velocity
+  in.state.yaw_rad = 1.2;                          // heading does not rotate the command
+  REQUIRE(task.step(in, &plan) == Status::kOk);
+  CHECK(plan.source == PlanSource::kSolved);
+  for (int k = 0; k <= kN; ++k) {
+    CHECK((plan.v[k] - in.pilot.vel_world_m_s).norm() < 1e-3);
+    CHECK((plan.p[k] - in.pilot.vel_world_m_s * (k * 0.1)).norm() < 1e-3);
+  }
+  // A command beyond the velocity limit is clamped, never violated.
+  in.pilot.vel_world_m_s = Vec3(10.0, 0, 0);
+  REQUIRE(task.step(in, &plan) == Status::kOk);
+  for (int k = 0; k <= kN; ++k) CHECK(plan.v[k].x() <= 3.0 + 1e-6);
+}
+
+TEST_CASE("observability term: yaw moves to the quadratic's minimum, the short way across +-pi", "[mpc]") {
+  static Task task;
+  static MpcPlan<kN> plan;
+  MpcInput<kNg> in;
+  in.weights.lambda_obs = 50.0;
+  in.obs = ObsQuadratic{4.0, -2.0, 0.0, true};  // minimum at d = +0.5 rad
+  in.state.yaw_rad = 3.0;                       // 3.0 + 0.5 is across +pi
+  REQUIRE(task.step(in, &plan) == Status::kOk);
+  CHECK(plan.yaw_rate[0] > 0.0);  // turns the short way (positive), not 5.8 rad the other way
+  CHECK(wrap_angle_rad(plan.yaw[kN] - 3.5) == Approx(0.0).margin(0.05));
+  CHECK(plan.yaw[kN] < 0.0);  // wrapped into [-pi, pi)
+
+  // More weight on observability: the yaw gets there sooner.
+  in.state.yaw_rad = 0.0;
+  in.weights.lambda_obs = 5.0;
+  REQUIRE(task.step(in, &plan) == Status::kOk);
+  const double slow = plan.yaw[5];
+  in.weights.lambda_obs = 500.0;
+  REQUIRE(task.step(in, &plan) == Status::kOk);
+  CHECK(plan.yaw[5] > slow);
+  // No valid quadratic: no observability pull; yaw stays.
+  in.obs.valid = false;
+  REQUIRE(task.step(in, &plan) == Status::kOk);
+  CHECK(std::abs(plan.yaw[kN]) < 1e-6);
+}
+
+TEST_CASE("fixed-yaw-rate mode turns at the commanded rate; manual mode follows the stick", "[mpc]") {
+  static Task task;
+  static MpcPlan<kN> plan;
+  MpcInput<kNg> in;
+  in.yaw_mode = YawMode::kFixedRate;
+  for (double rate : {1.0, 8.0}) {  // fixed-slow and fixed-fast
+    in.fixed_yaw_rate_rad_s = rate;
+    in.state.yaw_rate_prev_rad_s = rate;
+    REQUIRE(task.step(in, &plan) == Status::kOk);
+    for (int k = 0; k < kN; ++k) CHECK(plan.yaw_rate[k] == Approx(rate).margin(1e-3));
+    CHECK(wrap_angle_rad(plan.yaw[10] - rate * 1.0) == Approx(0.0).margin(1e-3));
+  }
+  in.fixed_yaw_rate_rad_s = 20.0;  // beyond the limit: clamped to it
+  REQUIRE(task.step(in, &plan) == Status::kOk);
+  for (int k = 0; k < kN; ++k) CHECK(plan.yaw_rate[k] <= 8.0 + 1e-6);
+
+  in.yaw_mode = YawMode::kManual;
+  in.pilot.yaw_rate_rad_s = -0.7;
+  in.state.yaw_rate_prev_rad_s = -0.7;
+  REQUIRE(task.step(in, &plan) == Status::kOk);
+  for (int k = 0; k < kN; ++k) CHECK(plan.yaw_rate[k] == Approx(-0.7).margin(1e-3));
+}
+
+TEST_CASE("a corridor that excludes the start: soft solution, violation reported, no NaN", "[mpc]") {
+  static Task task;
+  static MpcPlan<kN> plan;
+  MpcInput<kNg> in;
+  // The vehicle is at x = 0 but the corridor is x >= 1 (and |y|, |z| <= 2).
+  REQUIRE(in.corridor.push_back(Halfspace{Vec3(-1, 0, 0), -1.0}) == Status::kOk);
+  REQUIRE(in.corridor.push_back(Halfspace{Vec3(0, 1, 0), 2.0}) == Status::kOk);
+  REQUIRE(in.corridor.push_back(Halfspace{Vec3(0, -1, 0), 2.0}) == Status::kOk);
+  REQUIRE(in.corridor.push_back(Halfspace{Vec3(0, 0, 1), 2.0}) == Status::kOk);
+  REQUIRE(in.corridor.push_back(Halfspace{Vec3(0, 0, -1), 2.0}) == Status::kOk);
+  REQUIRE(task.step(in, &plan) == Status::kOk);
+  CHECK(finite_plan(plan));
+  CHECK(plan.source == PlanSource::kSolved);
+  CHECK(task.status().corridor_violation_m > 0.5);    // the first stages cannot be inside
+  CHECK(task.status().corridor_violation_m <= 1.0 + 1e-6);
+  CHECK(plan.p[kN].x() > 0.9);  // and the plan heads into the corridor
+}
+
+TEST_CASE("the corridor holds when the pilot pushes toward a wall", "[mpc]") {
+  static Task task;
+  static MpcPlan<kN> plan;
+  MpcInput<kNg> in;
+  in.pilot.vel_world_m_s = Vec3(0, 2.0, 0);                                    // toward y = 1
+  REQUIRE(in.corridor.push_back(Halfspace{Vec3(0, 1, 0), 1.0}) == Status::kOk);  // wall at y = 1
+  REQUIRE(task.step(in, &plan) == Status::kOk);
+  CHECK(task.status().corridor_violation_m < 1e-6);
+  for (int k = 0; k <= kN; ++k) CHECK(plan.p[k].y() <= 1.0 + 1e-6);
+  CHECK(plan.p[kN].y() > 0.9);  // gets close to the wall, but no further
+}
+
+TEST_CASE("weights and the observability term changing every frame", "[mpc]") {
+  static Task task;
+  static MpcPlan<kN> plan;
+  std::mt19937_64 rng(1);
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  const auto& vm = task.config().vehicle;
+  MpcInput<kNg> in;
+  in.corridor.clear();
+  REQUIRE(in.corridor.push_back(Halfspace{Vec3(0, 0, 1), 1.0}) == Status::kOk);
+  int solved = 0;
+  for (int frame = 0; frame < 200; ++frame) {
+    const std::array<double, 5> act{U(rng), U(rng), U(rng), U(rng), U(rng)};
+    weights_from_actions(act, vm.weights_min, vm.weights_max, &in.weights);
+    in.obs = ObsQuadratic{std::abs(U(rng)) * 1e-2, U(rng) * 1e-2, 0.0, true};
+    in.pilot.vel_world_m_s = Vec3(U(rng), U(rng), U(rng));
+    const Status st = task.step(in, &plan);
+    REQUIRE(finite_plan(plan));
+    CHECK((st == Status::kOk || st == Status::kDegraded));  // degraded: iteration cap, residuals small
+    solved += plan.source == PlanSource::kSolved ? 1 : 0;
+    // Fly the first step of the plan, as the flight controller would.
+    in.state.p_world_m = plan.p[1];
+    in.state.v_world_m_s = plan.v[1];
+    in.state.a_world_m_s2 = plan.a[1];
+    in.state.yaw_rad = plan.yaw[1];
+    in.state.jerk_prev_m_s3 = plan.jerk[0];
+    in.state.yaw_rate_prev_rad_s = plan.yaw_rate[0];
+    CHECK(in.state.p_world_m.z() <= 1.0 + 1e-6);
+  }
+  CHECK(solved == 200);
+  CHECK(task.status().failures == 0);
+}
+
+TEST_CASE("fallback: bad input shifts the previous plan, then brakes; never a NaN", "[mpc][fault]") {
+  static Task task;
+  static MpcPlan<kN> plan, first;
+  MpcInput<kNg> in;
+  in.pilot.vel_world_m_s = Vec3(2.0, 0, 0);
+  in.state.v_world_m_s = Vec3(2.0, 0, 0);
+  REQUIRE(task.step(in, &first) == Status::kOk);
+  MpcInput<kNg> bad = in;
+  bad.state.p_world_m.x() = std::nan("");
+  CHECK(task.step(bad, &plan) == Status::kNotFinite);
+  CHECK(plan.source == PlanSource::kShifted);
+  CHECK((plan.p[0] - first.p[1]).norm() < 1e-12);  // one step on
+  CHECK(finite_plan(plan));
+  for (int i = 1; i < kN - 1; ++i) REQUIRE(task.step(bad, &plan) == Status::kNotFinite);
+  CHECK(plan.source == PlanSource::kShifted);
+  CHECK(task.step(bad, &plan) == Status::kNotFinite);  // the previous plan is used up
+  CHECK(plan.source == PlanSource::kBraking);
+  CHECK(finite_plan(plan));
+  CHECK(plan.v[kN].norm() < 0.5 * plan.v[0].norm());  // it slows down
+  CHECK(task.status().invalid_inputs == kN);
+  // A NaN weight or an infinite corridor offset is rejected the same way.
+  MpcInput<kNg> bad2 = in;
+  bad2.weights.lambda_obs = std::numeric_limits<double>::infinity();
+  CHECK(task.step(bad2, &plan) == Status::kNotFinite);
+  CHECK(finite_plan(plan));
+  // Good input again: solved.
+  CHECK(task.step(in, &plan) == Status::kOk);
+  CHECK(plan.source == PlanSource::kSolved);
+  CHECK(task.status().shifts == 0);
+}
+
+TEST_CASE("hold: position held where the hold began, yaw rate to zero", "[mpc][fault]") {
+  static Task task;
+  static MpcPlan<kN> plan;
+  MpcInput<kNg> in;
+  in.pilot.vel_world_m_s = Vec3(1.0, 0, 0);
+  in.state.p_world_m = Vec3(5, 1, 2);
+  in.yaw_mode = YawMode::kFixedRate;
+  in.fixed_yaw_rate_rad_s = 8.0;
+  in.hold = true;
+  REQUIRE(task.step(in, &plan) == Status::kOk);
+  CHECK((plan.p[kN] - Vec3(5, 1, 2)).norm() < 0.05);
+  CHECK(std::abs(plan.yaw_rate[kN - 1]) < 1e-3);
+  // Drifted 0.3 m while holding: the hold point stays where it began.
+  in.state.p_world_m = Vec3(5.3, 1, 2);
+  REQUIRE(task.step(in, &plan) == Status::kOk);
+  CHECK((plan.p[kN] - Vec3(5, 1, 2)).norm() < 0.1);
+}
+
+TEST_CASE("the executive's reuse fallback shifts the last plan", "[mpc]") {
+  static Task task;
+  static MpcPlan<kN> plan, solved;
+  MpcPlan<kN> none;
+  CHECK(task.shift(&none) == Status::kDegraded);  // nothing to shift yet: braking
+  CHECK(none.source == PlanSource::kBraking);
+  MpcInput<kNg> in;
+  in.pilot.vel_world_m_s = Vec3(1, 0, 0);
+  REQUIRE(task.step(in, &solved) == Status::kOk);
+  CHECK(task.shift(&plan) == Status::kDegraded);
+  CHECK(plan.source == PlanSource::kShifted);
+  CHECK((plan.v[0] - solved.v[1]).norm() < 1e-12);
+}
