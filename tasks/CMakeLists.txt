@@ -1,3 +1,3 @@
 # One folder per task; each becomes part of one library that boards link.
-add_library(aware_tasks STATIC health/health.cpp mpc/mpc.cpp)
+add_library(aware_tasks STATIC health/health.cpp mpc/mpc.cpp observability/observability.cpp)
 target_link_libraries(aware_tasks PUBLIC aware_core aware_models)

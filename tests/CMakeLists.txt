@@ -47,3 +47,7 @@ if(EXISTS "${AWARE_SHARED_DIR}/bench/mpc-reference-n30.csv")
 else()
   message(WARNING "${AWARE_SHARED_DIR} not found: the reference-data tests are not built")
 endif()
+
+aware_add_test(test_panorama LABELS perception SOURCES tasks/panorama/test_panorama.cpp LIBS aware_tasks)
+aware_add_test(test_observability LABELS perception SOURCES tasks/observability/test_observability.cpp
+               LIBS aware_tasks)

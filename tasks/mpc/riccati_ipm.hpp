@@ -22,6 +22,7 @@
 #include <Eigen/Cholesky>
 
 #include "core/math.hpp"
+#include "core/small_linalg.hpp"
 
 namespace aware::tasks::mpc {
 
@@ -366,7 +367,7 @@ class RiccatiIpm {
     MatUU Ru = pb.R[k] + pb.model.Bt_mul(PB);
     for (int i = 0; i < nbu_; ++i) Ru(bu_[i].idx, bu_[i].idx) += bus_[k].l(i) * bus_[k].is(i);
     const MatUX Sx = pb.S[k] + pb.model.At_mul(PB).transpose();
-    if (!cholesky_inverse(Ru, &Linv_[k])) {
+    if (!cholesky_inverse_factor<NU>(Ru, &Linv_[k])) {
       ok_ = false;
       return;
     }
@@ -379,34 +380,6 @@ class RiccatiIpm {
       Pk.noalias() -= Y.transpose().lazyProduct(Y);
       P_[k] = 0.5 * (Pk + Pk.transpose());
     }
-  }
-
-  // L^-1 for the Cholesky factor L of a small symmetric positive definite matrix (unrolled for
-  // the fixed size; Eigen's LLT::solve goes through its general triangular-solve kernels).
-  static bool cholesky_inverse(const MatUU& a, MatUU* linv) {
-    MatUU l = MatUU::Zero();
-    for (int j = 0; j < NU; ++j) {
-      double d = a(j, j);
-      for (int m = 0; m < j; ++m) d -= l(j, m) * l(j, m);
-      if (!(d > 0.0)) return false;  // also rejects NaN
-      l(j, j) = std::sqrt(d);
-      for (int i = j + 1; i < NU; ++i) {
-        double v = a(i, j);
-        for (int m = 0; m < j; ++m) v -= l(i, m) * l(j, m);
-        l(i, j) = v / l(j, j);
-      }
-    }
-    MatUU& li = *linv;
-    li.setZero();
-    for (int j = 0; j < NU; ++j) {
-      li(j, j) = 1.0 / l(j, j);
-      for (int i = j + 1; i < NU; ++i) {
-        double v = 0.0;
-        for (int m = j; m < i; ++m) v -= l(i, m) * li(m, j);
-        li(i, j) = v / l(i, i);
-      }
-    }
-    return std::isfinite(li.sum());
   }
 
   // Right-hand sides of the complementarity equations: predictor (s*l) or corrector

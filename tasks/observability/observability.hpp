@@ -1,0 +1,120 @@
+// Observability task: scores every candidate yaw by the Fisher information of the points the
+// sensor would see from it (paper, "Observability Analysis"), fits the convex quadratic the MPC
+// uses, and reports the best heading and the c_obs samples for the policy.
+//
+// Per pixel with a normal n at point p (body frame) the point-to-plane residual has the Jacobian
+// row J = [(p x n)' / L, n'] (paper's FIM Phi = sum J'J). A candidate yaw psi selects the pixels
+// inside the sensor's field of view turned by psi; since yaw does not change a pixel's elevation,
+// a rectangular field of view is a column window over the same rows, so the FIM of every candidate
+// is a difference of column prefix sums (circular fields of view: one window per row). The trace
+// of the inverse is unchanged by rotating the frame, so everything stays in the current body frame.
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "core/math.hpp"
+#include "core/status.hpp"
+#include "models/sensor.hpp"
+
+namespace aware::tasks {
+
+struct ObservabilityConfig {
+  // L: the rotation rows (p x n) are in metres, the translation rows unitless. Dividing by L
+  // measures rotation as arc length at distance L, so Tr(FIM^-1) adds m^2 to m^2.
+  double rotation_scale_m = 10.0;
+  // eps in Tr((FIM + eps I)^-1): a view that constrains nothing scores 6 / eps, large but finite,
+  // instead of an infinite or NaN trace that would break the fit and the MPC.
+  double regularisation = 1.0;
+  double fit_half_window_rad = 30.0 * kPi / 180.0;  // paper: samples around the current yaw
+  double h_min = 1e-6;                              // the fitted curvature is clamped to this (convex)
+};
+
+// Offsets of the c_obs samples from the current yaw (policy state).
+inline constexpr int kCobsSamples = 8;
+inline constexpr std::array<double, kCobsSamples> kCobsOffsetsDeg{0, 30, 60, 90, 180, -90, -60, -30};
+
+struct ObservabilityResult {
+  double h = 0.0, g = 0.0, c = 0.0;  // J_obs(d) ~ 1/2 h d^2 + g d + c, d = yaw offset (rad)
+  bool fit_valid = false;
+  bool clamped = false;              // the landscape was concave here; h was clamped
+  double best_yaw_body_rad = 0.0;    // global minimum of the sweep, wrapped to [-pi, pi)
+  double best_j = 0.0;
+  double j_current = 0.0;            // at the current heading (offset 0)
+  std::array<double, kCobsSamples> c_obs{};
+  int informative_pixels = 0;        // pixels with a normal inside the sensor's elevation band
+  Status status = Status::kOk;
+};
+
+// Upper triangle of J J' (21 numbers), padded to 24 for vector width.
+using InfoVec = Eigen::Matrix<double, 24, 1>;
+
+inline InfoVec info_of(const Vec3& p, const Vec3& n, double inv_l, double weight) {
+  Vec6 j;
+  j.head<3>() = p.cross(n) * inv_l;
+  j.tail<3>() = n;
+  InfoVec v = InfoVec::Zero();
+  int m = 0;
+  for (int a = 0; a < 6; ++a)
+    for (int b = a; b < 6; ++b) v(m++) = weight * j(a) * j(b);
+  return v;
+}
+
+inline Mat6 fim_of(const InfoVec& v) {
+  Mat6 f;
+  int m = 0;
+  for (int a = 0; a < 6; ++a)
+    for (int b = a; b < 6; ++b) f(a, b) = f(b, a) = v(m++);
+  return f;
+}
+
+// A-optimality (paper: J_obs = Tr(Phi^-1)), regularised: Tr((Phi + eps I)^-1) = |L^-1|_F^2.
+double a_optimality(const InfoVec& fim, double eps);
+
+template <int H, int W, int K>
+class ObservabilitySweep {
+ public:
+  static constexpr int kCandidates = K;
+
+  ObservabilitySweep() { configure(models::kAvia, ObservabilityConfig{}); }
+  void configure(const models::LidarModel& sensor, const ObservabilityConfig& cfg);
+
+  // Candidate k looks at body-frame yaw k * 2 pi / K (wrapped): candidate 0 is the current heading.
+  static double candidate_yaw(int k) { return wrap_angle_rad(2.0 * kPi * k / K); }
+
+  template <class Pano>
+  Status sweep(const Pano& pano);
+  // Fits the quadratic (and best heading, c_obs) to a given landscape, e.g. a recorded one.
+  Status fit_landscape(const std::array<double, K>& j) {
+    j_ = j;
+    res_ = ObservabilityResult{};
+    fit();
+    return res_.status;
+  }
+
+  double j(int k) const { return j_[static_cast<std::size_t>(k)]; }
+  const std::array<double, K>& landscape() const { return j_; }
+  Mat6 fim(int k) const { return fim_of(fim_[static_cast<std::size_t>(k)]); }
+  const ObservabilityResult& result() const { return res_; }
+  // Azimuth half-width of the field of view in row r (negative: the row is outside it).
+  double half_width(int r) const { return half_width_[static_cast<std::size_t>(r)]; }
+  const ObservabilityConfig& config() const { return cfg_; }
+
+ private:
+  template <class Acc>
+  static void window_sum(const std::array<InfoVec, W + 1>& prefix, double psi, double w, Acc* out);
+  void fit();
+
+  ObservabilityConfig cfg_{};
+  std::array<double, H> half_width_{};
+  bool uniform_ = true;  // every row in the band has the same window (rectangular FoV)
+  std::array<InfoVec, W> colsum_{};
+  std::array<InfoVec, W + 1> prefix_{};
+  std::array<InfoVec, K> fim_{};
+  std::array<double, K> j_{};
+  ObservabilityResult res_{};
+};
+
+}  // namespace aware::tasks
+
+#include "tasks/observability/observability_impl.hpp"

@@ -1,0 +1,162 @@
+// Implementation of ObservabilitySweep (templated on the panorama size and candidate count).
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+
+#include <Eigen/Cholesky>
+
+#include "tasks/panorama/panorama.hpp"
+
+namespace aware::tasks {
+
+template <int H, int W, int K>
+void ObservabilitySweep<H, W, K>::configure(const models::LidarModel& sensor, const ObservabilityConfig& cfg) {
+  cfg_ = cfg;
+  using Grid = PanoramaGrid<H, W>;
+  double first = -2.0;
+  uniform_ = true;
+  for (int r = 0; r < H; ++r) {
+    const double el = Grid::elevation_of_row(r);
+    double w = -1.0;
+    if (sensor.shape == models::FovShape::kRectangular) {
+      if (el >= sensor.elev_min_rad && el <= sensor.elev_max_rad) w = 0.5 * sensor.fov_h_rad;
+    } else {
+      // Inside a cone of half-angle a around the boresight: cos(el) cos(d) >= cos(a).
+      const double a = 0.5 * sensor.fov_h_rad;
+      const double ratio = std::cos(a) / std::cos(el);
+      if (ratio <= 1.0) w = std::acos(ratio);
+    }
+    half_width_[static_cast<std::size_t>(r)] = w;
+    if (w >= 0.0) {
+      if (first < -1.5) first = w;
+      if (w != first) uniform_ = false;
+    }
+  }
+}
+
+// Sum of prefix-summed columns whose centres lie within w of azimuth psi (wrapping at +-pi).
+template <int H, int W, int K>
+template <class Acc>
+void ObservabilitySweep<H, W, K>::window_sum(const std::array<InfoVec, W + 1>& prefix, double psi, double w,
+                                             Acc* out) {
+  if (w >= kPi) {
+    *out += prefix[W];
+    return;
+  }
+  const double d = 2.0 * kPi / W;
+  // Column c has its centre at -pi + (c + 1/2) d.
+  int lo = static_cast<int>(std::ceil((psi - w + kPi) / d - 0.5));
+  const int hi = static_cast<int>(std::floor((psi + w + kPi) / d - 0.5));
+  const int n = std::min(hi - lo + 1, W);
+  if (n <= 0) return;
+  lo %= W;
+  if (lo < 0) lo += W;
+  const int end = lo + n;
+  if (end <= W) {
+    *out += prefix[end] - prefix[lo];
+  } else {
+    *out += (prefix[W] - prefix[lo]) + prefix[end - W];
+  }
+}
+
+template <int H, int W, int K>
+template <class Pano>
+Status ObservabilitySweep<H, W, K>::sweep(const Pano& pano) {
+  using Grid = PanoramaGrid<H, W>;
+  static_assert(Pano::Grid::kRows == H && Pano::Grid::kCols == W, "panorama size must match the sweep");
+  const double inv_l = 1.0 / cfg_.rotation_scale_m;
+  for (auto& f : fim_) f.setZero();
+  int informative = 0;
+
+  // Per-pixel information, weighted by the pixel's solid angle (cos elevation) so that a sensor
+  // sampling its field of view evenly is modelled evenly. Rectangular FoV: sum the rows of the band
+  // per column, then one prefix sum serves every candidate. Otherwise one prefix per row.
+  if (uniform_) {
+    for (auto& v : colsum_) v.setZero();
+  }
+  double w_uniform = -1.0;
+  for (int r = 0; r < H; ++r) {
+    const double w = half_width_[static_cast<std::size_t>(r)];
+    if (w < 0.0) continue;
+    w_uniform = w;
+    const double weight = std::cos(Grid::elevation_of_row(r));
+    if (!uniform_) {
+      for (auto& v : colsum_) v.setZero();
+    }
+    for (int c = 0; c < W; ++c) {
+      if (!pano.has_normal(r, c)) continue;
+      colsum_[static_cast<std::size_t>(c)] += info_of(pano.point(r, c), pano.normal(r, c), inv_l, weight);
+      ++informative;
+    }
+    if (!uniform_) {
+      prefix_[0].setZero();
+      for (int c = 0; c < W; ++c) prefix_[c + 1] = prefix_[c] + colsum_[static_cast<std::size_t>(c)];
+      for (int k = 0; k < K; ++k) window_sum(prefix_, candidate_yaw(k), w, &fim_[static_cast<std::size_t>(k)]);
+    }
+  }
+  if (uniform_ && w_uniform >= 0.0) {
+    prefix_[0].setZero();
+    for (int c = 0; c < W; ++c) prefix_[c + 1] = prefix_[c] + colsum_[static_cast<std::size_t>(c)];
+    for (int k = 0; k < K; ++k) window_sum(prefix_, candidate_yaw(k), w_uniform, &fim_[static_cast<std::size_t>(k)]);
+  }
+  for (int k = 0; k < K; ++k) {
+    j_[static_cast<std::size_t>(k)] = a_optimality(fim_[static_cast<std::size_t>(k)], cfg_.regularisation);
+  }
+  res_ = ObservabilityResult{};
+  res_.informative_pixels = informative;
+  fit();
+  if (informative == 0) res_.status = Status::kEmpty;  // every heading scores 6/eps: nothing to prefer
+  return res_.status;
+}
+
+// Least squares J(d) ~ 1/2 h d^2 + g d + c over the candidates within the fit window; h is
+// clamped to h_min (refitting g and c) so the MPC's QP stays convex.
+template <int H, int W, int K>
+void ObservabilitySweep<H, W, K>::fit() {
+  Mat3 ata = Mat3::Zero();
+  Vec3 atb = Vec3::Zero();
+  int samples = 0;
+  int best = 0;
+  for (int k = 0; k < K; ++k) {
+    const double jk = j_[static_cast<std::size_t>(k)];
+    if (jk < j_[static_cast<std::size_t>(best)]) best = k;
+    const double d = candidate_yaw(k);
+    if (std::abs(d) > cfg_.fit_half_window_rad + 1e-9) continue;  // +-window inclusive, symmetric
+    const Vec3 a(0.5 * d * d, d, 1.0);
+    ata += a * a.transpose();
+    atb += a * jk;
+    ++samples;
+  }
+  res_.best_yaw_body_rad = candidate_yaw(best);
+  res_.best_j = j_[static_cast<std::size_t>(best)];
+  res_.j_current = j_[0];
+  for (int i = 0; i < kCobsSamples; ++i) {
+    const double off = kCobsOffsetsDeg[static_cast<std::size_t>(i)] * kPi / 180.0;
+    int k = static_cast<int>(std::lround(off / (2.0 * kPi) * K)) % K;
+    if (k < 0) k += K;
+    res_.c_obs[static_cast<std::size_t>(i)] = j_[static_cast<std::size_t>(k)];
+  }
+  if (samples < 3) {
+    res_.status = Status::kInvalidArgument;  // fit window narrower than the candidate spacing
+    return;
+  }
+  const Vec3 x = ata.ldlt().solve(atb);
+  res_.h = x(0);
+  res_.g = x(1);
+  res_.c = x(2);
+  if (!(res_.h >= cfg_.h_min)) {
+    // Concave (or flat): fix h and refit the line g d + c to J - 1/2 h d^2.
+    res_.h = cfg_.h_min;
+    res_.clamped = true;
+    const Vec2 rhs(atb(1) - res_.h * ata(0, 1), atb(2) - res_.h * ata(0, 2));
+    const Mat2 m = ata.bottomRightCorner<2, 2>();
+    const Vec2 gc = m.ldlt().solve(rhs);
+    res_.g = gc(0);
+    res_.c = gc(1);
+  }
+  res_.fit_valid = std::isfinite(res_.h) && std::isfinite(res_.g) && std::isfinite(res_.c);
+  res_.status = res_.fit_valid ? Status::kOk : Status::kNumericalFailure;
+}
+
+}  // namespace aware::tasks

@@ -1,0 +1,181 @@
+// Panorama task: the ScanBlock S_t (paper, "Unified Panoramic Representation") and the
+// panoramic depth map D_t in the current body frame, with per-pixel normals, at two resolutions.
+//
+// The ScanBlock is carried from frame to frame: the previous block is moved by the pose
+// increment T_curr_prev, the new (deskewed) scan is added, and everything is voxel-downsampled
+// into fixed capacity. Scans older than max_scans drop out; when the capacity is reached the
+// oldest points are dropped first (counted).
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+
+#include "core/math.hpp"
+#include "core/status.hpp"
+
+namespace aware::tasks {
+
+struct PointXYZ {
+  float x = 0.0f, y = 0.0f, z = 0.0f;
+};
+
+struct ScanBlockConfig {
+  float voxel_m = 0.15f;    // one point per voxel (the newest)
+  int max_scans = 10;       // paper: the last N scans
+  float min_range_m = 0.3f;  // closer points are the airframe or noise
+  float max_range_m = 200.0f;
+};
+
+struct ScanBlockStats {
+  std::uint64_t frames = 0;
+  std::uint64_t rejected_invalid = 0;   // NaN, Inf, or outside [min_range, max_range]
+  std::uint64_t dropped_overflow = 0;   // oldest points dropped at capacity
+  std::uint64_t merged_in_voxel = 0;    // removed by the voxel filter
+};
+
+template <std::size_t Capacity>
+class ScanBlock {
+ public:
+  static constexpr std::size_t kCapacity = Capacity;
+
+  explicit ScanBlock(const ScanBlockConfig& cfg = {}) : cfg_(cfg) {}
+  void configure(const ScanBlockConfig& cfg) { cfg_ = cfg; }
+  void clear();
+
+  // T_curr_prev maps points of the previous body frame into the current one; `scan` is in the
+  // current body frame. Returns kOverflow if points were dropped, kNotFinite if the transform is
+  // not finite (the block is then cleared and rebuilt from this scan alone).
+  Status update(const Mat3& R_curr_prev, const Vec3& t_curr_prev, const PointXYZ* scan, std::size_t n);
+
+  std::size_t size() const { return size_; }
+  const float* x() const { return buf_[cur_].x.data(); }
+  const float* y() const { return buf_[cur_].y.data(); }
+  const float* z() const { return buf_[cur_].z.data(); }
+  const std::uint8_t* age() const { return buf_[cur_].age.data(); }
+  const ScanBlockStats& stats() const { return stats_; }
+  const ScanBlockConfig& config() const { return cfg_; }
+
+ private:
+  struct Buffer {
+    std::array<float, Capacity> x{}, y{}, z{};
+    std::array<std::uint8_t, Capacity> age{};
+  };
+  // Voxel set: open addressing, twice the capacity, rebuilt every frame; a slot is live when its
+  // generation matches the frame's (no clearing pass).
+  static constexpr std::size_t kSlots = [] {
+    std::size_t s = 1;
+    while (s < 2 * Capacity) s <<= 1;
+    return s;
+  }();
+  bool insert_voxel(float x, float y, float z);
+
+  ScanBlockConfig cfg_{};
+  std::array<Buffer, 2> buf_{};
+  int cur_ = 0;
+  std::size_t size_ = 0;
+  std::array<std::uint64_t, kSlots> keys_{};
+  std::array<std::uint8_t, kSlots> gen_{};
+  std::uint8_t frame_gen_ = 0;
+  ScanBlockStats stats_{};
+};
+
+struct PanoramaConfig {
+  // A neighbour is on the same surface if its range differs by less than this (relative + absolute).
+  float continuity_rel = 0.08f;
+  float continuity_abs_m = 0.15f;
+  // Planarity: every consistent neighbour within plane_tol_abs + plane_tol_rel * range of the plane.
+  float plane_tol_abs_m = 0.03f;
+  float plane_tol_rel = 0.006f;
+  int min_plane_neighbours = 4;
+};
+
+struct PanoramaStats {
+  std::uint64_t frames = 0;
+  std::uint32_t valid_pixels = 0;
+  std::uint32_t normal_pixels = 0;
+  std::uint64_t rejected_points = 0;  // NaN/Inf or zero range
+};
+
+// Pixel geometry (the paper's projection equation, with its normalisation written out):
+//   col = floor((atan2(y, x) + pi) / (2 pi) * W)  (mod W, so +-180 deg wrap to one column)
+//   row = floor((pi/2 - asin(z / |p|)) / pi * H)   (row 0 looks straight up)
+template <int H, int W>
+struct PanoramaGrid {
+  static constexpr int kRows = H;
+  static constexpr int kCols = W;
+  static constexpr double kDAz = 2.0 * kPi / W;
+  static constexpr double kDEl = kPi / H;
+  static double azimuth_of_col(int c) { return -kPi + (c + 0.5) * kDAz; }
+  static double elevation_of_row(int r) { return 0.5 * kPi - (r + 0.5) * kDEl; }
+  static int col_of_azimuth(double az) {
+    int c = static_cast<int>(std::floor((az + kPi) / (2.0 * kPi) * W));
+    c %= W;
+    return c < 0 ? c + W : c;
+  }
+  static int row_of_elevation(double el) {
+    const int r = static_cast<int>(std::floor((0.5 * kPi - el) / kPi * H));
+    return r < 0 ? 0 : (r >= H ? H - 1 : r);
+  }
+};
+
+template <int H, int W, int HL, int WL>
+class Panorama {
+ public:
+  using Grid = PanoramaGrid<H, W>;
+  using LowGrid = PanoramaGrid<HL, WL>;
+  static constexpr int kPixels = H * W;
+  static constexpr float kEmpty = 1e30f;  // range of a pixel no point fell into
+
+  explicit Panorama(const PanoramaConfig& cfg = {}) : cfg_(cfg) {}
+  void configure(const PanoramaConfig& cfg) { cfg_ = cfg; }
+
+  // Projects n points (SoA, body frame): minimum range per pixel, then normals and the
+  // low-resolution map.
+  Status build(const float* x, const float* y, const float* z, std::size_t n);
+
+  float range(int r, int c) const { return range_[idx(r, c)]; }
+  bool has_point(int r, int c) const { return range_[idx(r, c)] < kEmpty; }
+  Vec3 point(int r, int c) const {
+    const int i = idx(r, c);
+    return Vec3(px_[i], py_[i], pz_[i]);
+  }
+  bool has_normal(int r, int c) const { return has_normal_[idx(r, c)] != 0; }
+  Vec3 normal(int r, int c) const {
+    const int i = idx(r, c);
+    return Vec3(nx_[i], ny_[i], nz_[i]);
+  }
+  // Low resolution (policy input): minimum range over the high-resolution pixels it covers.
+  float low_range(int r, int c) const { return low_[static_cast<std::size_t>(r * WL + c)]; }
+  const std::array<float, HL * WL>& low() const { return low_; }
+  const PanoramaStats& stats() const { return stats_; }
+
+  static constexpr int idx(int r, int c) { return r * W + c; }
+
+ private:
+  void compute_normals();
+
+  PanoramaConfig cfg_{};
+  std::array<float, kPixels> range_{}, px_{}, py_{}, pz_{}, nx_{}, ny_{}, nz_{};
+  std::array<std::uint8_t, kPixels> has_normal_{};
+  std::array<float, HL * WL> low_{};
+  PanoramaStats stats_{};
+};
+
+// atan2 to about 1e-5 rad, branch-light so that projection loops vectorise (bins are 1e-2 rad).
+inline float fast_atan2f(float y, float x) {
+  const float ax = std::fabs(x), ay = std::fabs(y);
+  const float mx = ax > ay ? ax : ay;
+  const float mn = ax > ay ? ay : ax;
+  const float a = mx > 0.0f ? mn / mx : 0.0f;
+  const float s = a * a;
+  // Minimax polynomial for atan on [0, 1].
+  float r = ((((0.0208351f * s - 0.0851330f) * s + 0.1801410f) * s - 0.3302995f) * s + 0.9998660f) * a;
+  r = ay > ax ? 1.57079637f - r : r;
+  r = x < 0.0f ? 3.14159274f - r : r;
+  return y < 0.0f ? -r : r;
+}
+
+}  // namespace aware::tasks
+
+#include "tasks/panorama/panorama_impl.hpp"

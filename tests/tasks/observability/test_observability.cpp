@@ -1,0 +1,173 @@
+// Observability sweep: geometry (tunnel axis, side features, corner vs wall), equality with the
+// brute-force virtual-scan reference, the quadratic fit, degenerate inputs.
+#include <catch2/catch.hpp>
+
+#include <Eigen/Eigenvalues>
+
+#include "support/scenes.hpp"
+#include "tasks/observability/observability.hpp"
+#include "tools/bench/observability_reference.hpp"
+
+using namespace aware;
+using namespace aware::tasks;
+using aware::test::Points;
+
+namespace {
+template <class P>
+void build(P* pano, const Points& pts) {
+  std::vector<float> x, y, z;
+  for (const auto& q : pts) {
+    x.push_back(q.x);
+    y.push_back(q.y);
+    z.push_back(q.z);
+  }
+  (void)pano->build(x.data(), y.data(), z.data(), x.size());
+}
+
+using Pano = Panorama<180, 360, 40, 80>;
+using Sweep = ObservabilitySweep<180, 360, 360>;
+int cand(double yaw_deg) { return static_cast<int>(std::lround(yaw_deg)) % 360; }
+}  // namespace
+
+TEST_CASE("straight tunnel: the weakest direction is the tunnel axis; a side feature scores better", "[perception]") {
+  static Pano pano;
+  static Sweep sweep;
+  Points pts;
+  aware::test::add_tunnel(&pts, -40.0, 40.0, 3.0, 2.4, 0.05);
+  build(&pano, pts);
+  REQUIRE(sweep.sweep(pano) == Status::kOk);
+  // Looking along the axis: the eigenvector of the smallest eigenvalue is translation along x.
+  const Eigen::SelfAdjointEigenSolver<Mat6> eig(sweep.fim(cand(0)));
+  const Vec6 weakest = eig.eigenvectors().col(0);
+  const double angle = std::acos(std::min(1.0, std::abs(weakest(3)) / weakest.norm()));
+  INFO("weakest eigenvector " << weakest.transpose() << " eigenvalues " << eig.eigenvalues().transpose());
+  CHECK(angle < 5.0 * kPi / 180.0);
+
+  const double j_axis = sweep.j(cand(0));
+  // A feature on the left wall (+y): boxes that stick out of the tunnel wall near x = 0..3.
+  aware::test::add_box(&pts, Vec3(0.0, 2.2, -1.0), Vec3(0.8, 3.0, 0.5), 0.03);
+  aware::test::add_box(&pts, Vec3(2.0, 2.0, 0.2), Vec3(2.6, 3.0, 1.2), 0.03);
+  build(&pano, pts);
+  REQUIRE(sweep.sweep(pano) == Status::kOk);
+  INFO("J along the axis " << sweep.j(cand(0)) << ", at the side feature " << sweep.j(cand(60)));
+  CHECK(sweep.j(cand(60)) < sweep.j(cand(0)));
+  CHECK(sweep.j(cand(0)) <= j_axis * 1.0001);  // the feature is outside the forward view
+}
+
+TEST_CASE("a room corner scores better than a flat wall", "[perception]") {
+  static Pano pano;
+  static Sweep sweep;
+  Points wall, corner;
+  aware::test::add_rect(&wall, Vec3(4, -10, -2), Vec3(0, 20, 0), Vec3(0, 0, 4), 0.04);
+  aware::test::add_rect(&corner, Vec3(4, -10, -2), Vec3(0, 14, 0), Vec3(0, 0, 4), 0.04);
+  aware::test::add_rect(&corner, Vec3(-10, 4, -2), Vec3(14, 0, 0), Vec3(0, 0, 4), 0.04);
+  build(&pano, wall);
+  sweep.sweep(pano);
+  const double j_wall = sweep.j(cand(0));
+  build(&pano, corner);
+  sweep.sweep(pano);
+  const double j_corner = sweep.j(cand(45));
+  INFO("flat wall " << j_wall << ", corner " << j_corner);
+  CHECK(j_corner < j_wall);
+  CHECK(std::abs(wrap_angle_rad(sweep.result().best_yaw_body_rad - kPi / 4)) < 0.6);
+}
+
+TEST_CASE("the sweep equals the brute-force virtual-scan reference to 1e-9 at every candidate", "[perception]") {
+  static Panorama<90, 180, 40, 80> small;
+  static ObservabilitySweep<90, 180, 180> sweep;
+  static std::array<double, 180> ref;
+  for (const models::LidarModel* sensor : {&models::kAvia, &models::kMid70, &models::kMid360}) {
+    sweep.configure(*sensor, ObservabilityConfig{});
+    for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+      build(&small, aware::test::random_scene(seed, 0.1));
+      sweep.sweep(small);
+      tools::bruteforce_sweep(small, sweep, &ref);
+      double worst = 0.0;
+      for (int k = 0; k < 180; ++k) worst = std::max(worst, std::abs(sweep.j(k) - ref[k]) / ref[k]);
+      INFO(sensor->name << " seed " << seed << " max relative difference " << worst);
+      CHECK(worst < 1e-9);
+    }
+  }
+  // Production size once (Avia, 180 x 360, 360 candidates).
+  static Pano pano;
+  static Sweep full;
+  static std::array<double, 360> ref_full;
+  build(&pano, aware::test::random_scene(9));
+  full.sweep(pano);
+  tools::bruteforce_sweep(pano, full, &ref_full);
+  double worst = 0.0;
+  for (int k = 0; k < 360; ++k) worst = std::max(worst, std::abs(full.j(k) - ref_full[k]) / ref_full[k]);
+  CHECK(worst < 1e-9);
+}
+
+TEST_CASE("fields of view: Avia band, Mid-70 cone, Mid-360 all around", "[perception]") {
+  static Sweep sweep;
+  using Grid = PanoramaGrid<180, 360>;
+  sweep.configure(models::kAvia, {});
+  CHECK(sweep.half_width(Grid::row_of_elevation(0.0)) == Approx(models::deg(35.2)));
+  CHECK(sweep.half_width(Grid::row_of_elevation(models::deg(45))) < 0.0);
+  sweep.configure(models::kMid70, {});
+  CHECK(sweep.half_width(Grid::row_of_elevation(0.0)) == Approx(models::deg(35.2)).epsilon(0.01));
+  CHECK(sweep.half_width(Grid::row_of_elevation(models::deg(30))) < models::deg(25));  // narrower off-axis
+  sweep.configure(models::kMid360, {});
+  CHECK(sweep.half_width(Grid::row_of_elevation(models::deg(20))) >= kPi);
+  CHECK(sweep.half_width(Grid::row_of_elevation(models::deg(-20))) < 0.0);
+  // 360 deg: every heading sees the same, so the landscape is flat.
+  static Pano pano;
+  build(&pano, aware::test::random_scene(4));
+  sweep.sweep(pano);
+  for (int k = 1; k < 360; ++k) REQUIRE(sweep.j(k) == Approx(sweep.j(0)).epsilon(1e-12));
+}
+
+TEST_CASE("the quadratic fit recovers a parabola and clamps a concave landscape", "[perception]") {
+  static Sweep sweep;
+  std::array<double, 360> j{};
+  for (int k = 0; k < 360; ++k) {
+    const double d = Sweep::candidate_yaw(k);
+    j[static_cast<std::size_t>(k)] = 0.5 * 3.0 * d * d - 0.7 * d + 2.0;
+  }
+  REQUIRE(sweep.fit_landscape(j) == Status::kOk);
+  CHECK(sweep.result().h == Approx(3.0).epsilon(1e-9));
+  CHECK(sweep.result().g == Approx(-0.7).epsilon(1e-9));
+  CHECK(sweep.result().c == Approx(2.0).epsilon(1e-9));
+  CHECK_FALSE(sweep.result().clamped);
+  for (int k = 0; k < 360; ++k) {
+    const double d = Sweep::candidate_yaw(k);
+    j[static_cast<std::size_t>(k)] = -0.5 * d * d + 0.3 * d + 1.0;  // concave
+  }
+  REQUIRE(sweep.fit_landscape(j) == Status::kOk);
+  CHECK(sweep.result().clamped);
+  CHECK(sweep.result().h == sweep.config().h_min);
+  CHECK(sweep.result().g == Approx(0.3).epsilon(1e-3));
+  // The global best heading wraps: a minimum at 190 deg is reported as -170 deg.
+  for (int k = 0; k < 360; ++k) j[static_cast<std::size_t>(k)] = 5.0 + std::abs(wrap_angle_rad(Sweep::candidate_yaw(k) - models::deg(190)));
+  sweep.fit_landscape(j);
+  CHECK(sweep.result().best_yaw_body_rad == Approx(models::deg(-170)).margin(1e-9));
+  CHECK(sweep.result().c_obs[4] == Approx(j[180]));  // the sample behind
+}
+
+TEST_CASE("degenerate inputs: empty, a single plane, NaN points: finite scores and a status", "[perception][fault]") {
+  static Pano pano;
+  static Sweep sweep;
+  REQUIRE(pano.build(nullptr, nullptr, nullptr, 0) == Status::kOk);
+  CHECK(sweep.sweep(pano) == Status::kEmpty);
+  for (int k = 0; k < 360; ++k) REQUIRE(sweep.j(k) == Approx(6.0 / sweep.config().regularisation));
+  CHECK(sweep.result().fit_valid);
+  CHECK(sweep.result().h == sweep.config().h_min);  // flat: clamped convex, no pull
+
+  Points plane;  // one plane only: three directions unconstrained, still finite
+  aware::test::add_rect(&plane, Vec3(-10, -10, -1.5), Vec3(20, 0, 0), Vec3(0, 20, 0), 0.05);
+  build(&pano, plane);
+  CHECK(sweep.sweep(pano) == Status::kOk);
+  for (int k = 0; k < 360; ++k) REQUIRE(std::isfinite(sweep.j(k)));
+  CHECK(sweep.j(0) > 1.0);  // large: a floor alone leaves x, y and yaw free
+
+  Points nasty = aware::test::random_scene(5);
+  nasty.push_back({std::nanf(""), 1.0f, 1.0f});
+  nasty.push_back({std::numeric_limits<float>::infinity(), 0.0f, 0.0f});
+  nasty.push_back({0.0f, 0.0f, 0.0f});
+  build(&pano, nasty);
+  CHECK(pano.stats().rejected_points == 3);
+  CHECK(sweep.sweep(pano) == Status::kOk);
+  for (int k = 0; k < 360; ++k) REQUIRE(std::isfinite(sweep.j(k)));
+}

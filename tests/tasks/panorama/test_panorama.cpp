@@ -1,0 +1,196 @@
+// ScanBlock and panoramic depth map: projection, wrap-around, minimum range, normals, carrying
+// the block by the pose increment, voxel filter, the scan window, overflow, bad points.
+#include <catch2/catch.hpp>
+
+#include "support/scenes.hpp"
+#include "tasks/panorama/panorama.hpp"
+
+using namespace aware;
+using namespace aware::tasks;
+using aware::test::Points;
+
+namespace {
+using Pano = Panorama<180, 360, 40, 80>;
+using Grid = Pano::Grid;
+
+struct Soa {
+  std::vector<float> x, y, z;
+  explicit Soa(const Points& p) {
+    for (const auto& q : p) {
+      x.push_back(q.x);
+      y.push_back(q.y);
+      z.push_back(q.z);
+    }
+  }
+};
+
+Vec3 direction(double az, double el) { return Vec3(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el)); }
+}  // namespace
+
+TEST_CASE("fast_atan2f is within 2e-5 rad of atan2 everywhere", "[perception]") {
+  double worst = 0.0;
+  for (int i = 0; i < 20000; ++i) {
+    const double a = -kPi + 2 * kPi * i / 20000.0;
+    for (double r : {1e-3, 1.0, 100.0}) {
+      const float y = static_cast<float>(r * std::sin(a)), x = static_cast<float>(r * std::cos(a));
+      worst = std::max(worst, std::abs(wrap_angle_rad(fast_atan2f(y, x) - std::atan2(y, x))));
+    }
+  }
+  CHECK(worst < 2e-5);
+  CHECK(fast_atan2f(0.0f, 0.0f) == 0.0f);
+}
+
+TEST_CASE("projection round trip: a point at each pixel centre lands in that pixel", "[perception]") {
+  static Pano pano;
+  for (int r = 0; r < 180; r += 7) {
+    for (int c = 0; c < 360; ++c) {
+      const Vec3 p = 4.0 * direction(Grid::azimuth_of_col(c), Grid::elevation_of_row(r));
+      const float x = static_cast<float>(p.x()), y = static_cast<float>(p.y()), z = static_cast<float>(p.z());
+      REQUIRE(pano.build(&x, &y, &z, 1) == Status::kOk);
+      REQUIRE(pano.has_point(r, c));
+      CHECK(pano.range(r, c) == Approx(4.0).epsilon(1e-6));
+      CHECK(Grid::col_of_azimuth(Grid::azimuth_of_col(c)) == c);
+      CHECK(Grid::row_of_elevation(Grid::elevation_of_row(r)) == r);
+    }
+  }
+}
+
+TEST_CASE("azimuth wraps at +-180 deg into one column; the minimum range wins", "[perception]") {
+  static Pano pano;
+  // Straight behind: atan2(+0, -1) = +pi and atan2(-0, -1) = -pi are the same direction.
+  const float x[4] = {-5.0f, -3.0f, -7.0f, 2.0f}, y[4] = {0.0f, -0.0f, 1e-7f, 0.0f}, z[4] = {0, 0, 0, 0};
+  REQUIRE(pano.build(x, y, z, 4) == Status::kOk);
+  const int row = Grid::row_of_elevation(0.0);
+  CHECK(pano.has_point(row, 0));
+  CHECK(pano.range(row, 0) == Approx(3.0));  // min of 5, 3, 7
+  CHECK_FALSE(pano.has_point(row, 359));
+  CHECK(pano.has_point(row, 180));  // straight ahead is the middle column
+  CHECK(pano.range(row, 180) == Approx(2.0));
+  // Straight up and down clamp to the first and last rows.
+  const float ux[2] = {0, 0}, uy[2] = {0, 0}, uz[2] = {3, -3};
+  REQUIRE(pano.build(ux, uy, uz, 2) == Status::kOk);
+  CHECK(pano.stats().valid_pixels == 2);
+}
+
+TEST_CASE("normals on a plane point at the sensor; edges and corners have none", "[perception]") {
+  static Pano pano;
+  Points pts;
+  // A corner: walls x = 4 and y = 4 meeting at (4, 4).
+  aware::test::add_rect(&pts, Vec3(4, -6, -2), Vec3(0, 10, 0), Vec3(0, 0, 4), 0.02);
+  aware::test::add_rect(&pts, Vec3(-6, 4, -2), Vec3(10, 0, 0), Vec3(0, 0, 4), 0.02);
+  const Soa s(pts);
+  REQUIRE(pano.build(s.x.data(), s.y.data(), s.z.data(), s.x.size()) == Status::kOk);
+  const int row = Grid::row_of_elevation(0.0);
+  const int c_wall = Grid::col_of_azimuth(-0.4);  // on the x = 4 wall
+  REQUIRE(pano.has_normal(row, c_wall));
+  CHECK(pano.normal(row, c_wall).dot(Vec3(-1, 0, 0)) > 0.999);
+  const int c_wall2 = Grid::col_of_azimuth(1.2);  // on the y = 4 wall
+  REQUIRE(pano.has_normal(row, c_wall2));
+  CHECK(pano.normal(row, c_wall2).dot(Vec3(0, -1, 0)) > 0.999);
+  const int c_edge = Grid::col_of_azimuth(kPi / 4);  // the corner line
+  CHECK_FALSE(pano.has_normal(row, c_edge));
+  // Depth edge: a near box in front of the far wall; its silhouette pixels have no normal.
+  Points pts2;
+  aware::test::add_rect(&pts2, Vec3(8, -8, -3), Vec3(0, 16, 0), Vec3(0, 0, 6), 0.04);
+  aware::test::add_rect(&pts2, Vec3(3, -0.5, -0.5), Vec3(0, 1, 0), Vec3(0, 0, 1), 0.01);
+  const Soa s2(pts2);
+  REQUIRE(pano.build(s2.x.data(), s2.y.data(), s2.z.data(), s2.x.size()) == Status::kOk);
+  // Both surfaces face -x: a normal mixing the two across the depth edge would be slanted.
+  int normals = 0, slanted = 0;
+  for (int r = 0; r < 180; ++r)
+    for (int c = 0; c < 360; ++c) {
+      if (!pano.has_normal(r, c)) continue;
+      ++normals;
+      slanted += pano.normal(r, c).dot(Vec3(-1, 0, 0)) < 0.99 ? 1 : 0;
+    }
+  CHECK(normals > 1000);
+  CHECK(slanted == 0);
+  CHECK(pano.has_normal(row, 180));  // the middle of the box face
+  CHECK(pano.normal(row, 180).dot(Vec3(-1, 0, 0)) > 0.999);
+}
+
+TEST_CASE("the low-resolution map is the minimum over the pixels it covers", "[perception]") {
+  static Pano pano;
+  Points pts = aware::test::random_scene(3);
+  const Soa s(pts);
+  REQUIRE(pano.build(s.x.data(), s.y.data(), s.z.data(), s.x.size()) == Status::kOk);
+  for (int rl = 0; rl < 40; ++rl)
+    for (int cl = 0; cl < 80; ++cl) {
+      float m = Pano::kEmpty;
+      for (int r = 0; r < 180; ++r)
+        for (int c = 0; c < 360; ++c)
+          if (r * 40 / 180 == rl && c * 80 / 360 == cl) m = std::min(m, pano.range(r, c));
+      REQUIRE(pano.low_range(rl, cl) == m);
+    }
+}
+
+TEST_CASE("bad points are rejected and counted, never projected", "[perception][fault]") {
+  static Pano pano;
+  const float nan = std::nanf(""), inf = std::numeric_limits<float>::infinity();
+  const float x[5] = {nan, inf, 0.0f, 1.0f, 2.0f}, y[5] = {0, 0, 0, nan, 0}, z[5] = {0, 0, 0, 0, 0};
+  CHECK(pano.build(x, y, z, 5) == Status::kNotFinite);
+  CHECK(pano.stats().rejected_points == 4);
+  CHECK(pano.stats().valid_pixels == 1);
+  CHECK(pano.build(nullptr, nullptr, nullptr, 0) == Status::kOk);  // empty is fine
+  CHECK(pano.stats().valid_pixels == 0);
+}
+
+TEST_CASE("ScanBlock carries the block by the pose increment and keeps the last N scans", "[perception]") {
+  static ScanBlock<4096> block(ScanBlockConfig{.voxel_m = 0.1f, .max_scans = 3, .min_range_m = 0.3f,
+                                               .max_range_m = 100.0f});
+  const PointXYZ p{5.0f, 0.0f, 0.0f};
+  const Mat3 I = Mat3::Identity();
+  REQUIRE(block.update(I, Vec3::Zero(), &p, 1) == Status::kOk);
+  // The vehicle moves 1 m forward: the old point is now 1 m closer, in the new body frame.
+  REQUIRE(block.update(I, Vec3(-1.0, 0, 0), nullptr, 0) == Status::kOk);
+  REQUIRE(block.size() == 1);
+  CHECK(block.x()[0] == Approx(4.0f));
+  // Turn 90 deg left: what was ahead is now on the right (-y).
+  const Mat3 R = Eigen::AngleAxisd(-kPi / 2, Vec3::UnitZ()).toRotationMatrix();
+  REQUIRE(block.update(R, Vec3::Zero(), nullptr, 0) == Status::kOk);
+  CHECK(block.y()[0] == Approx(-4.0f).margin(1e-5));
+  CHECK(block.age()[0] == 2);
+  REQUIRE(block.update(I, Vec3::Zero(), nullptr, 0) == Status::kOk);  // age 3 = max_scans: gone
+  CHECK(block.size() == 0);
+}
+
+TEST_CASE("ScanBlock voxel filter keeps the newest point per voxel", "[perception]") {
+  static ScanBlock<4096> block(ScanBlockConfig{.voxel_m = 0.5f});
+  const PointXYZ a{5.1f, 0.1f, 0.1f}, b{5.2f, 0.2f, 0.2f}, c{7.0f, 0.0f, 0.0f};
+  REQUIRE(block.update(Mat3::Identity(), Vec3::Zero(), &a, 1) == Status::kOk);
+  const PointXYZ scan2[2] = {b, c};
+  REQUIRE(block.update(Mat3::Identity(), Vec3::Zero(), scan2, 2) == Status::kOk);
+  REQUIRE(block.size() == 2);
+  CHECK(block.x()[0] == Approx(5.2f));  // b replaced a in their voxel
+  CHECK(block.age()[0] == 0);
+  CHECK(block.stats().merged_in_voxel == 1);
+}
+
+TEST_CASE("ScanBlock at capacity drops the oldest points and counts them", "[perception]") {
+  static ScanBlock<100> block(ScanBlockConfig{.voxel_m = 0.05f, .max_scans = 10});
+  std::vector<PointXYZ> scan;
+  for (int i = 0; i < 60; ++i) scan.push_back({5.0f, 0.1f * i, 0.0f});
+  REQUIRE(block.update(Mat3::Identity(), Vec3::Zero(), scan.data(), scan.size()) == Status::kOk);
+  for (auto& p : scan) p.z = 1.0f;  // a new scan somewhere else
+  CHECK(block.update(Mat3::Identity(), Vec3::Zero(), scan.data(), scan.size()) == Status::kOverflow);
+  CHECK(block.size() == 100);
+  CHECK(block.stats().dropped_overflow == 20);
+  int newest = 0;
+  for (std::size_t i = 0; i < block.size(); ++i) newest += block.age()[i] == 0 ? 1 : 0;
+  CHECK(newest == 60);  // all of the newest scan kept
+}
+
+TEST_CASE("ScanBlock rejects NaN, Inf, too close and too far; a bad pose restarts the block", "[perception][fault]") {
+  static ScanBlock<1000> block;
+  const float nan = std::nanf("");
+  const PointXYZ pts[5] = {{nan, 0, 0}, {std::numeric_limits<float>::infinity(), 0, 0}, {0.0f, 0.0f, 0.0f},
+                           {1000.0f, 0, 0}, {3.0f, 0, 0}};
+  REQUIRE(block.update(Mat3::Identity(), Vec3::Zero(), pts, 5) == Status::kOk);
+  CHECK(block.size() == 1);
+  CHECK(block.stats().rejected_invalid == 4);
+  Mat3 bad = Mat3::Identity();
+  bad(0, 0) = nan;
+  CHECK(block.update(bad, Vec3::Zero(), pts + 4, 1) == Status::kNotFinite);
+  CHECK(block.size() == 1);  // only the new scan
+  CHECK(std::isfinite(block.x()[0]));
+}
