@@ -10,6 +10,17 @@ namespace aware::board {
 
 struct Capacity {
   static constexpr std::size_t kImuRing = 64;  // 200 Hz IMU: 320 ms of samples between major frames
+  // Perception: a ScanBlock of the last 10 Avia scans (24k points each) voxel-filtered to 65,536
+  // points; a 1-degree panorama; 40 x 80 = 3200 pixels for the policy (paper); 1-degree yaw sweep.
+  static constexpr std::size_t kScanBlockPoints = 65536;
+  static constexpr int kPanoRows = 180;
+  static constexpr int kPanoCols = 360;
+  static constexpr int kPolicyRows = 40;
+  static constexpr int kPolicyCols = 80;
+  static constexpr int kYawCandidates = 360;
+  // MPC: 30 steps of 0.1 s (3 s), up to 32 corridor half-spaces.
+  static constexpr int kMpcHorizon = 30;
+  static constexpr int kCorridorHalfspaces = 32;
 };
 
 // The executive: a major frame per 100 ms LiDAR scan, 5 ms minor frames, a timer frame when no

@@ -68,19 +68,28 @@ class ScanBlock {
     while (s < 2 * Capacity) s <<= 1;
     return s;
   }();
-  bool insert_voxel(float x, float y, float z);
+  // A slot packs the frame generation (high 16 bits) and the voxel key (3 x 16 bits: +-32k voxels
+  // per axis, far beyond max_range), so a probe is one memory access.
+  static std::uint64_t voxel_key(float x, float y, float z, float inv_voxel);
+  static std::size_t slot_of(std::uint64_t key) {
+    return static_cast<std::size_t>((key * 0x9E3779B97F4A7C15ull) >> 40) & (kSlots - 1);
+  }
+  bool insert_key(std::uint64_t key, std::size_t slot);
 
   ScanBlockConfig cfg_{};
   std::array<Buffer, 2> buf_{};
   int cur_ = 0;
   std::size_t size_ = 0;
-  std::array<std::uint64_t, kSlots> keys_{};
-  std::array<std::uint8_t, kSlots> gen_{};
-  std::uint8_t frame_gen_ = 0;
+  std::array<std::uint64_t, kSlots> slots_{};
+  std::uint64_t frame_gen_ = 0;
   ScanBlockStats stats_{};
 };
 
 struct PanoramaConfig {
+  // Normals are computed only in this elevation band (the observability sweep reads no others);
+  // the board sets it from the sensor's field of view.
+  double normal_elev_min_rad = -0.5 * kPi;
+  double normal_elev_max_rad = 0.5 * kPi;
   // A neighbour is on the same surface if its range differs by less than this (relative + absolute).
   float continuity_rel = 0.08f;
   float continuity_abs_m = 0.15f;
@@ -156,6 +165,11 @@ class Panorama {
   void compute_normals();
 
   PanoramaConfig cfg_{};
+  static constexpr int kBatch = 1024;  // projection runs in batches: compute (vectorised), then scatter
+  using BatchF = Eigen::Array<float, kBatch, 1>;
+  using BatchI = Eigen::Array<int, kBatch, 1>;
+  BatchF bx_{}, by_{}, bz_{}, brange_{};
+  BatchI bpixel_{};
   std::array<float, kPixels> range_{}, px_{}, py_{}, pz_{}, nx_{}, ny_{}, nz_{};
   std::array<std::uint8_t, kPixels> has_normal_{};
   std::array<float, HL * WL> low_{};
@@ -167,13 +181,26 @@ inline float fast_atan2f(float y, float x) {
   const float ax = std::fabs(x), ay = std::fabs(y);
   const float mx = ax > ay ? ax : ay;
   const float mn = ax > ay ? ay : ax;
-  const float a = mx > 0.0f ? mn / mx : 0.0f;
+  const float a = mn / (mx > 1e-30f ? mx : 1e-30f);  // no guarded division: keeps the loop branch-free
   const float s = a * a;
   // Minimax polynomial for atan on [0, 1].
   float r = ((((0.0208351f * s - 0.0851330f) * s + 0.1801410f) * s - 0.3302995f) * s + 0.9998660f) * a;
   r = ay > ax ? 1.57079637f - r : r;
   r = x < 0.0f ? 3.14159274f - r : r;
   return y < 0.0f ? -r : r;
+}
+
+// The same approximation on a whole array (Eigen packets: vectorised selects, no branches).
+template <class A>
+A fast_atan2_array(const A& y, const A& x) {
+  const A ax = x.abs(), ay = y.abs();
+  const A mx = ax.max(ay), mn = ax.min(ay);
+  const A a = mn / mx.max(1e-30f);
+  const A s = a * a;
+  A r = ((((0.0208351f * s - 0.0851330f) * s + 0.1801410f) * s - 0.3302995f) * s + 0.9998660f) * a;
+  r = (ay > ax).select(1.57079637f - r, r);
+  r = (x < 0.0f).select(3.14159274f - r, r);
+  return (y < 0.0f).select(-r, r);
 }
 
 }  // namespace aware::tasks

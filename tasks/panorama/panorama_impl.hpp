@@ -13,22 +13,24 @@ void ScanBlock<Capacity>::clear() {
 }
 
 template <std::size_t Capacity>
-bool ScanBlock<Capacity>::insert_voxel(float x, float y, float z) {
-  const float inv = 1.0f / cfg_.voxel_m;
-  constexpr std::int64_t kBias = 1 << 20;  // 21 bits per axis: +-1M voxels
+std::uint64_t ScanBlock<Capacity>::voxel_key(float x, float y, float z, float inv_voxel) {
   const auto q = [&](float v) {
-    const std::int64_t i = static_cast<std::int64_t>(std::floor(v * inv)) + kBias;
-    return static_cast<std::uint64_t>(std::clamp<std::int64_t>(i, 0, 2 * kBias - 1));
+    const int i = static_cast<int>(std::floor(v * inv_voxel)) + 32768;
+    return static_cast<std::uint64_t>(std::clamp(i, 0, 65535));
   };
-  const std::uint64_t key = (q(x) << 42) | (q(y) << 21) | q(z);
-  std::size_t slot = static_cast<std::size_t>((key * 0x9E3779B97F4A7C15ull) >> 40) & (kSlots - 1);
+  return (q(x) << 32) | (q(y) << 16) | q(z);
+}
+
+template <std::size_t Capacity>
+bool ScanBlock<Capacity>::insert_key(std::uint64_t key, std::size_t slot) {
+  const std::uint64_t tagged = frame_gen_ | key;
   for (;;) {
-    if (gen_[slot] != frame_gen_) {
-      gen_[slot] = frame_gen_;
-      keys_[slot] = key;
+    const std::uint64_t v = slots_[slot];
+    if ((v & 0xFFFF000000000000ull) != frame_gen_) {  // free in this frame
+      slots_[slot] = tagged;
       return true;
     }
-    if (keys_[slot] == key) return false;
+    if (v == tagged) return false;
     slot = (slot + 1) & (kSlots - 1);
   }
 }
@@ -43,16 +45,59 @@ Status ScanBlock<Capacity>::update(const Mat3& R_curr_prev, const Vec3& t_curr_p
     size_ = 0;  // the old block cannot be moved into this frame
     st = Status::kNotFinite;
   }
-  // A new generation makes every voxel slot free; wrap-around clears the generations once.
-  if (++frame_gen_ == 0) {
-    gen_.fill(0);
-    frame_gen_ = 1;
+  // A new generation makes every voxel slot free; wrap-around clears the table once.
+  frame_gen_ += 1ull << 48;
+  if (frame_gen_ == 0) {
+    slots_.fill(0);
+    frame_gen_ = 1ull << 48;
   }
+  const float inv_voxel = 1.0f / cfg_.voxel_m;
   const Buffer& src = buf_[cur_];
   Buffer& dst = buf_[1 - cur_];
   std::size_t out = 0;
   const float rmin2 = cfg_.min_range_m * cfg_.min_range_m;
   const float rmax2 = cfg_.max_range_m * cfg_.max_range_m;
+
+  // Points go through in batches: hash a batch, prefetch its slots, then insert, so that the
+  // table's cache misses overlap instead of serialising.
+  constexpr std::size_t kB = 64;
+  float bx[kB], by[kB], bz[kB];
+  std::uint8_t bage[kB];
+  std::size_t bslot[kB];
+  std::uint64_t bkey[kB];
+  std::size_t pending = 0;
+  bool full = false;
+  std::size_t dropped = 0;  // points that did not fit, counted once the block is full
+  auto flush = [&]() {
+    for (std::size_t j = 0; j < pending; ++j) {
+      bkey[j] = voxel_key(bx[j], by[j], bz[j], inv_voxel);
+      bslot[j] = slot_of(bkey[j]);
+      __builtin_prefetch(&slots_[bslot[j]], 1);
+    }
+    for (std::size_t j = 0; j < pending; ++j) {
+      if (full) {
+        ++dropped;
+        continue;
+      }
+      if (!insert_key(bkey[j], bslot[j])) {
+        ++stats_.merged_in_voxel;
+        continue;
+      }
+      dst.x[out] = bx[j];
+      dst.y[out] = by[j];
+      dst.z[out] = bz[j];
+      dst.age[out] = bage[j];
+      if (++out == Capacity) full = true;
+    }
+    pending = 0;
+  };
+  auto push = [&](float x, float y, float z, std::uint8_t age) {
+    bx[pending] = x;
+    by[pending] = y;
+    bz[pending] = z;
+    bage[pending] = age;
+    if (++pending == kB) flush();
+  };
 
   // Newest first: a voxel keeps its newest point, and at capacity the oldest are what is left out.
   for (std::size_t i = 0; i < n && scan != nullptr; ++i) {
@@ -62,45 +107,28 @@ Status ScanBlock<Capacity>::update(const Mat3& R_curr_prev, const Vec3& t_curr_p
       ++stats_.rejected_invalid;
       continue;
     }
-    if (!insert_voxel(p.x, p.y, p.z)) {
-      ++stats_.merged_in_voxel;
-      continue;
-    }
-    if (out == Capacity) {
-      ++stats_.dropped_overflow;
-      st = Status::kOverflow;
-      continue;
-    }
-    dst.x[out] = p.x;
-    dst.y[out] = p.y;
-    dst.z[out] = p.z;
-    dst.age[out] = 0;
-    ++out;
+    push(p.x, p.y, p.z, 0);
   }
   // The carried block, in age order, moved into the current frame.
   const Mat3f R = R_curr_prev.cast<float>();
   const Vec3f t = t_curr_prev.cast<float>();
   for (std::size_t i = 0; i < size_; ++i) {
     if (src.age[i] + 1 >= cfg_.max_scans) continue;  // leaves the window of the last N scans
-    if (out == Capacity) {
-      stats_.dropped_overflow += size_ - i;
-      st = Status::kOverflow;
-      break;
+    if (full) {
+      ++dropped;
+      continue;
     }
     const float x = R(0, 0) * src.x[i] + R(0, 1) * src.y[i] + R(0, 2) * src.z[i] + t(0);
     const float y = R(1, 0) * src.x[i] + R(1, 1) * src.y[i] + R(1, 2) * src.z[i] + t(1);
     const float z = R(2, 0) * src.x[i] + R(2, 1) * src.y[i] + R(2, 2) * src.z[i] + t(2);
     const float r2 = x * x + y * y + z * z;
     if (!(r2 >= rmin2 && r2 <= rmax2)) continue;  // moved out of range
-    if (!insert_voxel(x, y, z)) {
-      ++stats_.merged_in_voxel;
-      continue;
-    }
-    dst.x[out] = x;
-    dst.y[out] = y;
-    dst.z[out] = z;
-    dst.age[out] = static_cast<std::uint8_t>(src.age[i] + 1);
-    ++out;
+    push(x, y, z, static_cast<std::uint8_t>(src.age[i] + 1));
+  }
+  flush();
+  if (dropped > 0) {
+    stats_.dropped_overflow += dropped;
+    st = Status::kOverflow;
   }
   cur_ = 1 - cur_;
   size_ = out;
@@ -116,26 +144,42 @@ Status Panorama<H, W, HL, WL>::build(const float* x, const float* y, const float
   if (n > 0 && (x == nullptr || y == nullptr || z == nullptr)) return Status::kInvalidArgument;
   constexpr float kColScale = static_cast<float>(W / (2.0 * kPi));
   constexpr float kRowScale = static_cast<float>(H / kPi);
-  for (std::size_t i = 0; i < n; ++i) {
-    const float px = x[i], py = y[i], pz = z[i];
-    const float rxy2 = px * px + py * py;
-    const float r2 = rxy2 + pz * pz;
-    if (!(r2 > 1e-12f && r2 < 1e30f)) {  // NaN, Inf or zero range
-      ++stats_.rejected_points;
-      st = Status::kNotFinite;
-      continue;
+  for (std::size_t base = 0; base < n; base += kBatch) {
+    const int m = static_cast<int>(std::min<std::size_t>(kBatch, n - base));
+    // Pixel and range of each point on whole arrays; -1 marks a rejected point. The tail of a
+    // short batch is padded with a harmless point and ignored.
+    bx_.head(m) = Eigen::Map<const BatchF>(x + base, kBatch).head(m);
+    by_.head(m) = Eigen::Map<const BatchF>(y + base, kBatch).head(m);
+    bz_.head(m) = Eigen::Map<const BatchF>(z + base, kBatch).head(m);
+    if (m < kBatch) {
+      bx_.tail(kBatch - m).setOnes();
+      by_.tail(kBatch - m).setZero();
+      bz_.tail(kBatch - m).setZero();
     }
-    const float r = std::sqrt(r2);
-    int c = static_cast<int>((fast_atan2f(py, px) + 3.14159274f) * kColScale);
-    c = c >= W ? c - W : (c < 0 ? 0 : c);
-    int row = static_cast<int>((1.57079637f - fast_atan2f(pz, std::sqrt(rxy2))) * kRowScale);
-    row = row >= H ? H - 1 : (row < 0 ? 0 : row);
-    const int k = idx(row, c);
-    if (r < range_[k]) {  // paper: D(u, v) = min |p| over the points in the pixel
-      range_[k] = r;
-      px_[k] = px;
-      py_[k] = py;
-      pz_[k] = pz;
+    const BatchF rxy2 = bx_ * bx_ + by_ * by_;
+    const BatchF r2 = rxy2 + bz_ * bz_;
+    const auto good = (r2 > 1e-12f) && (r2 < 1e30f);  // false for NaN, Inf and zero range
+    const BatchF colf = (fast_atan2_array(by_, bx_) + 3.14159274f) * kColScale;
+    const BatchF rxy = rxy2.sqrt();
+    const BatchF rowf = (1.57079637f - fast_atan2_array(bz_, rxy)) * kRowScale;
+    const BatchI c0 = colf.max(0.0f).min(static_cast<float>(W)).template cast<int>();
+    const BatchI c = (c0 >= W).select(c0 - W, c0);  // atan2 = +pi is the column of -pi
+    const BatchI row = rowf.max(0.0f).min(static_cast<float>(H - 1)).template cast<int>();
+    bpixel_ = good.select(row * W + c, BatchI::Constant(-1));
+    brange_ = r2.sqrt();
+    for (int j = 0; j < m; ++j) {
+      const int k = bpixel_(j);
+      if (k < 0) {
+        ++stats_.rejected_points;
+        st = Status::kNotFinite;
+        continue;
+      }
+      if (brange_(j) < range_[k]) {  // paper: D(u, v) = min |p| over the points in the pixel
+        range_[k] = brange_(j);
+        px_[k] = x[base + j];
+        py_[k] = y[base + j];
+        pz_[k] = z[base + j];
+      }
     }
   }
   compute_normals();
@@ -158,11 +202,14 @@ template <int H, int W, int HL, int WL>
 void Panorama<H, W, HL, WL>::compute_normals() {
   std::uint32_t valid = 0, with_normal = 0;
   for (int r = 0; r < H; ++r) {
+    const double el = Grid::elevation_of_row(r);
+    const bool in_band = el >= cfg_.normal_elev_min_rad && el <= cfg_.normal_elev_max_rad;
     for (int c = 0; c < W; ++c) {
       const int k = idx(r, c);
       const float rk = range_[k];
       if (rk >= kEmpty) continue;
       ++valid;
+      if (!in_band) continue;
       const float tol_cont = cfg_.continuity_abs_m + cfg_.continuity_rel * rk;
       auto same_surface = [&](int rr, int cc, int* out) {
         if (rr < 0 || rr >= H) return false;

@@ -9,5 +9,6 @@ namespace aware::tools {
 int cmd_footprint(const std::vector<std::string>& args);
 int cmd_bench(const std::vector<std::string>& args);
 int bench_mpc(const std::vector<std::string>& args);
+int bench_perception(const std::vector<std::string>& args);
 
 }  // namespace aware::tools
