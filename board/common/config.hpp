@@ -12,6 +12,7 @@ struct Capacity {
   static constexpr std::size_t kImuRing = 64;  // 200 Hz IMU: 320 ms of samples between major frames
   // Perception: a ScanBlock of the last 10 Avia scans (24k points each) voxel-filtered to 65,536
   // points; a 1-degree panorama; 40 x 80 = 3200 pixels for the policy (paper); 1-degree yaw sweep.
+  static constexpr std::size_t kScanPoints = 32768;  // one Avia scan is 24,000 points
   static constexpr std::size_t kScanBlockPoints = 65536;
   static constexpr int kPanoRows = 180;
   static constexpr int kPanoCols = 360;

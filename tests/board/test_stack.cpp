@@ -1,26 +1,88 @@
+// The board's stack end to end on the simulated clock: scans in, plan out, through the real
+// task table (perception, observability, MPC, health).
 #include <catch2/catch.hpp>
 
 #include "board/common/stack.hpp"
 #include "hal/sim/sim_clock.hpp"
+#include "support/scenes.hpp"
 
 using namespace aware;
 
-TEST_CASE("the board's stack runs its table and publishes health from the executive status", "[unit]") {
-  hal::SimClock clock;
-  board::Stack stack;
-  board::StackExecutive exec(board::kTaskTable, board::kExecConfig, clock);
+namespace {
+// A corridor-like room: walls at y = +-3, floor, and a side box; points in the body frame.
+const aware::test::Points& room() {
+  static const aware::test::Points pts = [] {
+    aware::test::Points p;
+    aware::test::add_rect(&p, Vec3(-20, -3, -1.5), Vec3(40, 0, 0), Vec3(0, 0, 4), 0.1);
+    aware::test::add_rect(&p, Vec3(-20, 3, -1.5), Vec3(40, 0, 0), Vec3(0, 0, 4), 0.1);
+    aware::test::add_rect(&p, Vec3(-20, -3, -1.5), Vec3(40, 0, 0), Vec3(0, 6, 0), 0.1);
+    aware::test::add_box(&p, Vec3(3, 2, -1.5), Vec3(4, 3, 0.5), 0.05);
+    return p;
+  }();
+  return pts;
+}
+
+void load_scan(board::Stack* s, TimeNs t) {
+  s->scan.points.clear();
+  const auto& pts = room();
+  for (std::size_t i = 0; i < pts.size() && !s->scan.points.full(); i += 3) (void)s->scan.points.push_back(pts[i]);
+  s->scan.R_curr_prev.setIdentity();
+  s->scan.t_curr_prev.setZero();
+  s->scan.stamp = t;
+  s->scan.fresh = true;
+}
+}  // namespace
+
+TEST_CASE("the board's stack turns scans into a plan through its task table", "[unit]") {
+  static hal::SimClock clock;
+  static board::Stack stack;
+  stack.configure(board::StackConfig{});
+  static board::StackExecutive exec(board::kTaskTable, board::kExecConfig, clock);
   stack.exec_status = &exec.status();
   stack.start = clock.now();
-  for (int i = 0; i < 40; ++i) {  // 200 ms with fresh inputs, no scans: timer frames keep running
+  stack.pilot.vel_world_m_s = Vec3(1.0, 0, 0);
+  for (int i = 0; i < 200; ++i) {  // 1 s: 10 scans
     clock.advance(board::kExecConfig.minor_period);
-    stack.inputs.imu = stack.inputs.scan = stack.inputs.pilot = clock.now();
+    stack.inputs.imu = stack.inputs.pilot = clock.now();
     stack.inputs.imu_seen = stack.inputs.scan_seen = stack.inputs.pilot_seen = true;
+    if ((i + 1) % 20 == 0) {
+      load_scan(&stack, clock.now());
+      stack.inputs.scan = clock.now();
+      exec.notify_scan();
+    }
     exec.poll(stack);
   }
-  const int health = exec.find("health");
-  REQUIRE(health >= 0);
-  CHECK(exec.task_perf(static_cast<std::size_t>(health)).count() == 20);
-  CHECK(stack.health.action == tasks::SafeAction::kNone);
-  CHECK(exec.status().timer_frames == 1);
+  CHECK(exec.status().scan_frames == 10);
   CHECK(exec.status().task_errors == 0);
+  CHECK(exec.task_perf(static_cast<std::size_t>(exec.find("perception"))).count() == 10);
+  CHECK(stack.block.size() > 1000);
+  CHECK(stack.pano.stats().normal_pixels > 500);
+  CHECK(stack.obs.valid);
+  REQUIRE(stack.plan.valid);
+  CHECK(stack.plan.source == tasks::PlanSource::kSolved);
+  CHECK(stack.plan.v[board::Capacity::kMpcHorizon].x() > 0.5);  // follows the pilot
+  CHECK(stack.health.action == tasks::SafeAction::kNone);
+}
+
+TEST_CASE("the stack holds position when the pilot link is lost", "[unit][fault]") {
+  static hal::SimClock clock;
+  static board::Stack stack;
+  stack.configure(board::StackConfig{});
+  static board::StackExecutive exec(board::kTaskTable, board::kExecConfig, clock);
+  stack.exec_status = &exec.status();
+  stack.start = clock.now();
+  stack.pilot.vel_world_m_s = Vec3(2.0, 0, 0);
+  stack.state.p_world_m = Vec3(1, 2, 3);
+  for (int i = 0; i < 200; ++i) {  // pilot never heard from: after 0.5 s the health task holds
+    clock.advance(board::kExecConfig.minor_period);
+    stack.inputs.imu = stack.inputs.scan = clock.now();
+    stack.inputs.imu_seen = stack.inputs.scan_seen = true;
+    if ((i + 1) % 20 == 0) {
+      load_scan(&stack, clock.now());
+      exec.notify_scan();
+    }
+    exec.poll(stack);
+  }
+  CHECK(stack.health.action == tasks::SafeAction::kHoldPosition);
+  CHECK((stack.plan.p[board::Capacity::kMpcHorizon] - Vec3(1, 2, 3)).norm() < 0.05);
 }

@@ -167,3 +167,43 @@ TEST_CASE("the check catches a task that allocates inside the cycle", "[nomalloc
   }
   CHECK(aware::test::alloc_counts().in_cycle == 3);
 }
+
+TEST_CASE("zero heap allocations in the board's real stack over 1,000 LiDAR frames", "[nomalloc]") {
+  static hal::SimClock clock;
+  static board::Stack stack;
+  stack.configure(board::StackConfig{});
+  static board::StackExecutive exec(board::kTaskTable, board::kExecConfig, clock);
+  stack.exec_status = &exec.status();
+  // Scan points prepared before counting (tools may allocate; the cycle may not).
+  std::vector<tasks::PointXYZ> scan;
+  for (int i = 0; i < 20000; ++i) {
+    const double a = 0.001 * i * 7.0, e = 0.3 * std::sin(0.01 * i);
+    const double r = 4.0 + std::sin(3.0 * a);
+    scan.push_back({static_cast<float>(r * std::cos(a)), static_cast<float>(r * std::sin(a)), static_cast<float>(r * e)});
+  }
+  stack.pilot.vel_world_m_s = Vec3(0.5, 0.2, 0.0);
+  aware::test::reset_alloc_counts();
+  for (int frame = 0; frame < 1000; ++frame) {
+    for (int tick = 0; tick < 20; ++tick) {
+      clock.advance(board::kExecConfig.minor_period);
+      stack.inputs.imu = stack.inputs.scan = stack.inputs.pilot = clock.now();
+      stack.inputs.imu_seen = stack.inputs.scan_seen = stack.inputs.pilot_seen = true;
+      if (tick == 19) {
+        stack.scan.points.clear();
+        for (const auto& p : scan) (void)stack.scan.points.push_back(p);
+        stack.scan.R_curr_prev = Eigen::AngleAxisd(0.05, Vec3::UnitZ()).toRotationMatrix();
+        stack.scan.fresh = true;
+        exec.notify_scan();
+      }
+      exec.poll(stack);
+    }
+    stack.state.p_world_m = stack.plan.p[1];
+    stack.state.v_world_m_s = stack.plan.v[1];
+  }
+  const auto counts = aware::test::alloc_counts();
+  CHECK(counts.in_cycle == 0);
+  CHECK(counts.total == 0);
+  CHECK(exec.status().scan_frames == 1000);
+  CHECK(exec.status().task_errors == 0);
+  CHECK(stack.plan.valid);
+}
