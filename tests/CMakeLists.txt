@@ -51,3 +51,5 @@ endif()
 aware_add_test(test_panorama LABELS perception SOURCES tasks/panorama/test_panorama.cpp LIBS aware_tasks)
 aware_add_test(test_observability LABELS perception SOURCES tasks/observability/test_observability.cpp
                LIBS aware_tasks)
+
+aware_add_test(test_sfc LABELS sfc SOURCES tasks/sfc/test_sfc.cpp LIBS aware_tasks)

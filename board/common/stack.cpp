@@ -11,6 +11,7 @@ void Stack::configure(const StackConfig& c) {
   pano.configure(pc);
   sweep.configure(c.sensor, c.observability);
   mpc.configure(c.mpc);
+  sfc.configure(c.sfc);
   weights = c.static_weights;
 }
 
@@ -33,6 +34,15 @@ Status observability_task(Stack& s, const FrameInfo&) {
   const auto& r = s.sweep.result();
   s.obs = tasks::ObsQuadratic{r.h, r.g, r.c, r.fit_valid && st != Status::kEmpty};
   return st == Status::kEmpty ? Status::kOk : st;  // nothing seen yet is not an error
+}
+
+Status sfc_task(Stack& s, const FrameInfo&) {
+  // The pilot's intent over the horizon: the reference at its end (paper's T_int).
+  const double horizon_s = Capacity::kMpcHorizon * s.cfg.mpc.vehicle.dt_s;
+  const Vec3 ref_end = s.state.p_world_m + s.pilot.vel_world_m_s * horizon_s;
+  const Status st = s.sfc.build(s.block.x(), s.block.y(), s.block.z(), s.block.size(), s.R_world_body,
+                                s.state.p_world_m, ref_end, &s.corridor);
+  return st == Status::kOverflow ? Status::kDegraded : st;  // shrunk but still safe
 }
 
 Status mpc_task(Stack& s, const FrameInfo& f) {

@@ -14,6 +14,7 @@
 #include "tasks/mpc/mpc.hpp"
 #include "tasks/observability/observability.hpp"
 #include "tasks/panorama/panorama.hpp"
+#include "tasks/sfc/sfc.hpp"
 
 namespace aware::board {
 
@@ -22,6 +23,7 @@ using Pano = tasks::Panorama<Capacity::kPanoRows, Capacity::kPanoCols, Capacity:
 using Sweep = tasks::ObservabilitySweep<Capacity::kPanoRows, Capacity::kPanoCols, Capacity::kYawCandidates>;
 using Mpc = tasks::MpcTask<Capacity::kMpcHorizon, Capacity::kCorridorHalfspaces>;
 using Plan = tasks::MpcPlan<Capacity::kMpcHorizon>;
+using Sfc = tasks::SfcBuilder<Capacity::kCorridorHalfspaces, Capacity::kScanBlockPoints>;
 
 // One deskewed scan in the body frame at its end time, and the pose increment since the last one.
 struct ScanTopic {
@@ -40,6 +42,7 @@ struct StackConfig {
   tasks::ScanBlockConfig scanblock{.voxel_m = 0.1f};
   tasks::ObservabilityConfig observability{};
   tasks::MpcConfig mpc{};
+  tasks::SfcConfig sfc{};
   tasks::HealthConfig health{};
 };
 
@@ -47,6 +50,7 @@ struct Stack {
   // Inputs (written by the board).
   ScanTopic scan{};
   tasks::VehicleState state{};
+  Mat3 R_world_body = Mat3::Identity();  // attitude from the odometry (the ScanBlock is in the body frame)
   tasks::PilotCommand pilot{};
   tasks::InputStamps inputs{};
   // Outputs and topics between tasks.
@@ -59,6 +63,7 @@ struct Stack {
   Block block{};
   Pano pano{};
   Sweep sweep{};
+  Sfc sfc{};
   Mpc mpc{};
   StackConfig cfg{};
   const ExecStatus* exec_status = nullptr;  // wired by the board once the executive exists
@@ -70,17 +75,21 @@ struct Stack {
 Status health_task(Stack& s, const FrameInfo& f);
 Status perception_task(Stack& s, const FrameInfo& f);
 Status observability_task(Stack& s, const FrameInfo& f);
+Status sfc_task(Stack& s, const FrameInfo& f);
 Status mpc_task(Stack& s, const FrameInfo& f);
 Status mpc_shift(Stack& s, const FrameInfo& f);
 
 // The task table (ArduPilot-style rows): name, entry, group, rate divider, budget, priority,
 // overrun policy and fallback. Budgets: perception p99 measured 2.7 ms and the sweep 0.3 ms
-// (`aware bench perception`), the MPC 0.85 ms max (`aware bench mpc`), each with margin.
-inline constexpr std::array<TaskSpec<Stack>, 4> kTaskTable{{
+// (`aware bench perception`), the corridor (`aware bench sfc`) and the MPC 0.85 ms max
+// (`aware bench mpc`), each with margin. A skipped corridor keeps the last one.
+inline constexpr std::array<TaskSpec<Stack>, 5> kTaskTable{{
     {.name = "health", .entry = &health_task, .group = Group::kMinor, .divider = 2, .budget_us = 50, .priority = 50},
     {.name = "perception", .entry = &perception_task, .group = Group::kMajor, .budget_us = 4000, .priority = 20},
     {.name = "observability", .entry = &observability_task, .group = Group::kMajor, .budget_us = 600,
      .priority = 30, .policy = OverrunPolicy::kOptional},
+    {.name = "sfc", .entry = &sfc_task, .group = Group::kMajor, .budget_us = 1500, .priority = 40,
+     .policy = OverrunPolicy::kOptional},
     {.name = "mpc", .entry = &mpc_task, .group = Group::kMajor, .budget_us = 1500, .priority = 50,
      .policy = OverrunPolicy::kReusable, .fallback = &mpc_shift},
 }};

@@ -16,6 +16,7 @@
 #include "models/sensor.hpp"
 #include "tasks/observability/observability.hpp"
 #include "tasks/panorama/panorama.hpp"
+#include "tasks/sfc/sfc.hpp"
 #include "tools/aware/commands.hpp"
 #include "tools/bench/observability_reference.hpp"
 
@@ -26,6 +27,7 @@ using Cap = board::Capacity;
 using Block = tasks::ScanBlock<Cap::kScanBlockPoints>;
 using Pano = tasks::Panorama<Cap::kPanoRows, Cap::kPanoCols, Cap::kPolicyRows, Cap::kPolicyCols>;
 using Sweep = tasks::ObservabilitySweep<Cap::kPanoRows, Cap::kPanoCols, Cap::kYawCandidates>;
+using Sfc = tasks::SfcBuilder<Cap::kCorridorHalfspaces, Cap::kScanBlockPoints>;
 
 void add_rect(std::vector<Vec3>* pts, const Vec3& o, const Vec3& u, const Vec3& v, double step) {
   const int nu = std::max(1, static_cast<int>(u.norm() / step)), nv = std::max(1, static_cast<int>(v.norm() / step));
@@ -79,7 +81,8 @@ int bench_perception(const std::vector<std::string>& args) {
                   "  Times ScanBlock update, panorama with normals and the observability sweep per frame\n"
                   "  (p99 over N frames after 20 warm-up frames; default 200) on a full %zu-point ScanBlock,\n"
                   "  and the brute-force virtual-scan sweep (p50 of 3) for the speed-up and the largest\n"
-                  "  relative difference of J_obs over all candidates.\n",
+                  "  relative difference of J_obs over all candidates. Also times the safe flight corridor built\n"
+                  "  from the same ScanBlock with the pilot pushing 2 m/s in a random direction.\n",
                   Cap::kScanBlockPoints);
       return 0;
     } else if (a == "--json") {
@@ -108,6 +111,10 @@ int bench_perception(const std::vector<std::string>& args) {
   pano_cfg.normal_elev_max_rad = sensor->elev_max_rad;
   const auto pano = std::make_unique<Pano>(pano_cfg);
   const auto sweep = std::make_unique<Sweep>();
+  const auto sfc = std::make_unique<Sfc>();
+  const auto corridor = std::make_unique<tasks::Corridor<Cap::kCorridorHalfspaces>>();
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  std::vector<double> t_sfc, faces;
   sweep->configure(*sensor, tasks::ObservabilityConfig{});
   const std::vector<Vec3> world = hall();
   std::mt19937_64 rng(42);
@@ -150,7 +157,16 @@ int bench_perception(const std::vector<std::string>& args) {
     const auto t2 = clock::now();
     (void)sweep->sweep(*pano);
     const auto t3 = clock::now();
+    // Corridor: the pilot commands 2 m/s in a random direction (often into a wall or pillar).
+    const Vec3 cmd = 2.0 * Vec3(U(rng), U(rng), 0.3 * U(rng)).normalized();
+    const Vec3 ref_end = T_world_body.translation() + cmd * 3.0;
+    const auto t4 = clock::now();
+    (void)sfc->build(block->x(), block->y(), block->z(), block->size(), T_world_body.linear(),
+                     T_world_body.translation(), ref_end, corridor.get());
+    const auto t5 = clock::now();
     if (f >= 20) {
+      t_sfc.push_back(us(t4, t5));
+      faces.push_back(sfc->stats().halfspaces);
       t_block.push_back(us(t0, t1));
       t_pano.push_back(us(t1, t2));
       t_sweep.push_back(us(t2, t3));
@@ -173,11 +189,13 @@ int bench_perception(const std::vector<std::string>& args) {
                 "\"scanblock_us_p99\": %.1f, \"panorama_us_p99\": %.1f, \"sweep_us_p99\": %.1f, "
                 "\"scanblock_us_p50\": %.1f, \"panorama_us_p50\": %.1f, \"sweep_us_p50\": %.1f, "
                 "\"bruteforce_sweep_us_p50\": %.1f, \"speedup_vs_bruteforce\": %.1f, "
-                "\"max_rel_diff_vs_bruteforce\": %.3g, \"normal_pixels\": %u, \"dropped_overflow\": %llu}\n",
+                "\"max_rel_diff_vs_bruteforce\": %.3g, \"normal_pixels\": %u, \"dropped_overflow\": %llu, "
+                "\"sfc_us_p50\": %.1f, \"sfc_us_p99\": %.1f, \"sfc_halfspaces_p50\": %.0f}\n",
                 block->size(), Cap::kPanoRows, Cap::kPanoCols, Cap::kYawCandidates, sensor->name, frames,
                 percentile(t_block, 0.99), percentile(t_pano, 0.99), percentile(t_sweep, 0.99), percentile(t_block, 0.5),
                 percentile(t_pano, 0.5), sweep_p50, brute_p50, speedup, max_rel, pano->stats().normal_pixels,
-                static_cast<unsigned long long>(block->stats().dropped_overflow));
+                static_cast<unsigned long long>(block->stats().dropped_overflow), percentile(t_sfc, 0.5),
+                percentile(t_sfc, 0.99), percentile(faces, 0.5));
   } else {
     std::printf("ScanBlock %zu points (%s), panorama %dx%d, %d candidates, %d frames\n", block->size(), sensor->name,
                 Cap::kPanoRows, Cap::kPanoCols, Cap::kYawCandidates, frames);
@@ -185,6 +203,8 @@ int bench_perception(const std::vector<std::string>& args) {
     std::printf("  panorama+normals  p50 %8.1f us  p99 %8.1f us\n", percentile(t_pano, 0.5), percentile(t_pano, 0.99));
     std::printf("  sweep             p50 %8.1f us  p99 %8.1f us\n", sweep_p50, percentile(t_sweep, 0.99));
     std::printf("  brute force       p50 %8.1f us  (speed-up %.0fx, max rel diff %.2g)\n", brute_p50, speedup, max_rel);
+    std::printf("  corridor (sfc)    p50 %8.1f us  p99 %8.1f us  (%.0f half-spaces p50)\n", percentile(t_sfc, 0.5),
+                percentile(t_sfc, 0.99), percentile(faces, 0.5));
   }
   return 0;
 }

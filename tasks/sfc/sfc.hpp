@@ -1,0 +1,66 @@
+// Safe flight corridor: a convex polytope around the pilot's intended path over the horizon,
+// built from the ScanBlock's points, that keeps every obstacle point at least the vehicle radius
+// plus a margin away (paper: the SFC "constrains pilot commands to a collision-free corridor").
+//
+// The seed is the segment from the vehicle to the reference at the end of the horizon. Obstacle
+// points are taken nearest-first: each one not yet outside the polytope adds the half-space
+// through it, pulled back by the inflation radius r, whose normal points from the closest seed
+// point to it. Because that closest point's normal supports the whole segment, the segment stays
+// inside, and the obstacle is at least r outside (the construction of Liu et al. 2017 with the
+// ellipsoid replaced by the distance to the seed). A segment-aligned box bounds the region.
+#pragma once
+
+#include <cstdint>
+
+#include "core/math.hpp"
+#include "core/status.hpp"
+#include "tasks/mpc/mpc.hpp"
+
+namespace aware::tasks {
+
+struct SfcConfig {
+  double vehicle_radius_m = 0.25;
+  double margin_m = 0.3;          // safety margin on top of the radius
+  double local_range_m = 4.0;     // half-size of the segment-aligned box around the seed
+  double max_seed_length_m = 6.0;  // a reference that leaves the map is clipped to this
+};
+
+struct SfcStats {
+  Status status = Status::kOk;
+  int halfspaces = 0;
+  int points_considered = 0;  // obstacle points near enough to matter
+  bool seed_shortened = false;  // the reference ran into an obstacle: the seed stops before it
+  bool inside_margin = false;   // the vehicle is already within r of an obstacle: r was reduced
+  bool capacity_reached = false;  // half-space capacity reached: the box was shrunk to stay safe
+  double inflation_m = 0.0;       // the r actually used
+  double seed_clearance_m = 0.0;  // distance from the seed to the nearest obstacle point
+  std::uint64_t builds = 0, rejected_inputs = 0;
+};
+
+template <int MaxH, std::size_t MaxPoints>
+class SfcBuilder {
+ public:
+  static_assert(MaxH >= 7, "six box faces and at least one obstacle face");
+
+  explicit SfcBuilder(const SfcConfig& cfg = {}) : cfg_(cfg) {}
+  void configure(const SfcConfig& cfg) { cfg_ = cfg; }
+
+  // Points (SoA) in the body frame; the corridor comes out in the world frame. On non-finite
+  // input the previous corridor is kept and kNotFinite returned.
+  Status build(const float* x, const float* y, const float* z, std::size_t n, const Mat3& R_world_body,
+               const Vec3& p_world_body, const Vec3& p_ref_end_world, Corridor<MaxH>* out);
+
+  const SfcStats& stats() const { return stats_; }
+  const SfcConfig& config() const { return cfg_; }
+
+ private:
+  SfcConfig cfg_{};
+  SfcStats stats_{};
+  // Candidate points (body frame) and their distance to the seed.
+  std::array<float, MaxPoints> cx_{}, cy_{}, cz_{}, cd_{};
+  std::array<std::uint8_t, MaxPoints> alive_{};
+};
+
+}  // namespace aware::tasks
+
+#include "tasks/sfc/sfc_impl.hpp"

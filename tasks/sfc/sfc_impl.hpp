@@ -1,0 +1,153 @@
+// Implementation of SfcBuilder.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+
+namespace aware::tasks {
+
+template <int MaxH, std::size_t MaxPoints>
+Status SfcBuilder<MaxH, MaxPoints>::build(const float* x, const float* y, const float* z, std::size_t n,
+                                          const Mat3& R_world_body, const Vec3& p_world_body,
+                                          const Vec3& p_ref_end_world, Corridor<MaxH>* out) {
+  const std::uint64_t builds = stats_.builds + 1, rejected = stats_.rejected_inputs;
+  stats_ = SfcStats{};
+  stats_.builds = builds;
+  stats_.rejected_inputs = rejected;
+  if (out == nullptr || (n > 0 && (x == nullptr || y == nullptr || z == nullptr))) return Status::kInvalidArgument;
+  if (!R_world_body.allFinite() || !p_world_body.allFinite() || !p_ref_end_world.allFinite()) {
+    ++stats_.rejected_inputs;
+    stats_.status = Status::kNotFinite;
+    return Status::kNotFinite;  // the previous corridor stays
+  }
+  // Seed segment in the body frame: from the vehicle (origin) towards the reference.
+  Vec3 p1 = R_world_body.transpose() * (p_ref_end_world - p_world_body);
+  double len = p1.norm();
+  Vec3 u = len > 1e-9 ? Vec3(p1 / len) : Vec3::UnitX();
+  len = std::min(len, cfg_.max_seed_length_m);
+  double r = cfg_.vehicle_radius_m + cfg_.margin_m;
+  double e = cfg_.local_range_m;
+  const double reach = e * std::sqrt(3.0) + r;  // farther points cannot come within r of the box
+
+  auto seg_dist = [&](double qx, double qy, double qz) {
+    const double s = std::clamp(u.x() * qx + u.y() * qy + u.z() * qz, 0.0, len);
+    const double dx = qx - s * u.x(), dy = qy - s * u.y(), dz = qz - s * u.z();
+    return std::sqrt(dx * dx + dy * dy + dz * dz);
+  };
+
+  // Candidates: finite points near the seed (squared distances in float first; most points are
+  // far and never need a square root).
+  std::size_t m = 0;
+  double nearest2 = 1e30;
+  const float ux = static_cast<float>(u.x()), uy = static_cast<float>(u.y()), uz = static_cast<float>(u.z());
+  const float flen = static_cast<float>(len), reach2 = static_cast<float>(reach * reach);
+  for (std::size_t i = 0; i < n && m < MaxPoints; ++i) {
+    const float px = x[i], py = y[i], pz = z[i];
+    const float s = std::clamp(ux * px + uy * py + uz * pz, 0.0f, flen);
+    const float dx = px - s * ux, dy = py - s * uy, dz = pz - s * uz;
+    const float d2 = dx * dx + dy * dy + dz * dz;
+    if (!(d2 <= reach2)) continue;  // far, or not finite
+    cx_[m] = px;
+    cy_[m] = py;
+    cz_[m] = pz;
+    cd_[m] = std::sqrt(d2);
+    ++m;
+    nearest2 = std::min<double>(nearest2, double(px) * px + double(py) * py + double(pz) * pz);
+  }
+  const double nearest_to_vehicle = std::sqrt(nearest2);
+  stats_.points_considered = static_cast<int>(m);
+  Status st = Status::kOk;
+  // Already within r of an obstacle: shrink r so the vehicle itself is inside (it can still fly out).
+  if (nearest_to_vehicle < r) {
+    r = 0.9 * nearest_to_vehicle;
+    stats_.inside_margin = true;
+    st = Status::kDegraded;
+  }
+  // The reference runs into an obstacle: stop the seed where it enters the first inflated point.
+  double shortened = len;
+  for (std::size_t i = 0; i < m; ++i) {
+    if (cd_[i] >= r) continue;
+    const double uq = u.x() * cx_[i] + u.y() * cy_[i] + u.z() * cz_[i];
+    const double qq = double(cx_[i]) * cx_[i] + double(cy_[i]) * cy_[i] + double(cz_[i]) * cz_[i];
+    const double disc = std::max(0.0, uq * uq - qq + r * r);
+    shortened = std::min(shortened, std::max(0.0, 0.999 * (uq - std::sqrt(disc))));
+  }
+  if (shortened < len) {
+    len = shortened;
+    stats_.seed_shortened = true;
+    for (std::size_t i = 0; i < m; ++i) cd_[i] = static_cast<float>(seg_dist(cx_[i], cy_[i], cz_[i]));
+  }
+
+  out->clear();
+  const Mat3& R = R_world_body;
+  auto emit = [&](const Vec3& nb, double db) {
+    const Vec3 nw = R * nb;  // world frame: n_w . p <= d_b + n_w . p_world_body
+    (void)out->push_back(Halfspace{nw, db + nw.dot(p_world_body)});
+  };
+
+  // Nearest-first half-spaces. One pass per face: drop the points the new face already keeps
+  // r away (n . q >= n . q_face), and find the nearest survivor for the next face.
+  std::size_t alive = m;
+  double clearance = 1e30;
+  for (std::size_t i = 0; i < m; ++i) clearance = std::min<double>(clearance, cd_[i]);
+  stats_.seed_clearance_m = m > 0 ? clearance : reach;
+  int faces = 0;
+  while (alive > 0 && faces < MaxH - 6) {
+    std::size_t best = 0;
+    for (std::size_t i = 1; i < alive; ++i)
+      if (cd_[i] < cd_[best]) best = i;
+    const Vec3 q(cx_[best], cy_[best], cz_[best]);
+    const double s = std::clamp(u.dot(q), 0.0, len);
+    const Vec3 off = q - s * u;
+    if (off.norm() < 1e-9) {  // on the seed itself (cannot happen after the shrinking above)
+      cd_[best] = 1e30f;
+      --alive;
+      std::swap(cx_[best], cx_[alive]);
+      std::swap(cy_[best], cy_[alive]);
+      std::swap(cz_[best], cz_[alive]);
+      std::swap(cd_[best], cd_[alive]);
+      continue;
+    }
+    const Vec3 nrm = off.normalized();
+    const double nq = nrm.dot(q);
+    emit(nrm, nq - r);
+    ++faces;
+    std::size_t keep = 0;
+    for (std::size_t i = 0; i < alive; ++i) {
+      if (nrm.x() * cx_[i] + nrm.y() * cy_[i] + nrm.z() * cz_[i] >= nq - 1e-9) continue;
+      cx_[keep] = cx_[i];
+      cy_[keep] = cy_[i];
+      cz_[keep] = cz_[i];
+      cd_[keep] = cd_[i];
+      ++keep;
+    }
+    alive = keep;
+  }
+  const Vec3 v = std::abs(u.z()) < 0.9 ? Vec3(u.cross(Vec3::UnitZ()).normalized()) : Vec3(u.cross(Vec3::UnitX()).normalized());
+  const Vec3 w = u.cross(v);
+  if (alive > 0) {
+    // Out of faces: shrink the box until every remaining point is at least r outside one of its
+    // faces (in the seed frame a point (a, b, c) needs e <= max(-a, a - L, |b|, |c|) - r).
+    for (std::size_t i = 0; i < alive; ++i) {
+      const Vec3 q(cx_[i], cy_[i], cz_[i]);
+      const double a = u.dot(q), b = std::abs(v.dot(q)), c = std::abs(w.dot(q));
+      e = std::min(e, std::max({-a, a - len, b, c}) - r);
+    }
+    e = std::max(e, 0.0);
+    stats_.capacity_reached = true;
+    st = Status::kOverflow;
+  }
+  // The segment-aligned box.
+  emit(-u, e);
+  emit(u, len + e);
+  emit(v, e);
+  emit(-v, e);
+  emit(w, e);
+  emit(-w, e);
+  stats_.halfspaces = static_cast<int>(out->size());
+  stats_.inflation_m = r;
+  stats_.status = st;
+  return st;
+}
+
+}  // namespace aware::tasks

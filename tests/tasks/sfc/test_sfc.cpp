@@ -1,0 +1,186 @@
+// Safe flight corridor: the seed inside, every inflated obstacle point outside, open space left
+// open, degenerate inputs, and the MPC kept off a wall the pilot pushes towards.
+#include <catch2/catch.hpp>
+
+#include <random>
+#include <vector>
+
+#include "tasks/mpc/mpc.hpp"
+#include "tasks/sfc/sfc.hpp"
+
+using namespace aware;
+using namespace aware::tasks;
+
+namespace {
+constexpr int kH = 32;
+using Builder = SfcBuilder<kH, 65536>;
+
+struct Cloud {
+  std::vector<float> x, y, z;
+  void add(const Vec3& p) {
+    x.push_back(static_cast<float>(p.x()));
+    y.push_back(static_cast<float>(p.y()));
+    z.push_back(static_cast<float>(p.z()));
+  }
+  std::size_t size() const { return x.size(); }
+};
+
+double worst_inside(const Corridor<kH>& c, const Vec3& p) {  // > 0: p violates some face
+  double w = -1e30;
+  for (const auto& h : c) w = std::max(w, h.n.dot(p) - h.d);
+  return w;
+}
+}  // namespace
+
+TEST_CASE("random point sets: the seed is inside and no inflated obstacle point is", "[sfc]") {
+  static Builder sfc;
+  std::mt19937_64 rng(17);
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  static Corridor<kH> corridor;
+  int shortened = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    Cloud cloud;
+    const int n = 50 + trial * 10;
+    for (int i = 0; i < n; ++i) {
+      const Vec3 p(6 * U(rng), 6 * U(rng), 3 * U(rng));
+      if (p.norm() > 0.8) cloud.add(p);  // nothing within the margin of the vehicle
+    }
+    const Mat3 R = Eigen::AngleAxisd(3 * U(rng), Vec3::UnitZ()).toRotationMatrix();
+    const Vec3 pos(10 * U(rng), 10 * U(rng), 2 * U(rng));
+    const Vec3 ref = pos + R * Vec3(4 * U(rng), 4 * U(rng), U(rng));
+    const Status st = sfc.build(cloud.x.data(), cloud.y.data(), cloud.z.data(), cloud.size(), R, pos, ref, &corridor);
+    REQUIRE((st == Status::kOk || st == Status::kOverflow));
+    const double r = sfc.stats().inflation_m;
+    CHECK(r == Approx(0.55));
+    // The (possibly shortened) seed is inside.
+    const Vec3 dir = ref - pos;
+    const double len = std::min(dir.norm(), sfc.config().max_seed_length_m);
+    double keep = len;
+    if (sfc.stats().seed_shortened) {
+      ++shortened;
+      keep = 0.0;  // find how far along it is still inside
+      for (double t = 0.0; t <= len; t += 0.01)
+        if (worst_inside(corridor, pos + dir.normalized() * t) <= 1e-9) keep = t;
+    }
+    for (double t = 0.0; t <= keep; t += 0.05) REQUIRE(worst_inside(corridor, pos + dir.normalized() * t) <= 1e-6);
+    // Every obstacle point is at least r outside some face: its r-ball misses the polytope.
+    for (std::size_t i = 0; i < cloud.size(); ++i) {
+      const Vec3 q = pos + R * Vec3(cloud.x[i], cloud.y[i], cloud.z[i]);
+      REQUIRE(worst_inside(corridor, q) >= r - 1e-4);
+    }
+    CHECK(sfc.stats().halfspaces <= kH);
+  }
+  CHECK(shortened > 0);  // some references ran into obstacles
+}
+
+TEST_CASE("open space: only the box, which leaves the pilot's path alone", "[sfc]") {
+  static Builder sfc;
+  static Corridor<kH> corridor;
+  const Vec3 pos(1, 2, 3);
+  REQUIRE(sfc.build(nullptr, nullptr, nullptr, 0, Mat3::Identity(), pos, pos + Vec3(3, 0, 0), &corridor) ==
+          Status::kOk);
+  CHECK(corridor.size() == 6);
+  CHECK(worst_inside(corridor, pos) <= -3.9);  // local_range (4 m) of room around the seed
+  CHECK(worst_inside(corridor, pos + Vec3(3, 0, 0)) <= -3.9);
+
+  // With the MPC: tracking with the corridor equals tracking without it (within 5 %).
+  static MpcTask<30, kH> mpc;
+  static MpcPlan<30> with, without;
+  MpcInput<kH> in;
+  in.state.p_world_m = pos;
+  in.pilot.vel_world_m_s = Vec3(1.0, 0, 0);
+  REQUIRE(mpc.step(in, &without) == Status::kOk);
+  in.corridor = corridor;
+  REQUIRE(mpc.step(in, &with) == Status::kOk);
+  double e_with = 0, e_without = 0;
+  for (int k = 0; k <= 30; ++k) {
+    const Vec3 ref = pos + in.pilot.vel_world_m_s * (0.1 * k);
+    e_with += (with.p[k] - ref).norm();
+    e_without += (without.p[k] - ref).norm();
+  }
+  CHECK(e_with == Approx(e_without).epsilon(0.05));
+}
+
+TEST_CASE("the vehicle already inside the margin: r shrinks so it stays inside", "[sfc][fault]") {
+  static Builder sfc;
+  static Corridor<kH> corridor;
+  Cloud wall;
+  for (double y = -3; y <= 3; y += 0.1)
+    for (double z = -1; z <= 1; z += 0.1) wall.add(Vec3(0.4, y, z));  // a wall 0.4 m ahead
+  CHECK(sfc.build(wall.x.data(), wall.y.data(), wall.z.data(), wall.size(), Mat3::Identity(), Vec3::Zero(),
+                  Vec3(-3, 0, 0), &corridor) == Status::kDegraded);
+  CHECK(sfc.stats().inside_margin);
+  CHECK(sfc.stats().inflation_m < 0.4);
+  CHECK(worst_inside(corridor, Vec3::Zero()) <= 1e-9);
+  CHECK(worst_inside(corridor, Vec3(-2.5, 0, 0)) <= 1e-9);  // and it can back away
+}
+
+TEST_CASE("a reference that leaves the map is clipped; bad input keeps the last corridor", "[sfc][fault]") {
+  static Builder sfc;
+  static Corridor<kH> corridor;
+  REQUIRE(sfc.build(nullptr, nullptr, nullptr, 0, Mat3::Identity(), Vec3::Zero(), Vec3(1e6, 0, 0), &corridor) ==
+          Status::kOk);
+  CHECK(worst_inside(corridor, Vec3(6.0, 0, 0)) <= 0.0);
+  CHECK(worst_inside(corridor, Vec3(10.5, 0, 0)) > 0.0);  // 6 m seed + 4 m box
+  const std::size_t before = corridor.size();
+  CHECK(sfc.build(nullptr, nullptr, nullptr, 0, Mat3::Identity(), Vec3(std::nan(""), 0, 0), Vec3::Zero(),
+                  &corridor) == Status::kNotFinite);
+  CHECK(corridor.size() == before);
+  CHECK(sfc.stats().rejected_inputs == 1);
+  Cloud c;
+  c.add(Vec3(2, 0.0, 0.0));
+  c.x.push_back(std::nanf(""));
+  c.y.push_back(0);
+  c.z.push_back(0);
+  CHECK(sfc.build(c.x.data(), c.y.data(), c.z.data(), c.size(), Mat3::Identity(), Vec3::Zero(), Vec3(0, 3, 0),
+                  &corridor) == Status::kOk);
+  CHECK(sfc.stats().points_considered == 1);  // the NaN point was skipped
+}
+
+TEST_CASE("out of faces: the box shrinks so every point stays r away", "[sfc]") {
+  static SfcBuilder<8, 4096> small;
+  static Corridor<8> corridor;
+  Cloud shell;  // a sphere of points around the vehicle
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> N(0.0, 1.0);
+  for (int i = 0; i < 2000; ++i) shell.add(2.0 * Vec3(N(rng), N(rng), N(rng)).normalized());
+  CHECK(small.build(shell.x.data(), shell.y.data(), shell.z.data(), shell.size(), Mat3::Identity(), Vec3::Zero(),
+                    Vec3(1, 0, 0), &corridor) == Status::kOverflow);
+  CHECK(small.stats().capacity_reached);
+  for (std::size_t i = 0; i < shell.size(); ++i) {
+    double w = -1e30;
+    for (const auto& h : corridor) w = std::max(w, h.n.dot(Vec3(shell.x[i], shell.y[i], shell.z[i])) - h.d);
+    REQUIRE(w >= small.stats().inflation_m - 1e-4);
+  }
+  double w0 = -1e30;
+  for (const auto& h : corridor) w0 = std::max(w0, h.n.dot(Vec3::Zero()) - h.d);
+  CHECK(w0 <= 1e-9);  // the vehicle is inside
+}
+
+TEST_CASE("the pilot pushes at a wall: the MPC inside the corridor keeps the margin", "[sfc]") {
+  static Builder sfc;
+  static MpcTask<30, kH> mpc;
+  static MpcPlan<30> plan;
+  MpcInput<kH> in;
+  Cloud wall;  // wall at y = 2 (world = body here)
+  for (double x = -6; x <= 6; x += 0.1)
+    for (double z = -2; z <= 2; z += 0.1) wall.add(Vec3(x, 2.0, z));
+  in.pilot.vel_world_m_s = Vec3(0.5, 2.0, 0);
+  in.state.v_world_m_s = Vec3(0.0, 1.0, 0);
+  for (int frame = 0; frame < 40; ++frame) {
+    // The wall seen from the current position (body frame = world frame shifted).
+    Cloud body;
+    for (std::size_t i = 0; i < wall.size(); ++i)
+      body.add(Vec3(wall.x[i], wall.y[i], wall.z[i]) - in.state.p_world_m);
+    const Vec3 ref_end = in.state.p_world_m + in.pilot.vel_world_m_s * 3.0;
+    (void)sfc.build(body.x.data(), body.y.data(), body.z.data(), body.size(), Mat3::Identity(), in.state.p_world_m,
+                    ref_end, &in.corridor);
+    REQUIRE(mpc.step(in, &plan) == Status::kOk);
+    for (int k = 0; k <= 30; ++k) REQUIRE(2.0 - plan.p[k].y() >= 0.55 - 1e-3);
+    in.state.p_world_m = plan.p[1];
+    in.state.v_world_m_s = plan.v[1];
+    in.state.a_world_m_s2 = plan.a[1];
+    in.state.jerk_prev_m_s3 = plan.jerk[0];
+  }
+  CHECK(in.state.p_world_m.y() > 1.3);  // it went as close as the margin allows
+}
