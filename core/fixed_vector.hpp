@@ -62,7 +62,7 @@ class FixedVector {
 
   constexpr void clear() { size_ = 0; }
 
-  // Unchecked in release (asserted in debug), like std::vector.
+  // Unchecked in release (asserted in debug), as in the standard containers.
   constexpr T& operator[](std::size_t i) {
     assert(i < size_);
     return data_[i];

@@ -26,7 +26,7 @@ class RingBuffer {
   constexpr std::uint64_t rejected() const { return rejected_; }
   constexpr std::uint64_t dropped_oldest() const { return dropped_; }
 
-  // Appends; when full the new element is rejected (kOverflow) and counted.
+  // Appends; when full the incoming element is rejected (kOverflow) and counted.
   [[nodiscard]] constexpr Status push(const T& v) {
     if (size_ == Capacity) {
       ++rejected_;

@@ -239,7 +239,7 @@ Status MpcTask<N, NG>::shift(MpcPlan<N>* plan) {
     next.jerk[k] = last_.jerk[k + 1];
     next.yaw_rate[k] = last_.yaw_rate[k + 1];
   }
-  // The new last step: no jerk, no yaw rate.
+  // The appended last step: no jerk, no yaw rate.
   const double dt = last_.dt_s;
   next.jerk[N - 1].setZero();
   next.yaw_rate[N - 1] = 0.0;

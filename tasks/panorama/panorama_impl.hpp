@@ -45,7 +45,7 @@ Status ScanBlock<Capacity>::update(const Mat3& R_curr_prev, const Vec3& t_curr_p
     size_ = 0;  // the old block cannot be moved into this frame
     st = Status::kNotFinite;
   }
-  // A new generation makes every voxel slot free; wrap-around clears the table once.
+  // A fresh generation makes every voxel slot free; wrap-around clears the table once.
   frame_gen_ += 1ull << 48;
   if (frame_gen_ == 0) {
     slots_.fill(0);

@@ -85,7 +85,7 @@ Status SfcBuilder<MaxH, MaxPoints>::build(const float* x, const float* y, const 
     (void)out->push_back(Halfspace{nw, db + nw.dot(p_world_body)});
   };
 
-  // Nearest-first half-spaces. One pass per face: drop the points the new face already keeps
+  // Nearest-first half-spaces. One pass per face: drop the points the added face already keeps
   // r away (n . q >= n . q_face), and find the nearest survivor for the next face.
   std::size_t alive = m;
   double clearance = 1e30;
