@@ -44,7 +44,7 @@ struct QpSettings {
   double tol_ineq = 1e-8;  // inf-norm of the inequality residual
   double tol_comp = 1e-8;  // mean complementarity
   double tau = 0.995;      // fraction to the boundary
-  double init_slack = 3.0;
+  double init_slack = 30.0;  // chosen by measurement on the reference problem (fewest iterations)
   bool separate_steps = false;  // separate primal and dual step lengths (off: fewer iterations here)
 };
 
