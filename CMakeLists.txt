@@ -28,6 +28,9 @@ if(NOT Eigen3_FOUND)
 endif()
 
 add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor)
+# GCC 12 reports Eigen's AVX-512 min/max packets (-march=native on AVX-512 machines) as reading
+# an uninitialised register: a known false positive inside the intrinsic headers.
+add_compile_options(-Wno-uninitialized -Wno-maybe-uninitialized)
 if(AWARE_ARCH)
   add_compile_options(-march=${AWARE_ARCH})
 endif()

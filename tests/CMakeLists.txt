@@ -53,3 +53,5 @@ aware_add_test(test_observability LABELS perception SOURCES tasks/observability/
                LIBS aware_tasks)
 
 aware_add_test(test_sfc LABELS sfc SOURCES tasks/sfc/test_sfc.cpp LIBS aware_tasks)
+
+aware_add_test(test_int8_kernels LABELS policy SOURCES tasks/policy/test_int8_kernels.cpp LIBS aware_tasks)

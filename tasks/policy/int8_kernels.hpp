@@ -1,0 +1,43 @@
+// int8 inference kernels in TFLite-Micro / CMSIS-NN conventions: int8 weights (symmetric, one
+// scale per output channel), int8 activations with a zero point, int32 accumulation and
+// fixed-point requantisation. Three kernels compute the same int32 accumulators (exact integer
+// arithmetic, so they agree bit for bit): a scalar reference, AVX2 and AVX-VNNI; the fastest
+// one the CPU has is chosen at run time.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+namespace aware::tasks::policy {
+
+enum class Kernel : std::uint8_t { kScalar, kAvx2, kAvxVnni };
+
+constexpr const char* to_string(Kernel k) {
+  switch (k) {
+    case Kernel::kScalar: return "scalar";
+    case Kernel::kAvx2: return "avx2";
+    case Kernel::kAvxVnni: return "avxvnni";
+  }
+  return "unknown";
+}
+
+// Rows of weights and the input are padded with zeros to a multiple of this.
+inline constexpr int kColumnPad = 32;
+constexpr int padded(int n) { return (n + kColumnPad - 1) / kColumnPad * kColumnPad; }
+
+bool kernel_available(Kernel k);
+Kernel best_kernel();
+
+// acc[r] = sum_c w[r * cols + c] * x[c] for r < rows; cols is a multiple of kColumnPad.
+// `w_row_sums` (sum_c w[r][c]) is needed by the VNNI kernel, which works on x + 128.
+void gemv_s8(Kernel k, const std::int8_t* w, const std::int32_t* w_row_sums, int rows, int cols,
+             const std::int8_t* x, std::int32_t* acc);
+
+// Real multiplier M = s_in * s_w / s_out as M0 * 2^shift, M0 in [2^30, 2^31) (Q31), as TFLite does.
+void quantize_multiplier(double m, std::int32_t* m0, int* shift);
+
+// TFLite's MultiplyByQuantizedMultiplier: round(x * M0 * 2^shift / 2^31) with its exact rounding
+// (saturating rounding doubling high multiply, then rounding right shift).
+std::int32_t multiply_by_quantized_multiplier(std::int32_t x, std::int32_t m0, int shift);
+
+}  // namespace aware::tasks::policy
