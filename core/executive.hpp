@@ -166,13 +166,7 @@ class Executive {
 
   void run_minor_frame(Ctx& ctx, TimeNs due) {
     CycleGuard guard;
-    FrameInfo info;
-    info.minor_index = minor_index_;
-    info.major_index = major_index_;
-    info.due = due;
-    info.start = clock_.now();
-    info.trigger = Trigger::kMinor;
-    info.mode = status_.mode;
+    const FrameInfo info = begin_frame(due, Trigger::kMinor);
     for (std::size_t k = 0; k < minor_count_; ++k) run_task(ctx, info, minor_order_[k], minor_index_);
     const DurationNs took = clock_.now() - info.start;
     minor_perf_.record(took);
@@ -183,13 +177,7 @@ class Executive {
 
   void run_major_frame(Ctx& ctx, TimeNs due, Trigger trigger) {
     CycleGuard guard;
-    FrameInfo info;
-    info.minor_index = minor_index_;
-    info.major_index = major_index_;
-    info.due = due;
-    info.start = clock_.now();
-    info.trigger = trigger;
-    info.mode = status_.mode;
+    const FrameInfo info = begin_frame(due, trigger);
     for (std::size_t k = 0; k < major_count_; ++k) run_task(ctx, info, major_order_[k], major_index_);
     const TimeNs end = clock_.now();
     const DurationNs took = end - info.start;
@@ -236,6 +224,17 @@ class Executive {
 
  private:
   enum class Action : std::uint8_t { kRun, kFallback, kSkip };
+
+  FrameInfo begin_frame(TimeNs due, Trigger trigger) const {
+    FrameInfo info;
+    info.minor_index = minor_index_;
+    info.major_index = major_index_;
+    info.due = due;
+    info.start = clock_.now();
+    info.trigger = trigger;
+    info.mode = status_.mode;
+    return info;
+  }
 
   static Action action_for(OverrunPolicy p, Mode m) {
     switch (p) {

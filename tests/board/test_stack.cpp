@@ -4,19 +4,19 @@
 
 #include "board/common/stack.hpp"
 #include "hal/sim/sim_clock.hpp"
-#include "support/scenes.hpp"
+#include "tools/bench/synthetic_scenes.hpp"
 
 using namespace aware;
 
 namespace {
 // A corridor-like room: walls at y = +-3, floor, and a side box; points in the body frame.
-const aware::test::Points& room() {
-  static const aware::test::Points pts = [] {
-    aware::test::Points p;
-    aware::test::add_rect(&p, Vec3(-20, -3, -1.5), Vec3(40, 0, 0), Vec3(0, 0, 4), 0.1);
-    aware::test::add_rect(&p, Vec3(-20, 3, -1.5), Vec3(40, 0, 0), Vec3(0, 0, 4), 0.1);
-    aware::test::add_rect(&p, Vec3(-20, -3, -1.5), Vec3(40, 0, 0), Vec3(0, 6, 0), 0.1);
-    aware::test::add_box(&p, Vec3(3, 2, -1.5), Vec3(4, 3, 0.5), 0.05);
+const aware::tools::Points& room() {
+  static const aware::tools::Points pts = [] {
+    aware::tools::Points p;
+    aware::tools::add_rect(&p, Vec3(-20, -3, -1.5), Vec3(40, 0, 0), Vec3(0, 0, 4), 0.1);
+    aware::tools::add_rect(&p, Vec3(-20, 3, -1.5), Vec3(40, 0, 0), Vec3(0, 0, 4), 0.1);
+    aware::tools::add_rect(&p, Vec3(-20, -3, -1.5), Vec3(40, 0, 0), Vec3(0, 6, 0), 0.1);
+    aware::tools::add_box(&p, Vec3(3, 2, -1.5), Vec3(4, 3, 0.5), 0.05);
     return p;
   }();
   return pts;

@@ -19,6 +19,7 @@
 #include "tasks/sfc/sfc.hpp"
 #include "tools/aware/commands.hpp"
 #include "tools/bench/observability_reference.hpp"
+#include "tools/bench/synthetic_scenes.hpp"
 
 namespace aware::tools {
 namespace {
@@ -29,23 +30,8 @@ using Pano = tasks::Panorama<Cap::kPanoRows, Cap::kPanoCols, Cap::kPolicyRows, C
 using Sweep = tasks::ObservabilitySweep<Cap::kPanoRows, Cap::kPanoCols, Cap::kYawCandidates>;
 using Sfc = tasks::SfcBuilder<Cap::kCorridorHalfspaces, Cap::kScanBlockPoints>;
 
-void add_rect(std::vector<Vec3>* pts, const Vec3& o, const Vec3& u, const Vec3& v, double step) {
-  const int nu = std::max(1, static_cast<int>(u.norm() / step)), nv = std::max(1, static_cast<int>(v.norm() / step));
-  for (int i = 0; i <= nu; ++i)
-    for (int j = 0; j <= nv; ++j) pts->push_back(o + u * (double(i) / nu) + v * (double(j) / nv));
-}
-void add_box(std::vector<Vec3>* pts, const Vec3& lo, const Vec3& hi, double step) {
-  const Vec3 d = hi - lo, ex(d.x(), 0, 0), ey(0, d.y(), 0), ez(0, 0, d.z());
-  add_rect(pts, lo, ex, ey, step);
-  add_rect(pts, lo + ez, ex, ey, step);
-  add_rect(pts, lo, ex, ez, step);
-  add_rect(pts, lo + ey, ex, ez, step);
-  add_rect(pts, lo, ey, ez, step);
-  add_rect(pts, lo + ex, ey, ez, step);
-}
-
-std::vector<Vec3> hall() {
-  std::vector<Vec3> pts;
+Points hall() {
+  Points pts;
   const double s = 0.05;
   add_rect(&pts, Vec3(-30, -12, -1.5), Vec3(60, 0, 0), Vec3(0, 24, 0), s);   // floor
   add_rect(&pts, Vec3(-30, -12, 5.5), Vec3(60, 0, 0), Vec3(0, 24, 0), s);    // ceiling
@@ -116,7 +102,7 @@ int bench_perception(const std::vector<std::string>& args) {
   std::uniform_real_distribution<double> U(-1.0, 1.0);
   std::vector<double> t_sfc, faces;
   sweep->configure(*sensor, tasks::ObservabilityConfig{});
-  const std::vector<Vec3> world = hall();
+  const Points world = hall();
   std::mt19937_64 rng(42);
   std::uniform_int_distribution<std::size_t> pick(0, world.size() - 1);
   const auto per_scan = static_cast<std::size_t>(sensor->points_per_scan());
@@ -136,7 +122,8 @@ int bench_perception(const std::vector<std::string>& args) {
     const Iso3 T_body_world = T_world_body.inverse();
     scan.clear();
     while (scan.size() < per_scan) {
-      const Vec3 p = T_body_world * world[pick(rng)];
+      const tasks::PointXYZ& w = world[pick(rng)];
+      const Vec3 p = T_body_world * Vec3(w.x, w.y, w.z);
       const double r = p.norm();
       if (r < sensor->range_min_m || r > sensor->range_max_m) continue;
       const double az = std::atan2(p.y(), p.x()), el = std::asin(p.z() / r);

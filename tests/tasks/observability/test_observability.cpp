@@ -4,13 +4,13 @@
 
 #include <Eigen/Eigenvalues>
 
-#include "support/scenes.hpp"
+#include "tools/bench/synthetic_scenes.hpp"
 #include "tasks/observability/observability.hpp"
 #include "tools/bench/observability_reference.hpp"
 
 using namespace aware;
 using namespace aware::tasks;
-using aware::test::Points;
+using aware::tools::Points;
 
 namespace {
 template <class P>
@@ -33,7 +33,7 @@ TEST_CASE("straight tunnel: the weakest direction is the tunnel axis; a side fea
   static Pano pano;
   static Sweep sweep;
   Points pts;
-  aware::test::add_tunnel(&pts, -40.0, 40.0, 3.0, 2.4, 0.05);
+  aware::tools::add_tunnel(&pts, -40.0, 40.0, 3.0, 2.4, 0.05);
   build(&pano, pts);
   REQUIRE(sweep.sweep(pano) == Status::kOk);
   // Looking along the axis: the eigenvector of the smallest eigenvalue is translation along x.
@@ -45,8 +45,8 @@ TEST_CASE("straight tunnel: the weakest direction is the tunnel axis; a side fea
 
   const double j_axis = sweep.j(cand(0));
   // A feature on the left wall (+y): boxes that stick out of the tunnel wall near x = 0..3.
-  aware::test::add_box(&pts, Vec3(0.0, 2.2, -1.0), Vec3(0.8, 3.0, 0.5), 0.03);
-  aware::test::add_box(&pts, Vec3(2.0, 2.0, 0.2), Vec3(2.6, 3.0, 1.2), 0.03);
+  aware::tools::add_box(&pts, Vec3(0.0, 2.2, -1.0), Vec3(0.8, 3.0, 0.5), 0.03);
+  aware::tools::add_box(&pts, Vec3(2.0, 2.0, 0.2), Vec3(2.6, 3.0, 1.2), 0.03);
   build(&pano, pts);
   REQUIRE(sweep.sweep(pano) == Status::kOk);
   INFO("J along the axis " << sweep.j(cand(0)) << ", at the side feature " << sweep.j(cand(60)));
@@ -58,9 +58,9 @@ TEST_CASE("a room corner scores better than a flat wall", "[perception]") {
   static Pano pano;
   static Sweep sweep;
   Points wall, corner;
-  aware::test::add_rect(&wall, Vec3(4, -10, -2), Vec3(0, 20, 0), Vec3(0, 0, 4), 0.04);
-  aware::test::add_rect(&corner, Vec3(4, -10, -2), Vec3(0, 14, 0), Vec3(0, 0, 4), 0.04);
-  aware::test::add_rect(&corner, Vec3(-10, 4, -2), Vec3(14, 0, 0), Vec3(0, 0, 4), 0.04);
+  aware::tools::add_rect(&wall, Vec3(4, -10, -2), Vec3(0, 20, 0), Vec3(0, 0, 4), 0.04);
+  aware::tools::add_rect(&corner, Vec3(4, -10, -2), Vec3(0, 14, 0), Vec3(0, 0, 4), 0.04);
+  aware::tools::add_rect(&corner, Vec3(-10, 4, -2), Vec3(14, 0, 0), Vec3(0, 0, 4), 0.04);
   build(&pano, wall);
   sweep.sweep(pano);
   const double j_wall = sweep.j(cand(0));
@@ -79,7 +79,7 @@ TEST_CASE("the sweep equals the brute-force virtual-scan reference to 1e-9 at ev
   for (const models::LidarModel* sensor : {&models::kAvia, &models::kMid70, &models::kMid360}) {
     sweep.configure(*sensor, ObservabilityConfig{});
     for (std::uint64_t seed = 1; seed <= 3; ++seed) {
-      build(&small, aware::test::random_scene(seed, 0.1));
+      build(&small, aware::tools::random_scene(seed, 0.1));
       sweep.sweep(small);
       tools::bruteforce_sweep(small, sweep, &ref);
       double worst = 0.0;
@@ -92,7 +92,7 @@ TEST_CASE("the sweep equals the brute-force virtual-scan reference to 1e-9 at ev
   static Pano pano;
   static Sweep full;
   static std::array<double, 360> ref_full;
-  build(&pano, aware::test::random_scene(9));
+  build(&pano, aware::tools::random_scene(9));
   full.sweep(pano);
   tools::bruteforce_sweep(pano, full, &ref_full);
   double worst = 0.0;
@@ -114,7 +114,7 @@ TEST_CASE("fields of view: Avia band, Mid-70 cone, Mid-360 all around", "[percep
   CHECK(sweep.half_width(Grid::row_of_elevation(models::deg(-20))) < 0.0);
   // 360 deg: every heading sees the same, so the landscape is flat.
   static Pano pano;
-  build(&pano, aware::test::random_scene(4));
+  build(&pano, aware::tools::random_scene(4));
   sweep.sweep(pano);
   for (int k = 1; k < 360; ++k) REQUIRE(sweep.j(k) == Approx(sweep.j(0)).epsilon(1e-12));
 }
@@ -156,13 +156,13 @@ TEST_CASE("degenerate inputs: empty, a single plane, NaN points: finite scores a
   CHECK(sweep.result().h == sweep.config().h_min);  // flat: clamped convex, no pull
 
   Points plane;  // one plane only: three directions unconstrained, still finite
-  aware::test::add_rect(&plane, Vec3(-10, -10, -1.5), Vec3(20, 0, 0), Vec3(0, 20, 0), 0.05);
+  aware::tools::add_rect(&plane, Vec3(-10, -10, -1.5), Vec3(20, 0, 0), Vec3(0, 20, 0), 0.05);
   build(&pano, plane);
   CHECK(sweep.sweep(pano) == Status::kOk);
   for (int k = 0; k < 360; ++k) REQUIRE(std::isfinite(sweep.j(k)));
   CHECK(sweep.j(0) > 1.0);  // large: a floor alone leaves x, y and yaw free
 
-  Points nasty = aware::test::random_scene(5);
+  Points nasty = aware::tools::random_scene(5);
   nasty.push_back({std::nanf(""), 1.0f, 1.0f});
   nasty.push_back({std::numeric_limits<float>::infinity(), 0.0f, 0.0f});
   nasty.push_back({0.0f, 0.0f, 0.0f});

@@ -2,12 +2,12 @@
 // the block by the pose increment, voxel filter, the scan window, overflow, bad points.
 #include <catch2/catch.hpp>
 
-#include "support/scenes.hpp"
+#include "tools/bench/synthetic_scenes.hpp"
 #include "tasks/panorama/panorama.hpp"
 
 using namespace aware;
 using namespace aware::tasks;
-using aware::test::Points;
+using aware::tools::Points;
 
 namespace {
 using Pano = Panorama<180, 360, 40, 80>;
@@ -76,8 +76,8 @@ TEST_CASE("normals on a plane point at the sensor; edges and corners have none",
   static Pano pano;
   Points pts;
   // A corner: walls x = 4 and y = 4 meeting at (4, 4).
-  aware::test::add_rect(&pts, Vec3(4, -6, -2), Vec3(0, 10, 0), Vec3(0, 0, 4), 0.02);
-  aware::test::add_rect(&pts, Vec3(-6, 4, -2), Vec3(10, 0, 0), Vec3(0, 0, 4), 0.02);
+  aware::tools::add_rect(&pts, Vec3(4, -6, -2), Vec3(0, 10, 0), Vec3(0, 0, 4), 0.02);
+  aware::tools::add_rect(&pts, Vec3(-6, 4, -2), Vec3(10, 0, 0), Vec3(0, 0, 4), 0.02);
   const Soa s(pts);
   REQUIRE(pano.build(s.x.data(), s.y.data(), s.z.data(), s.x.size()) == Status::kOk);
   const int row = Grid::row_of_elevation(0.0);
@@ -91,8 +91,8 @@ TEST_CASE("normals on a plane point at the sensor; edges and corners have none",
   CHECK_FALSE(pano.has_normal(row, c_edge));
   // Depth edge: a near box in front of the far wall; its silhouette pixels have no normal.
   Points pts2;
-  aware::test::add_rect(&pts2, Vec3(8, -8, -3), Vec3(0, 16, 0), Vec3(0, 0, 6), 0.04);
-  aware::test::add_rect(&pts2, Vec3(3, -0.5, -0.5), Vec3(0, 1, 0), Vec3(0, 0, 1), 0.01);
+  aware::tools::add_rect(&pts2, Vec3(8, -8, -3), Vec3(0, 16, 0), Vec3(0, 0, 6), 0.04);
+  aware::tools::add_rect(&pts2, Vec3(3, -0.5, -0.5), Vec3(0, 1, 0), Vec3(0, 0, 1), 0.01);
   const Soa s2(pts2);
   REQUIRE(pano.build(s2.x.data(), s2.y.data(), s2.z.data(), s2.x.size()) == Status::kOk);
   // Both surfaces face -x: a normal mixing the two across the depth edge would be slanted.
@@ -111,7 +111,7 @@ TEST_CASE("normals on a plane point at the sensor; edges and corners have none",
 
 TEST_CASE("the low-resolution map is the minimum over the pixels it covers", "[perception]") {
   static Pano pano;
-  Points pts = aware::test::random_scene(3);
+  Points pts = aware::tools::random_scene(3);
   const Soa s(pts);
   REQUIRE(pano.build(s.x.data(), s.y.data(), s.z.data(), s.x.size()) == Status::kOk);
   for (int rl = 0; rl < 40; ++rl)

@@ -1,4 +1,4 @@
-// Synthetic point sets for the perception tests: planes, boxes, tunnels, sampled densely.
+// Synthetic point sets for perception tests and benchmarks: planes, boxes, tunnels, sampled densely.
 #pragma once
 
 #include <random>
@@ -7,7 +7,7 @@
 #include "core/math.hpp"
 #include "tasks/panorama/panorama.hpp"
 
-namespace aware::test {
+namespace aware::tools {
 
 using Points = std::vector<tasks::PointXYZ>;
 
@@ -62,4 +62,4 @@ inline Points random_scene(std::uint64_t seed, double step = 0.08) {
   return pts;
 }
 
-}  // namespace aware::test
+}  // namespace aware::tools
