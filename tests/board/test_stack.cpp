@@ -22,6 +22,27 @@ const aware::tools::Points& room() {
   return pts;
 }
 
+void load_scan(board::Stack* s, TimeNs t);
+
+// Runs the executive for `ticks` minor frames with a scan every 100 ms; the pilot link is fresh
+// only if `pilot_link`.
+void fly(board::StackExecutive* exec, hal::SimClock* clock, board::Stack* stack, int ticks, bool pilot_link) {
+  for (int i = 0; i < ticks; ++i) {
+    clock->advance(board::kExecConfig.minor_period);
+    stack->inputs.imu = stack->inputs.scan = clock->now();
+    stack->inputs.imu_seen = stack->inputs.scan_seen = true;
+    if (pilot_link) {
+      stack->inputs.pilot = clock->now();
+      stack->inputs.pilot_seen = true;
+    }
+    if ((i + 1) % 20 == 0) {
+      load_scan(stack, clock->now());
+      exec->notify_scan();
+    }
+    exec->poll(*stack);
+  }
+}
+
 void load_scan(board::Stack* s, TimeNs t) {
   s->scan.points.clear();
   const auto& pts = room();
@@ -41,17 +62,7 @@ TEST_CASE("the board's stack turns scans into a plan through its task table", "[
   stack.exec_status = &exec.status();
   stack.start = clock.now();
   stack.pilot.vel_world_m_s = Vec3(1.0, 0, 0);
-  for (int i = 0; i < 200; ++i) {  // 1 s: 10 scans
-    clock.advance(board::kExecConfig.minor_period);
-    stack.inputs.imu = stack.inputs.pilot = clock.now();
-    stack.inputs.imu_seen = stack.inputs.scan_seen = stack.inputs.pilot_seen = true;
-    if ((i + 1) % 20 == 0) {
-      load_scan(&stack, clock.now());
-      stack.inputs.scan = clock.now();
-      exec.notify_scan();
-    }
-    exec.poll(stack);
-  }
+  fly(&exec, &clock, &stack, 200, true);  // 1 s: 10 scans
   CHECK(exec.status().scan_frames == 10);
   CHECK(exec.status().task_errors == 0);
   CHECK(exec.task_perf(static_cast<std::size_t>(exec.find("perception"))).count() == 10);
@@ -73,16 +84,7 @@ TEST_CASE("the stack holds position when the pilot link is lost", "[unit][fault]
   stack.start = clock.now();
   stack.pilot.vel_world_m_s = Vec3(2.0, 0, 0);
   stack.state.p_world_m = Vec3(1, 2, 3);
-  for (int i = 0; i < 200; ++i) {  // pilot never heard from: after 0.5 s the health task holds
-    clock.advance(board::kExecConfig.minor_period);
-    stack.inputs.imu = stack.inputs.scan = clock.now();
-    stack.inputs.imu_seen = stack.inputs.scan_seen = true;
-    if ((i + 1) % 20 == 0) {
-      load_scan(&stack, clock.now());
-      exec.notify_scan();
-    }
-    exec.poll(stack);
-  }
+  fly(&exec, &clock, &stack, 200, false);  // pilot never heard from: after 0.5 s the health task holds
   CHECK(stack.health.action == tasks::SafeAction::kHoldPosition);
   CHECK((stack.plan.p[board::Capacity::kMpcHorizon] - Vec3(1, 2, 3)).norm() < 0.05);
 }

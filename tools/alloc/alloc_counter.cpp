@@ -35,6 +35,7 @@ void reset_alloc_counts() {
   g_total = 0;
   g_in_cycle = 0;
 }
+bool alloc_counting() { return true; }
 }  // namespace aware::test
 
 extern "C" {

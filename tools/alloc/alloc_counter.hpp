@@ -13,5 +13,6 @@ struct AllocCounts {
 
 AllocCounts alloc_counts();
 void reset_alloc_counts();
+bool alloc_counting();  // false where the counting allocator is not linked (sanitizer builds)
 
 }  // namespace aware::test

@@ -73,11 +73,19 @@ RunFigures dispatch(const MpcReference& ref, bool corridor, int repeats, const t
   }
 }
 
+// Allocations are reported as null where they were not counted (sanitizer builds), never as 0.
+std::string mallocs(const RunFigures& f) {
+  if (!test::alloc_counting()) return "null";
+  char b[32];
+  std::snprintf(b, sizeof b, "%.3g", f.mallocs_per_solve);
+  return b;
+}
+
 void print_json_fields(const RunFigures& f) {
   std::printf("\"corridor\": %s, \"steps\": %d, \"mean_us\": %.1f, \"max_us\": %.1f, \"iters_mean\": %.2f, "
-              "\"iters_max\": %d, \"max_u0_err\": %.3g, \"mallocs_per_solve\": %.3g, \"not_converged\": %d",
+              "\"iters_max\": %d, \"max_u0_err\": %.3g, \"mallocs_per_solve\": %s, \"not_converged\": %d",
               f.corridor ? "true" : "false", f.steps, f.mean_us, f.max_us, f.iters_mean, f.iters_max, f.max_u0_err,
-              f.mallocs_per_solve, f.not_converged);
+              mallocs(f).c_str(), f.not_converged);
 }
 
 }  // namespace
@@ -176,9 +184,9 @@ int bench_mpc(const std::vector<std::string>& args) {
   } else {
     for (const auto* f : {&on, &off}) {
       std::printf("N=%d corridor %-3s  steps %d  mean %.1f us  max %.1f us  iters %.2f/%d  max|u0-u0*| %.3g  "
-                  "mallocs/solve %.3g  not converged %d\n",
+                  "mallocs/solve %s  not converged %d\n",
                   ref.horizon, f->corridor ? "on" : "off", f->steps, f->mean_us, f->max_us, f->iters_mean,
-                  f->iters_max, f->max_u0_err, f->mallocs_per_solve, f->not_converged);
+                  f->iters_max, f->max_u0_err, mallocs(*f).c_str(), f->not_converged);
     }
   }
   return 0;
