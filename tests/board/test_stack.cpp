@@ -52,15 +52,22 @@ void load_scan(board::Stack* s, TimeNs t) {
   s->scan.stamp = t;
   s->scan.fresh = true;
 }
+// A board in miniature: clock, stack and executive wired as a board wires them. Large: static.
+struct Rig {
+  hal::SimClock clock;
+  board::Stack stack;
+  board::StackExecutive exec{board::kTaskTable, board::kExecConfig, clock};
+  Rig() {
+    stack.configure(board::StackConfig{});
+    stack.exec_status = &exec.status();
+    stack.start = clock.now();
+  }
+};
 }  // namespace
 
 TEST_CASE("the board's stack turns scans into a plan through its task table", "[unit]") {
-  static hal::SimClock clock;
-  static board::Stack stack;
-  stack.configure(board::StackConfig{});
-  static board::StackExecutive exec(board::kTaskTable, board::kExecConfig, clock);
-  stack.exec_status = &exec.status();
-  stack.start = clock.now();
+  static Rig rig;
+  auto& [clock, stack, exec] = rig;
   stack.pilot.vel_world_m_s = Vec3(1.0, 0, 0);
   fly(&exec, &clock, &stack, 200, true);  // 1 s: 10 scans
   CHECK(exec.status().scan_frames == 10);
@@ -76,12 +83,8 @@ TEST_CASE("the board's stack turns scans into a plan through its task table", "[
 }
 
 TEST_CASE("the stack holds position when the pilot link is lost", "[unit][fault]") {
-  static hal::SimClock clock;
-  static board::Stack stack;
-  stack.configure(board::StackConfig{});
-  static board::StackExecutive exec(board::kTaskTable, board::kExecConfig, clock);
-  stack.exec_status = &exec.status();
-  stack.start = clock.now();
+  static Rig rig;
+  auto& [clock, stack, exec] = rig;
   stack.pilot.vel_world_m_s = Vec3(2.0, 0, 0);
   stack.state.p_world_m = Vec3(1, 2, 3);
   fly(&exec, &clock, &stack, 200, false);  // pilot never heard from: after 0.5 s the health task holds

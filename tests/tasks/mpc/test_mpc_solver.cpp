@@ -63,6 +63,14 @@ Kkt check_kkt(const Qp& qp, const Qp::Problem& pb) {
   const Mat<12, 12> A = pb.model.A_dense();
   const Mat<12, 3> B = pb.model.B_dense();
   Kkt r;
+  // One box row sign * w[idx] <= bound with multiplier l: its stationarity term and KKT residuals.
+  auto box_row = [&r](const Qp::BoxRow& b, double l, double value, double* grad) {
+    const double slack = b.bound - b.sign * value;
+    *grad += b.sign * l;
+    r.primal = std::max(r.primal, -slack);
+    r.dual = std::max(r.dual, -l);
+    r.comp = std::max(r.comp, std::abs(l * slack));
+  };
   for (int k = 0; k <= kN; ++k) {
     const Vec<12>& x = qp.x(k);
     if (k < kN) {
@@ -71,12 +79,7 @@ Kkt check_kkt(const Qp& qp, const Qp::Problem& pb) {
       Vec3 gu = pb.R[k] * u + pb.S[k] * x + pb.r[k] + B.transpose() * qp.costate(k + 1);
       for (int i = 0; i < qp.box_count_u(); ++i) {
         const auto b = qp.box_u(i);
-        const double l = qp.lambda_box_u(k, i);
-        const double slack = b.bound - b.sign * u(b.idx);
-        gu(b.idx) += b.sign * l;
-        r.primal = std::max(r.primal, -slack);
-        r.dual = std::max(r.dual, -l);
-        r.comp = std::max(r.comp, std::abs(l * slack));
+        box_row(b, qp.lambda_box_u(k, i), u(b.idx), &gu(b.idx));
       }
       r.stat = std::max(r.stat, gu.cwiseAbs().maxCoeff());
     }
@@ -85,12 +88,7 @@ Kkt check_kkt(const Qp& qp, const Qp::Problem& pb) {
     if (k < kN) gx += pb.S[k].transpose() * qp.u(k) + A.transpose() * qp.costate(k + 1);
     for (int i = 0; i < qp.box_count_x(); ++i) {
       const auto b = qp.box_x(i);
-      const double l = qp.lambda_box_x(k, i);
-      const double slack = b.bound - b.sign * x(b.idx);
-      gx(b.idx) += b.sign * l;
-      r.primal = std::max(r.primal, -slack);
-      r.dual = std::max(r.dual, -l);
-      r.comp = std::max(r.comp, std::abs(l * slack));
+      box_row(b, qp.lambda_box_x(k, i), x(b.idx), &gx(b.idx));
     }
     for (int i = 0; i < pb.ng[k]; ++i) {
       const double l = qp.lambda_general(k, i), sg = qp.sigma(k, i), ls = qp.lambda_sigma(k, i);
