@@ -50,6 +50,12 @@ target_compile_options(aware_embedded_flags INTERFACE -fno-exceptions -fno-rtti)
 target_include_directories(aware_embedded_flags INTERFACE ${PROJECT_SOURCE_DIR})
 target_link_libraries(aware_embedded_flags INTERFACE Eigen3::Eigen)
 
+# The simulator's PCD reader decodes binary_compressed maps with Debian's liblzf.
+find_package(liblzf QUIET CONFIG)
+if(NOT liblzf_FOUND)
+  message(FATAL_ERROR "liblzf not found. Install it with: apt-get install liblzf-dev")
+endif()
+
 add_subdirectory(core)
 add_subdirectory(hal)
 add_subdirectory(models)

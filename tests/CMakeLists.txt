@@ -54,5 +54,14 @@ aware_add_test(test_observability LABELS perception SOURCES tasks/observability/
 
 aware_add_test(test_sfc LABELS sfc SOURCES tasks/sfc/test_sfc.cpp LIBS aware_tasks)
 
+aware_add_test(test_map_io LABELS sim fault SOURCES sim/test_map_io.cpp LIBS aware_sim)
+aware_add_test(test_lidar LABELS sim SOURCES sim/test_lidar.cpp LIBS aware_sim)
+aware_add_test(test_vehicle LABELS sim SOURCES sim/test_vehicle.cpp LIBS aware_sim)
+aware_add_test(test_scenes LABELS sim SOURCES sim/test_scenes.cpp LIBS aware_sim)
+if(EXISTS "${AWARE_SHARED_DIR}/maps/mine_drift_jinchuan.pcd")
+  target_compile_definitions(test_map_io PRIVATE AWARE_SHARED_DIR="${AWARE_SHARED_DIR}")
+  target_compile_definitions(test_scenes PRIVATE AWARE_SHARED_DIR="${AWARE_SHARED_DIR}")
+endif()
+
 aware_add_test(test_int8_kernels LABELS policy SOURCES tasks/policy/test_int8_kernels.cpp LIBS aware_tasks)
 aware_add_test(test_policy_mlp LABELS policy SOURCES tasks/policy/test_mlp.cpp LIBS aware_tasks)

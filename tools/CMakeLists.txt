@@ -5,9 +5,17 @@ target_link_libraries(aware_alloc_counter PUBLIC aware_core)
 add_library(aware_tools_bench STATIC bench/mpc_reference.cpp)
 target_link_libraries(aware_tools_bench PUBLIC aware_tasks)
 
+# The simulator: map files, procedural scenes, LiDAR rendering, vehicle, IMU, pilots, planner.
+add_library(aware_sim STATIC sim/map_io.cpp sim/scenes.cpp sim/lidar.cpp sim/vehicle.cpp sim/pilot.cpp
+            sim/planner.cpp sim/world.cpp)
+target_link_libraries(aware_sim PUBLIC aware_tasks liblzf::liblzf)
+
 add_executable(aware aware/main.cpp aware/footprint.cpp bench/bench.cpp bench/bench_mpc.cpp
-               bench/bench_perception.cpp)
-target_link_libraries(aware PRIVATE aware_board_common aware_tools_bench)
+               bench/bench_perception.cpp
+               bench/bench_sim.cpp aware/scenes.cpp)
+target_link_libraries(aware PRIVATE aware_board_common aware_tools_bench aware_sim)
+get_filename_component(AWARE_SHARED_ABS "${PROJECT_SOURCE_DIR}/../shared" ABSOLUTE)
+target_compile_definitions(aware PRIVATE AWARE_SHARED_DIR="${AWARE_SHARED_ABS}")
 if(NOT AWARE_SANITIZE)
   target_link_libraries(aware PRIVATE aware_alloc_counter)
 else()

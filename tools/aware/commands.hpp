@@ -10,5 +10,8 @@ int cmd_footprint(const std::vector<std::string>& args);
 int cmd_bench(const std::vector<std::string>& args);
 int bench_mpc(const std::vector<std::string>& args);
 int bench_perception(const std::vector<std::string>& args);
+int bench_sim(const std::vector<std::string>& args);
+int cmd_scenes(const std::vector<std::string>& args);
+int cmd_render(const std::vector<std::string>& args);
 
 }  // namespace aware::tools

@@ -17,9 +17,11 @@ struct Command {
 
 const Command kCommands[] = {
     {"footprint", "print the static memory of the onboard stack", &aware::tools::cmd_footprint, nullptr},
-    {"scenes", "list the simulator's scenes", nullptr, "the simulator (issue #5)"},
+    {"scenes", "list the simulator's scenes; export one as PCD/PLY with its expert path", &aware::tools::cmd_scenes,
+     nullptr},
+    {"render", "fly a scene's expert path and write what the simulated LiDAR saw", &aware::tools::cmd_render, nullptr},
     {"sim", "fly one closed-loop simulation", nullptr, "closed-loop flights (issue #7)"},
-    {"bench", "micro and frame benchmarks (mpc, perception; policy, timing, accuracy to come)",
+    {"bench", "micro and frame benchmarks (mpc, perception, sim; policy, timing, accuracy to come)",
      &aware::tools::cmd_bench, nullptr},
     {"train", "train the policy with PPO", nullptr, "the trainer"},
     {"quantize", "quantize a float policy checkpoint to int8", nullptr, "the policy issue (#8)"},

@@ -17,6 +17,7 @@
 #include "tasks/observability/observability.hpp"
 #include "tasks/panorama/panorama.hpp"
 #include "tasks/sfc/sfc.hpp"
+#include "tools/aware/cli.hpp"
 #include "tools/aware/commands.hpp"
 #include "tools/bench/observability_reference.hpp"
 #include "tools/bench/synthetic_scenes.hpp"
@@ -47,12 +48,6 @@ Points hall() {
   return pts;
 }
 
-double percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const auto i = static_cast<std::size_t>(std::min<double>(v.size() - 1, std::ceil(q * v.size()) - 1));
-  return v[i];
-}
 
 }  // namespace
 
@@ -81,7 +76,7 @@ int bench_perception(const std::vector<std::string>& args) {
       }
     } else if (a == "--sensor" && i + 1 < args.size()) {
       const std::string s = args[++i];
-      sensor = s == "avia" ? &models::kAvia : s == "mid70" ? &models::kMid70 : s == "mid360" ? &models::kMid360 : nullptr;
+      sensor = sensor_by_name(s);
       if (sensor == nullptr) {
         std::fprintf(stderr, "aware bench perception: unknown sensor '%s' (avia, mid70, mid360)\n", s.c_str());
         return 2;

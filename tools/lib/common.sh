@@ -2,7 +2,7 @@
 # shellcheck shell=bash
 
 # Packages the build, the tests and the tools need. Keep in sync with the README.
-AWARE_APT_PACKAGES=(cmake g++ make libeigen3-dev catch2 ccache python3)
+AWARE_APT_PACKAGES=(cmake g++ make libeigen3-dev catch2 ccache python3 liblzf-dev)
 
 aware_log() { printf '[aware] %s\n' "$*" >&2; }
 

@@ -1,0 +1,128 @@
+// Procedural scenes: deterministic from the seed, expert paths in free space, the planner on maps.
+#include <catch2/catch.hpp>
+
+#include <cstdio>
+
+#include "tools/sim/lidar.hpp"
+#include "tools/sim/pilot.hpp"
+#include "tools/sim/planner.hpp"
+
+using namespace aware::sim;
+
+namespace {
+
+std::uint64_t digest(const Scene& s) {
+  std::uint64_t h = 1469598103934665603ull;
+  auto mix = [&](const void* p, std::size_t n) {
+    const auto* b = static_cast<const unsigned char*>(p);
+    for (std::size_t i = 0; i < n; ++i) h = (h ^ b[i]) * 1099511628211ull;
+  };
+  mix(s.points.data(), s.points.size() * sizeof(Eigen::Vector3f));
+  mix(s.path.data(), s.path.size() * sizeof(Eigen::Vector3d));
+  return h;
+}
+
+double min_clearance(const Scene& s) {
+  const NearestIndex index(s.points, 0.5);
+  double worst = 1e9;
+  for (std::size_t i = 1; i < s.path.size(); ++i)
+    for (int k = 0; k < 4; ++k) {
+      const Eigen::Vector3d p = s.path[i - 1] + (s.path[i] - s.path[i - 1]) * (k / 4.0);
+      worst = std::min(worst, index.nearest(p, 5.0));
+    }
+  return worst;
+}
+
+}  // namespace
+
+TEST_CASE("every scene family lists, describes and generates deterministically", "[sim][scenes]") {
+  const std::vector<std::string> expected = {"spine", "subway", "building", "tunnel-long", "tunnel", "lava-tube",
+                                             "forest", "karst-cave"};
+  REQUIRE(scene_names() == expected);
+  for (const auto& name : scene_names()) {
+    INFO(name);
+    CHECK(paper_length_m(name) > 200.0);
+    CHECK(std::string(scene_description(name)).size() > 10);
+    SceneOptions o;
+    o.length_m = 60;
+    o.seed = 3;
+    Scene a, b, c;
+    std::string error;
+    REQUIRE(make_scene(name, o, &a, &error));
+    REQUIRE(make_scene(name, o, &b, &error));
+    o.seed = 4;
+    REQUIRE(make_scene(name, o, &c, &error));
+    CHECK(digest(a) == digest(b));
+    CHECK(digest(a) != digest(c));
+    CHECK(a.points.size() == a.normals.size());
+    CHECK(a.path_length_m == Approx(60.0).epsilon(0.15));
+    // Dense enough for the renderer: the map's own spacing is what it was asked for.
+    CHECK(estimate_spacing_m(a.points) == Approx(o.spacing_m).epsilon(0.25));
+    // The expert path keeps clear of everything.
+    const double clearance = min_clearance(a);
+    INFO("clearance " << clearance);
+    CHECK(clearance > 1.0);
+  }
+}
+
+TEST_CASE("default scene lengths are the paper's", "[sim][scenes]") {
+  Scene s;
+  std::string error;
+  REQUIRE(make_scene("lava-tube", SceneOptions{}, &s, &error));
+  CHECK(s.path_length_m == Approx(292.0).epsilon(0.05));
+  CHECK_FALSE(make_scene("moon", SceneOptions{}, &s, &error));
+  CHECK(error.find("unknown scene 'moon'") != std::string::npos);
+}
+
+TEST_CASE("the free-space planner finds a long path through a map", "[sim][planner]") {
+  Scene tunnel;
+  std::string error;
+  SceneOptions o;
+  o.length_m = 80;
+  REQUIRE(make_scene("tunnel", o, &tunnel, &error));
+  Path path;
+  PlanReport report;
+  REQUIRE(plan_free_path(tunnel.points, PlannerConfig{}, &path, &report, &error));
+  INFO("planned " << report.length_m << " m, clearance " << report.min_clearance_m);
+  CHECK(report.length_m > 70.0);  // end to end through the tunnel
+  CHECK(report.min_clearance_m > 0.4);
+  // Path files.
+  {
+    std::FILE* f = std::fopen("/tmp/aware_path.txt", "w");
+    std::fprintf(f, "# x y z\n0 0 1\n1,0,1\n2 0 1\n");
+    std::fclose(f);
+  }
+  REQUIRE(load_path_file("/tmp/aware_path.txt", &path, &error));
+  CHECK(path.size() == 3);
+  {
+    std::FILE* f = std::fopen("/tmp/aware_path_bad.txt", "w");
+    std::fprintf(f, "0 0 1\n1 0\n");
+    std::fclose(f);
+  }
+  CHECK_FALSE(load_path_file("/tmp/aware_path_bad.txt", &path, &error));
+  CHECK(error == "/tmp/aware_path_bad.txt:2: expected three finite numbers 'x y z'");
+}
+
+#ifdef AWARE_SHARED_DIR
+TEST_CASE("expert paths are planned through the three real maps", "[sim][planner]") {
+  struct Map {
+    const char* file;
+    double min_length_m;
+  };
+  // The mine's main drift is about 200 m; the SubT floor's corridors and the hall about 60-80 m.
+  const Map maps[] = {{"mine_drift_jinchuan.pcd", 180.0}, {"subt_urban_lower_floor_5cm.pcd", 50.0},
+                      {"livox_hall_corridor_surf.pcd", 50.0}};
+  for (const auto& m : maps) {
+    Scene s;
+    std::string error;
+    PlanReport report;
+    const std::string spec = std::string("map:") + AWARE_SHARED_DIR + "/maps/" + m.file;
+    INFO(spec << ": " << error);
+    REQUIRE(open_scene(spec, SceneOptions{}, "", &s, &error, &report));
+    INFO("path " << report.length_m << " m, clearance " << report.min_clearance_m << " m");
+    CHECK(report.length_m > m.min_length_m);
+    CHECK(report.min_clearance_m > 0.3);
+    CHECK(s.normals.size() == s.points.size());
+  }
+}
+#endif

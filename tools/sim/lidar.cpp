@@ -1,0 +1,494 @@
+#include "tools/sim/lidar.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <chrono>
+#include <complex>
+#include <limits>
+#include <unordered_map>
+
+#include <Eigen/Eigenvalues>
+
+#include "tasks/panorama/panorama.hpp"
+
+namespace aware::sim {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr float kNoReturn = std::numeric_limits<float>::infinity();
+
+std::int64_t bucket_key(int ix, int iy, int iz) {
+  return (static_cast<std::int64_t>(ix) & 0x1FFFFF) | ((static_cast<std::int64_t>(iy) & 0x1FFFFF) << 21) |
+         ((static_cast<std::int64_t>(iz) & 0x1FFFFF) << 42);
+}
+
+}  // namespace
+
+Pose interpolate(const std::vector<Pose>& samples, double u) {
+  if (samples.size() == 1) return samples[0];
+  const double f = std::clamp(u, 0.0, 1.0) * static_cast<double>(samples.size() - 1);
+  const auto i = std::min(static_cast<std::size_t>(f), samples.size() - 2);
+  const double t = f - static_cast<double>(i);
+  Pose p;
+  p.q_world_sensor = samples[i].q_world_sensor.slerp(t, samples[i + 1].q_world_sensor);
+  p.p_world_m = samples[i].p_world_m * (1 - t) + samples[i + 1].p_world_m * t;
+  return p;
+}
+
+// Rosette sensors (Avia, Mid-70): two counter-rotating prisms trace q(t) = R/2 (e^{i w1 t} + e^{i w2 t})
+// in the azimuth/elevation plane; the Avia's six lasers are stacked in elevation, which makes its
+// field 70.4 deg wide and 77.2 deg tall. The Mid-360 spins in azimuth while its lasers sweep elevation.
+ScanPattern::ScanPattern(const models::LidarModel& sensor) : sensor_(sensor) {
+  const bool spinning = sensor.fov_h_rad >= 2 * kPi - 1e-6;
+  if (spinning) {
+    for (int l = 0; l < 4; ++l) lasers_.push_back({0.0, l * kPi / 2, l * 1.1});
+    w1_ = 2 * kPi * 10.0;     // azimuth turns once per scan
+    w2_ = 2 * kPi * 1487.3;   // elevation sweep, incommensurate with the spin
+    radius_rad_ = 0.0;
+    return;
+  }
+  radius_rad_ = sensor.fov_h_rad / 2;
+  w1_ = 2 * kPi * 97.31;
+  w2_ = -2 * kPi * 61.73;
+  if (sensor.shape == models::FovShape::kRectangular) {
+    // Elevation offsets (as angles whose tangents shift the rosette) that stretch the field to its height.
+    const double extra = std::max(0.0, std::tan(std::max(-sensor.elev_min_rad, sensor.elev_max_rad)) - std::tan(radius_rad_));
+    for (int l = 0; l < 6; ++l) lasers_.push_back({std::atan(-extra + 2 * extra * l / 5.0), 0.61 * l, 1.37 * l});
+  } else {
+    lasers_.push_back({0.0, 0.0, 0.0});
+  }
+}
+
+void ScanPattern::generate(double t0_s, std::vector<Eigen::Vector3f>* dirs, std::vector<float>* dt_s) const {
+  const auto n = static_cast<std::size_t>(std::llround(sensor_.points_per_scan()));
+  const std::size_t nl = lasers_.size();
+  const double dt = 1.0 / sensor_.points_per_s;
+  dirs->resize(n);
+  dt_s->resize(n);
+  const bool spinning = radius_rad_ == 0.0;
+  // Patterns live in the tangent plane x = 1 (y = tan az, z = tan el at the axes), which keeps
+  // every ray inside the field of view without trigonometry per point.
+  const double rho = std::tan(radius_rad_);
+  const double v_lo = std::tan(sensor_.elev_min_rad), v_hi = std::tan(sensor_.elev_max_rad);
+  for (std::size_t l = 0; l < nl; ++l) {
+    // Lasers fire in turn; each advances by nl * dt, so its prism phases advance by a fixed
+    // rotation (exact at the scan start, then complex multiplication).
+    const double t_first = t0_s + static_cast<double>(l) * dt;
+    std::complex<double> a = std::polar(1.0, w1_ * t_first + lasers_[l].phase1);
+    std::complex<double> b = std::polar(1.0, w2_ * t_first + lasers_[l].phase2);
+    const std::complex<double> da = std::polar(1.0, w1_ * dt * static_cast<double>(nl));
+    const std::complex<double> db = std::polar(1.0, w2_ * dt * static_cast<double>(nl));
+    const double v_off = std::tan(lasers_[l].el_offset_rad);
+    for (std::size_t k = l; k < n; k += nl) {
+      double x, y, z;
+      if (spinning) {
+        x = a.real();
+        y = a.imag();
+        z = v_lo + (v_hi - v_lo) * (0.5 + 0.5 * b.imag());
+      } else {
+        const std::complex<double> q = 0.5 * rho * (a + b);
+        x = 1.0;
+        y = q.real();
+        z = q.imag() + v_off;
+      }
+      const double inv = 1.0 / std::sqrt(x * x + y * y + z * z);
+      (*dirs)[k] = Eigen::Vector3f(static_cast<float>(x * inv), static_cast<float>(y * inv), static_cast<float>(z * inv));
+      (*dt_s)[k] = static_cast<float>(static_cast<double>(k) * dt);
+      a *= da;
+      b *= db;
+    }
+  }
+}
+
+double estimate_spacing_m(const Points& map, double* median_nn_m) {
+  if (map.size() < 2) return 0.1;
+  // Median nearest-neighbour distance over a sample, in a 0.5 m hash grid.
+  constexpr float kCell = 0.5f;
+  std::unordered_map<std::int64_t, std::vector<std::uint32_t>> grid;
+  grid.reserve(map.size() / 16 + 16);
+  auto cell = [&](const Eigen::Vector3f& p, int dx, int dy, int dz) {
+    return bucket_key(static_cast<int>(std::floor(p.x() / kCell)) + dx, static_cast<int>(std::floor(p.y() / kCell)) + dy,
+                      static_cast<int>(std::floor(p.z() / kCell)) + dz);
+  };
+  for (std::uint32_t i = 0; i < map.size(); ++i) grid[cell(map[i], 0, 0, 0)].push_back(i);
+  std::vector<double> nn;
+  const std::size_t stride = std::max<std::size_t>(1, map.size() / 3000);
+  for (std::size_t i = 0; i < map.size(); i += stride) {
+    float best = kCell * kCell;
+    for (int dx = -1; dx <= 1; ++dx)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dz = -1; dz <= 1; ++dz) {
+          const auto it = grid.find(cell(map[i], dx, dy, dz));
+          if (it == grid.end()) continue;
+          for (std::uint32_t j : it->second) {
+            const float d2 = (map[j] - map[i]).squaredNorm();
+            if (j != i && d2 > 1e-12f && d2 < best) best = d2;
+          }
+        }
+    nn.push_back(std::sqrt(static_cast<double>(best)));
+  }
+  std::nth_element(nn.begin(), nn.begin() + static_cast<std::ptrdiff_t>(nn.size() / 2), nn.end());
+  const double median = nn[nn.size() / 2];
+  if (median_nn_m) *median_nn_m = median;
+  // On a jittered grid of spacing s the median nearest neighbour is about kNnPerSpacing * s.
+  constexpr double kNnPerSpacing = 0.80;
+  return std::clamp(median / kNnPerSpacing, 0.01, 1.0);
+}
+
+Points estimate_normals(const Points& map, double radius_m) {
+  // Smallest-eigenvalue direction of the neighbourhood covariance (PCA), in a hash grid.
+  const float cell = static_cast<float>(std::max(radius_m, 0.05));
+  std::unordered_map<std::int64_t, std::vector<std::uint32_t>> grid;
+  grid.reserve(map.size() / 8 + 16);
+  auto key = [&](const Eigen::Vector3f& p, int dx, int dy, int dz) {
+    return bucket_key(static_cast<int>(std::floor(p.x() / cell)) + dx, static_cast<int>(std::floor(p.y() / cell)) + dy,
+                      static_cast<int>(std::floor(p.z() / cell)) + dz);
+  };
+  for (std::uint32_t i = 0; i < map.size(); ++i) grid[key(map[i], 0, 0, 0)].push_back(i);
+  Points normals(map.size(), Eigen::Vector3f::UnitZ());
+  const float r2 = cell * cell;
+  for (std::size_t i = 0; i < map.size(); ++i) {
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    int n = 0;
+    for (int dx = -1; dx <= 1; ++dx)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dz = -1; dz <= 1; ++dz) {
+          const auto it = grid.find(key(map[i], dx, dy, dz));
+          if (it == grid.end()) continue;
+          for (std::uint32_t j : it->second) {
+            if ((map[j] - map[i]).squaredNorm() > r2) continue;
+            const Eigen::Vector3d p = map[j].cast<double>();
+            mean += p;
+            cov += p * p.transpose();
+            ++n;
+          }
+        }
+    if (n < 3) continue;
+    mean /= n;
+    cov = cov / n - mean * mean.transpose();
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
+    normals[i] = es.eigenvectors().col(0).cast<float>();
+  }
+  return normals;
+}
+
+LidarRenderer::LidarRenderer(const Points& map, const Points& normals, double map_spacing_m,
+                             const models::LidarModel& sensor, const RenderConfig& config)
+    : sensor_(sensor), config_(config), pattern_(sensor), spacing_m_(map_spacing_m), rng_(config.seed) {
+  config_.range_max_m = std::min(config_.range_max_m, sensor.range_max_m);
+  // Sort the map by bucket once; each bucket is then a contiguous range.
+  std::unordered_map<std::int64_t, std::uint32_t> index;
+  std::vector<std::uint32_t> bucket_of(map.size());
+  std::vector<std::uint32_t> counts;
+  const float inv = static_cast<float>(1.0 / config_.bucket_m);
+  for (std::size_t i = 0; i < map.size(); ++i) {
+    const auto& p = map[i];
+    const std::int64_t key = bucket_key(static_cast<int>(std::floor(p.x() * inv)), static_cast<int>(std::floor(p.y() * inv)),
+                                        static_cast<int>(std::floor(p.z() * inv)));
+    auto [it, inserted] = index.try_emplace(key, static_cast<std::uint32_t>(counts.size()));
+    if (inserted) counts.push_back(0);
+    ++counts[it->second];
+    bucket_of[i] = it->second;
+  }
+  buckets_.resize(counts.size());
+  std::uint32_t acc = 0;
+  for (std::size_t b = 0; b < counts.size(); ++b) {
+    buckets_[b] = {Eigen::Vector3f::Zero(), 0.0f, acc, acc};
+    acc += counts[b];
+  }
+  sorted_.resize(map.size());
+  normals_.resize(map.size());
+  const bool have_normals = normals.size() == map.size();
+  const Points computed = have_normals ? Points{} : estimate_normals(map, 3.0 * map_spacing_m);
+  const Points& nsrc = have_normals ? normals : computed;
+  for (std::size_t i = 0; i < map.size(); ++i) {
+    Bucket& b = buckets_[bucket_of[i]];
+    sorted_[b.end] = map[i];
+    normals_[b.end++] = nsrc[i];
+    b.centre += map[i];
+  }
+  // Shuffled buckets: any prefix is a uniform random subsample, which the renderer uses as the
+  // level of detail for far buckets (a bucket costs about its pixel footprint, not its point count).
+  std::mt19937_64 shuffle_rng(12345);
+  for (auto& b : buckets_) {
+    b.centre /= static_cast<float>(std::max<std::uint32_t>(1, b.end - b.begin));
+    for (std::uint32_t i = b.begin; i < b.end; ++i) b.radius = std::max(b.radius, (sorted_[i] - b.centre).norm());
+    for (std::uint32_t i = b.end; i > b.begin + 1; --i) {  // Fisher-Yates on points and normals together
+      const auto j = b.begin + static_cast<std::uint32_t>(shuffle_rng() % (i - b.begin));
+      std::swap(sorted_[i - 1], sorted_[j]);
+      std::swap(normals_[i - 1], normals_[j]);
+    }
+  }
+  const double res = config_.zbuffer_res_deg * kPi / 180.0;
+  const auto full = static_cast<std::size_t>(std::ceil(2 * kPi / res) * (std::ceil(kPi / res) + 1));
+  zbuf_.assign(full, kNoReturn);  // the largest window any scan can use
+  zidx_.assign(full, 0);
+  std::normal_distribution<float> n01(0.0f, 1.0f);
+  gauss_.resize(kGaussTable);
+  for (float& g : gauss_) g = n01(rng_);
+  noise_state_ = config.seed * 0x9E3779B97F4A7C15ull | 1u;
+}
+
+void LidarRenderer::refresh_tiles(const View& v, int tile_rows, int tile_cols) {
+  for (int ty = 0; ty < tile_rows; ++ty)
+    for (int tx = 0; tx < tile_cols; ++tx) {
+      float m = 0.0f;
+      const int r1 = std::min(v.rows, (ty + 1) * kTile), c1 = std::min(v.cols, (tx + 1) * kTile);
+      for (int r = ty * kTile; r < r1; ++r) {
+        const float* z = zbuf_.data() + static_cast<std::size_t>(r) * static_cast<std::size_t>(v.cols);
+        for (int cc = tx * kTile; cc < c1; ++cc) m = std::max(m, z[cc]);
+      }
+      tile_max_[static_cast<std::size_t>(ty) * static_cast<std::size_t>(tile_cols) + static_cast<std::size_t>(tx)] = m;
+    }
+}
+
+void LidarRenderer::splat(const View& v) {
+  const float res = v.res;
+  const float inv_res = 1.0f / res;
+  const Eigen::Matrix3f Rt = v.R_buf_world;
+  const Eigen::Vector3f c = v.centre;
+  const float rmax = static_cast<float>(config_.range_max_m) + 1.0f;
+  const float spacing = static_cast<float>(spacing_m_);
+  const float half_scale = static_cast<float>(config_.splat_scale * 0.5);
+  const int cap = config_.max_splat_px;
+  const int rows = v.rows, cols = v.cols;
+  const float az_span = static_cast<float>(cols) * res, el_span = static_cast<float>(rows) * res;
+  constexpr float kPointsPerPixel = 0.5f;  // with 3x3 splats: each pixel covered 4.5 times on average
+  visible_.clear();
+  for (std::uint32_t bi = 0; bi < buckets_.size(); ++bi) {
+    const Bucket& b = buckets_[bi];
+    const Eigen::Vector3f d = Rt * (b.centre - c);
+    const float dist = d.norm();
+    const float br = b.radius + 0.05f;
+    if (dist - br > rmax) continue;
+    Visible vis{dist, bi, 0, rows - 1, 0, cols - 1, true};
+    if (dist > br) {
+      // The bucket's angular disc against the buffer's window (the azimuth wraps when it is full).
+      const float ang = std::asin(std::min(1.0f, br / dist));
+      const float el = tasks::fast_atan2f(d.z(), std::sqrt(d.x() * d.x() + d.y() * d.y()));
+      const float du = v.el_top - el;
+      if (du + ang < 0.0f || du - ang > el_span) continue;
+      const float cos_el = std::max(std::cos(std::min(std::fabs(el) + ang, 1.5f)), 0.05f);
+      const float angw = std::min(ang / cos_el, 3.2f);
+      const float da = tasks::fast_atan2f(d.y(), d.x()) - v.az0;
+      if (!v.wrap && (da + angw < 0.0f || da - angw > az_span)) continue;
+      vis.row0 = std::max(0, static_cast<int>((du - ang) * inv_res));
+      vis.row1 = std::min(rows - 1, static_cast<int>((du + ang) * inv_res));
+      const int c0 = static_cast<int>(std::floor((da - angw) * inv_res)), c1 = static_cast<int>((da + angw) * inv_res);
+      vis.whole = v.wrap && (c0 < 0 || c1 >= cols);
+      if (!vis.whole) {
+        vis.col0 = std::max(0, c0);
+        vis.col1 = std::min(cols - 1, c1);
+      }
+    }
+    visible_.push_back(vis);
+  }
+  // Front to back, so that points hidden behind nearer surfaces are found with one read, and
+  // whole buckets hidden behind nearer surfaces with a look at the tiles' farthest depths
+  // (refreshed each time the distance doubles).
+  std::sort(visible_.begin(), visible_.end(), [](const Visible& a, const Visible& b) { return a.dist < b.dist; });
+  const int tr = (rows + kTile - 1) / kTile, tc = (cols + kTile - 1) / kTile;
+  tile_max_.assign(static_cast<std::size_t>(tr) * static_cast<std::size_t>(tc), kNoReturn);
+  float band = 4.0f;
+  for (const Visible& vis : visible_) {
+    const Bucket& b = buckets_[vis.bucket];
+    const float dist = vis.dist;
+    const float near = dist - b.radius - 0.05f;
+    if (near > band) {
+      refresh_tiles(v, tr, tc);
+      while (near > band) band *= 2.0f;
+    }
+    if (!vis.whole && near > 4.0f) {
+      bool hidden = true;
+      for (int ty = vis.row0 / kTile; hidden && ty <= vis.row1 / kTile; ++ty)
+        for (int tx = vis.col0 / kTile; tx <= vis.col1 / kTile; ++tx) {
+          if (tile_max_[static_cast<std::size_t>(ty) * static_cast<std::size_t>(tc) + static_cast<std::size_t>(tx)] >= near * 0.97f - 0.05f) {
+            hidden = false;
+            break;
+          }
+        }
+      if (hidden) {
+        ++stats_.buckets_occluded;
+        continue;
+      }
+    }
+    ++stats_.buckets_visited;
+    // Level of detail: about kPointsPerPixel points per pixel of the bucket's surface at its
+    // nearest distance; the splat grows with the thinned spacing so the surface stays closed.
+    const auto n = static_cast<float>(b.end - b.begin);
+    const float px_m = std::max(dist - b.radius, 0.3f) * res;
+    const float want = kPointsPerPixel * n * spacing * spacing / (px_m * px_m);
+    std::uint32_t end = b.end;
+    float splat_m = spacing * half_scale;
+    if (want < n) {
+      const auto m = static_cast<std::uint32_t>(std::max(1.0f, std::ceil(want)));
+      end = b.begin + m;
+      splat_m = spacing * std::sqrt(n / static_cast<float>(m)) * half_scale;
+    }
+    stats_.points_iterated += end - b.begin;
+    for (std::uint32_t i = b.begin; i < end; ++i) {
+      const Eigen::Vector3f rel = Rt * (sorted_[i] - c);
+      const float r2 = rel.squaredNorm();
+      if (r2 > rmax * rmax || r2 < 1e-6f) continue;
+      const float r = std::sqrt(r2);
+      const float rxy = std::sqrt(rel.x() * rel.x() + rel.y() * rel.y());
+      const float fcol = (tasks::fast_atan2f(rel.y(), rel.x()) - v.az0) * inv_res;
+      const float frow = (v.el_top - tasks::fast_atan2f(rel.z(), rxy)) * inv_res;
+      if (frow < 0.0f || frow >= static_cast<float>(rows)) continue;
+      int col = static_cast<int>(fcol);
+      if (v.wrap) {
+        col = col < 0 ? col + cols : (col >= cols ? col - cols : col);
+      } else if (fcol < 0.0f || col >= cols) {
+        continue;
+      }
+      const int row = static_cast<int>(frow);
+      const float hidden = zbuf_[static_cast<std::size_t>(row) * static_cast<std::size_t>(cols) + static_cast<std::size_t>(col)];
+      if (hidden < r * 0.97f - 0.05f) {  // behind a nearer surface: skip its splat
+        ++stats_.points_occluded;
+        continue;
+      }
+      const float half = splat_m / (r * res);
+      const int kr = std::min(cap, static_cast<int>(half + 0.5f));  // (2k+1) pixels span the splat width
+      const int kc = std::min(cols / 2 - 1, std::min(cap * 4, static_cast<int>(half * r / std::max(rxy, 1e-3f) + 0.5f)));
+      ++stats_.points_projected;
+      stats_.pixel_writes += static_cast<std::size_t>((2 * kr + 1) * (2 * kc + 1));
+      // Columns as at most two contiguous runs (the azimuth wraps only in a full-circle window);
+      // the per-pixel update is branch-free so it vectorises.
+      int runs[2][2] = {{col - kc, col + kc}, {0, -1}};
+      if (v.wrap) {
+        if (runs[0][0] < 0) {
+          runs[1][0] = runs[0][0] + cols;
+          runs[1][1] = cols - 1;
+          runs[0][0] = 0;
+        } else if (runs[0][1] >= cols) {
+          runs[1][0] = 0;
+          runs[1][1] = runs[0][1] - cols;
+          runs[0][1] = cols - 1;
+        }
+      } else {
+        runs[0][0] = std::max(0, runs[0][0]);
+        runs[0][1] = std::min(cols - 1, runs[0][1]);
+      }
+      for (int rr = std::max(0, row - kr); rr <= std::min(rows - 1, row + kr); ++rr) {
+        const std::size_t base = static_cast<std::size_t>(rr) * static_cast<std::size_t>(cols);
+        float* z = zbuf_.data() + base;
+        std::uint32_t* id = zidx_.data() + base;
+        for (const auto& run : runs) {
+          for (int cc = run[0]; cc <= run[1]; ++cc) {
+            const bool closer = r < z[cc];
+            z[cc] = closer ? r : z[cc];
+            id[cc] = closer ? i : id[cc];
+          }
+        }
+      }
+    }
+  }
+}
+
+std::size_t LidarRenderer::render(double t0_s, const std::vector<Pose>& poses, std::vector<LidarPoint>* out) {
+  if (poses.size() < 2) return 0;
+  stats_ = RenderStats{};
+  using clock = std::chrono::steady_clock;
+  auto us = [](clock::time_point a) { return std::chrono::duration<double, std::micro>(clock::now() - a).count(); };
+  auto t_phase = clock::now();
+  stats_.clear_us = 0.0;
+  // The z-buffer lives in the mid-scan sensor frame, centred on the mid-scan position, and spans
+  // the field of view widened by how far the sensor turns during the scan.
+  const Pose mid = interpolate(poses, 0.5);
+  double sweep = 0.0;
+  for (const auto& p : poses) sweep = std::max(sweep, mid.q_world_sensor.angularDistance(p.q_world_sensor));
+  const double margin = sweep + 2.0 * kPi / 180.0;
+  const double res = config_.zbuffer_res_deg * kPi / 180.0;
+  View v;
+  v.res = static_cast<float>(res);
+  v.R_buf_world = mid.q_world_sensor.toRotationMatrix().transpose().cast<float>();
+  v.centre = mid.p_world_m.cast<float>();
+  double el_lo = sensor_.elev_min_rad, el_hi = sensor_.elev_max_rad, az_half = sensor_.fov_h_rad / 2;
+  if (sensor_.shape == models::FovShape::kCircular) el_lo = -az_half, el_hi = az_half;
+  el_lo = std::max(el_lo - margin, -kPi / 2);
+  el_hi = std::min(el_hi + margin, kPi / 2);
+  v.wrap = az_half + margin >= kPi;
+  v.el_top = static_cast<float>(el_hi);
+  v.rows = static_cast<int>(std::ceil((el_hi - el_lo) / res));
+  if (v.wrap) {
+    v.cols = static_cast<int>(std::ceil(2 * kPi / res));
+    v.az0 = static_cast<float>(-kPi);
+  } else {
+    v.cols = static_cast<int>(std::ceil(2 * (az_half + margin) / res));
+    v.az0 = static_cast<float>(-(az_half + margin));
+  }
+  t_phase = clock::now();
+  std::fill_n(zbuf_.begin(), static_cast<std::ptrdiff_t>(v.rows) * v.cols, kNoReturn);
+  stats_.clear_us = us(t_phase);
+  t_phase = clock::now();
+  splat(v);
+  stats_.splat_us = us(t_phase);
+  t_phase = clock::now();
+
+  pattern_.generate(t0_s, &dirs_, &dts_);
+  const double period = 1.0 / sensor_.rate_hz;
+  // Pose of the sensor at the ray times, in the buffer frame, tabulated every 0.1 ms (0.05 deg at
+  // 8 rad/s): M maps sensor directions to buffer directions, o is the sensor position.
+  constexpr double kBlock_s = 1e-4;
+  const auto blocks = static_cast<std::size_t>(std::ceil(period / kBlock_s)) + 1;
+  block_M_.resize(blocks);
+  block_o_.resize(blocks);
+  for (std::size_t b = 0; b < blocks; ++b) {
+    const Pose p = interpolate(poses, (static_cast<double>(b) + 0.5) * kBlock_s / period);
+    block_M_[b] = v.R_buf_world * p.q_world_sensor.toRotationMatrix().cast<float>();
+    block_o_[b] = v.R_buf_world * (p.p_world_m.cast<float>() - v.centre);
+  }
+  const float sigma = config_.noise ? static_cast<float>(sensor_.range_noise_m) : 0.0f;
+  const float inv_res = 1.0f / v.res;
+  const std::size_t first = out->size();
+  out->resize(first + dirs_.size());
+  std::size_t added = 0;
+  for (std::size_t k = 0; k < dirs_.size(); ++k) {
+    const float t = dts_[k];
+    const std::size_t b = std::min(blocks - 1, static_cast<std::size_t>(static_cast<double>(t) / kBlock_s));
+    const Eigen::Matrix3f& M = block_M_[b];
+    const Eigen::Vector3f db = M * dirs_[k];
+    const float rxy = std::sqrt(db.x() * db.x() + db.y() * db.y());
+    ++stats_.rays;
+    const float frow = (v.el_top - tasks::fast_atan2f(db.z(), rxy)) * inv_res;
+    float fcol = (tasks::fast_atan2f(db.y(), db.x()) - v.az0) * inv_res;
+    if (frow < 0.0f || frow >= static_cast<float>(v.rows)) continue;
+    if (v.wrap) fcol = fcol < 0.0f ? fcol + static_cast<float>(v.cols) : fcol;
+    if (fcol < 0.0f || fcol >= static_cast<float>(v.cols)) continue;
+    const std::size_t pix = static_cast<std::size_t>(frow) * static_cast<std::size_t>(v.cols) + static_cast<std::size_t>(fcol);
+    const float r0 = zbuf_[pix];
+    if (r0 == kNoReturn) continue;
+    // Intersect the ray from the sensor's position at the ray's own time with the plane of the
+    // nearest surface sample in that pixel; grazing rays fall back to the sample's range.
+    const Eigen::Vector3f& o = block_o_[b];
+    const Eigen::Vector3f q = v.R_buf_world * (sorted_[zidx_[pix]] - v.centre);
+    const Eigen::Vector3f nq = v.R_buf_world * normals_[zidx_[pix]];
+    const float denom = nq.dot(db);
+    float along = db.dot(q - o);
+    if (std::fabs(denom) > 0.15f) {
+      const float tp = nq.dot(q - o) / denom;
+      if (tp > 0.8f * along && tp < 1.25f * along) along = tp;
+    }
+    Eigen::Vector3f ps = M.transpose() * (along * db);
+    float range = ps.norm();
+    if (sigma > 0.0f) {
+      // Gaussian range noise from a table of unit normals, indexed by a xorshift generator.
+      noise_state_ ^= noise_state_ << 13;
+      noise_state_ ^= noise_state_ >> 7;
+      noise_state_ ^= noise_state_ << 17;
+      const float noisy = range + sigma * gauss_[noise_state_ & (kGaussTable - 1)];
+      ps *= noisy / range;
+      range = noisy;
+    }
+    if (range < sensor_.range_min_m || range > config_.range_max_m) continue;
+    (*out)[first + added] = {ps.x(), ps.y(), ps.z(), t};
+    ++added;
+  }
+  out->resize(first + added);
+  stats_.returns = added;
+  stats_.rays_us = us(t_phase);
+  return added;
+}
+
+}  // namespace aware::sim

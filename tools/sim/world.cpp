@@ -1,0 +1,138 @@
+#include "tools/sim/world.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+namespace aware::sim {
+namespace {
+
+double us_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace
+
+World::World(const Points& map, const Points& normals, double map_spacing_m, const WorldConfig& config)
+    : cfg_(config),
+      renderer_(map, normals, map_spacing_m, config.sensor, [&] {
+        RenderConfig r = config.render;
+        r.seed = config.seed * 2 + 1;
+        return r;
+      }()),
+      quad_(config.quad),
+      imu_(config.imu_rate_hz, config.imu_noise, config.seed * 2 + 2) {}
+
+void World::reset(const Eigen::Vector3d& p_world_m, double yaw_rad) {
+  quad_.reset(p_world_m, yaw_rad);
+  next_imu_s_ = 0.0;
+}
+
+void World::advance(const SetpointSource& setpoint, Frame* out) {
+  const double period = period_s(), dt = cfg_.quad.dt_s;
+  out->t0_s = quad_.state().t_s;
+  out->scan.clear();
+  out->imu.clear();
+  out->truth.clear();
+  poses_.clear();
+  const auto t_dyn = std::chrono::steady_clock::now();
+  const int steps = static_cast<int>(std::lround(period / dt));
+  const int pose_every = std::max(1, static_cast<int>(std::lround(cfg_.pose_sample_s / dt)));
+  for (int k = 0; k <= steps; ++k) {
+    const QuadState& s = quad_.state();
+    if (k % pose_every == 0 || k == steps) {
+      out->truth.push_back({s.t_s, s.p_world_m, s.q_world_body});
+      poses_.push_back({s.q_world_body, s.p_world_m});
+    }
+    if (k == steps) break;  // the end pose belongs to this scan; the next frame steps from here
+    if (s.t_s + 1e-9 >= next_imu_s_) {
+      out->imu.push_back(imu_.sample(s));
+      next_imu_s_ += 1.0 / cfg_.imu_rate_hz;
+    }
+    quad_.step(setpoint(s));
+  }
+  out->dynamics_us = us_since(t_dyn);
+  const auto t_render = std::chrono::steady_clock::now();
+  renderer_.render(out->t0_s, poses_, &out->scan);
+  out->render_us = us_since(t_render);
+}
+
+Setpoint StickTracker::operator()(const QuadState& s) {
+  const double dt = last_t_ < 0.0 ? 0.0 : s.t_s - last_t_;
+  last_t_ = s.t_s;
+  if (s.t_s + 1e-9 >= next_stick_s_) {
+    const StickCommand c = pilot_->command(s.p_world_m, 0.02);
+    v_ref_ = c.v_world_mps;
+    finished_ = c.finished;
+    next_stick_s_ += 0.02;
+  }
+  p_ref_ += v_ref_ * dt;
+  yaw_ += yaw_rate_ * dt;
+  Setpoint sp;
+  sp.p_world_m = p_ref_;
+  sp.v_world_mps = v_ref_;
+  sp.yaw_rad = std::remainder(yaw_, 2.0 * 3.14159265358979323846);
+  sp.yaw_rate_rps = yaw_rate_;
+  return sp;
+}
+
+bool write_tum(const std::string& file, const std::vector<StampedPose>& poses, std::string* error) {
+  std::ofstream f(file);
+  if (!f) {
+    if (error) *error = file + ": cannot create file";
+    return false;
+  }
+  f.precision(9);
+  for (const auto& p : poses) {
+    const Eigen::Quaterniond q = p.q_world_body.normalized();
+    f << std::fixed << p.t_s << ' ' << p.p_world_m.x() << ' ' << p.p_world_m.y() << ' ' << p.p_world_m.z() << ' '
+      << q.x() << ' ' << q.y() << ' ' << q.z() << ' ' << q.w() << '\n';
+  }
+  if (!f) {
+    if (error) *error = file + ": write failed";
+    return false;
+  }
+  return true;
+}
+
+bool read_tum(const std::string& file, std::vector<StampedPose>* poses, std::string* error) {
+  poses->clear();
+  std::ifstream f(file);
+  if (!f) {
+    if (error) *error = file + ": cannot open file";
+    return false;
+  }
+  std::string line;
+  int n = 0;
+  double last_t = -1e300;
+  while (std::getline(f, line)) {
+    ++n;
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream ls(line);
+    double v[8];
+    for (double& x : v) {
+      if (!(ls >> x) || !std::isfinite(x)) {
+        if (error) *error = file + ":" + std::to_string(n) + ": expected 't x y z qx qy qz qw'";
+        poses->clear();
+        return false;
+      }
+    }
+    if (v[0] <= last_t) {
+      if (error) *error = file + ":" + std::to_string(n) + ": timestamps must increase";
+      poses->clear();
+      return false;
+    }
+    last_t = v[0];
+    const Eigen::Quaterniond q(v[7], v[4], v[5], v[6]);
+    if (std::fabs(q.norm() - 1.0) > 1e-3) {
+      if (error) *error = file + ":" + std::to_string(n) + ": quaternion is not unit length";
+      poses->clear();
+      return false;
+    }
+    poses->push_back({v[0], Eigen::Vector3d(v[1], v[2], v[3]), q.normalized()});
+  }
+  return true;
+}
+
+}  // namespace aware::sim

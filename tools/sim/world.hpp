@@ -1,0 +1,82 @@
+// One simulated world: a map, the vehicle, its IMU and LiDAR, advanced one LiDAR period at a time
+// in lockstep. The caller supplies the setpoint at every control step (the executive in SIL, a
+// simple tracker in tests and benchmarks).
+#pragma once
+
+#include <functional>
+#include <vector>
+
+#include "tools/sim/lidar.hpp"
+#include "tools/sim/pilot.hpp"
+#include "tools/sim/vehicle.hpp"
+
+namespace aware::sim {
+
+struct WorldConfig {
+  models::LidarModel sensor = models::kAvia;
+  RenderConfig render{};
+  QuadParams quad{};
+  ImuNoise imu_noise{};
+  double imu_rate_hz = 200.0;
+  double pose_sample_s = 0.005;  // ground-truth and renderer pose samples
+  std::uint64_t seed = 1;
+};
+
+struct StampedPose {
+  double t_s;
+  Eigen::Vector3d p_world_m;
+  Eigen::Quaterniond q_world_body;
+};
+
+struct Frame {
+  double t0_s = 0.0;                 // scan start
+  std::vector<LidarPoint> scan;      // sensor frame, per-point time after t0
+  std::vector<ImuSample> imu;        // samples inside [t0, t0 + period)
+  std::vector<StampedPose> truth;    // ground truth every pose_sample_s, [t0, t0 + period]
+  double render_us = 0.0, dynamics_us = 0.0;
+};
+
+using SetpointSource = std::function<Setpoint(const QuadState&)>;
+
+class World {
+ public:
+  // `normals` may be empty (estimated from the map).
+  World(const Points& map, const Points& normals, double map_spacing_m, const WorldConfig& config);
+  void reset(const Eigen::Vector3d& p_world_m, double yaw_rad);
+  // Flies one LiDAR period (dynamics and IMU at their rates), then renders the scan of that period.
+  void advance(const SetpointSource& setpoint, Frame* out);
+  const Quadrotor& vehicle() const { return quad_; }
+  const Imu& imu() const { return imu_; }
+  const RenderStats& render_stats() const { return renderer_.stats(); }
+  double period_s() const { return 1.0 / cfg_.sensor.rate_hz; }
+
+ private:
+  WorldConfig cfg_;
+  LidarRenderer renderer_;
+  Quadrotor quad_;
+  Imu imu_;
+  double next_imu_s_ = 0.0;
+  std::vector<Pose> poses_;
+};
+
+// A stand-in for the executive in tests and benchmarks: integrates the pilot's sticks (read at
+// 50 Hz) into a position reference and yaws at a constant rate.
+class StickTracker {
+ public:
+  StickTracker(ExpertPilot* pilot, const Eigen::Vector3d& p0, double yaw0_rad, double yaw_rate_rps)
+      : pilot_(pilot), p_ref_(p0), yaw_(yaw0_rad), yaw_rate_(yaw_rate_rps) {}
+  Setpoint operator()(const QuadState& s);
+  bool finished() const { return finished_; }
+
+ private:
+  ExpertPilot* pilot_;
+  Eigen::Vector3d p_ref_, v_ref_ = Eigen::Vector3d::Zero();
+  double yaw_, yaw_rate_, next_stick_s_ = 0.0, last_t_ = -1.0;
+  bool finished_ = false;
+};
+
+// TUM trajectory files: "t x y z qx qy qz qw" per line.
+bool write_tum(const std::string& file, const std::vector<StampedPose>& poses, std::string* error);
+bool read_tum(const std::string& file, std::vector<StampedPose>* poses, std::string* error);
+
+}  // namespace aware::sim
