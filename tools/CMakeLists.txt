@@ -10,10 +10,14 @@ add_library(aware_sim STATIC sim/map_io.cpp sim/scenes.cpp sim/lidar.cpp sim/veh
             sim/planner.cpp sim/world.cpp)
 target_link_libraries(aware_sim PUBLIC aware_tasks liblzf::liblzf)
 
+# Evaluation: APE with Umeyama alignment, drift rate, relative error (evo's definitions).
+add_library(aware_eval STATIC eval/trajectory_eval.cpp eval/lio_flight.cpp)
+target_link_libraries(aware_eval PUBLIC aware_sim aware_board_common)
+
 add_executable(aware aware/main.cpp aware/footprint.cpp bench/bench.cpp bench/bench_mpc.cpp
                bench/bench_perception.cpp
-               bench/bench_sim.cpp aware/scenes.cpp)
-target_link_libraries(aware PRIVATE aware_board_common aware_tools_bench aware_sim)
+               bench/bench_sim.cpp bench/bench_lio.cpp aware/scenes.cpp)
+target_link_libraries(aware PRIVATE aware_board_common aware_tools_bench aware_sim aware_eval)
 get_filename_component(AWARE_SHARED_ABS "${PROJECT_SOURCE_DIR}/../shared" ABSOLUTE)
 target_compile_definitions(aware PRIVATE AWARE_SHARED_DIR="${AWARE_SHARED_ABS}")
 if(NOT AWARE_SANITIZE)

@@ -22,6 +22,10 @@ struct Capacity {
   // MPC: 30 steps of 0.1 s (3 s), up to 32 corridor half-spaces.
   static constexpr int kMpcHorizon = 30;
   static constexpr int kCorridorHalfspaces = 32;
+  // LIO map: 0.5 m voxels of up to 8 points (about 15 MB); LRU eviction beyond 131,072 voxels,
+  // about 33,000 m^2 of surface, so a kilometre of tunnel is in memory at once.
+  static constexpr std::size_t kLioMapVoxels = 131072;
+  static constexpr int kLioPointsPerVoxel = 8;
 };
 
 // The executive: a major frame per 100 ms LiDAR scan, 5 ms minor frames, a timer frame when no

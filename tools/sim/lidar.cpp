@@ -460,17 +460,19 @@ std::size_t LidarRenderer::render(double t0_s, const std::vector<Pose>& poses, s
     const float r0 = zbuf_[pix];
     if (r0 == kNoReturn) continue;
     // Intersect the ray from the sensor's position at the ray's own time with the plane of the
-    // nearest surface sample in that pixel; grazing rays fall back to the sample's range.
+    // nearest surface sample in that pixel; grazing rays fall back to the sample itself.
     const Eigen::Vector3f& o = block_o_[b];
     const Eigen::Vector3f q = v.R_buf_world * (sorted_[zidx_[pix]] - v.centre);
     const Eigen::Vector3f nq = v.R_buf_world * normals_[zidx_[pix]];
     const float denom = nq.dot(db);
-    float along = db.dot(q - o);
-    if (std::fabs(denom) > 0.15f) {
-      const float tp = nq.dot(q - o) / denom;
-      if (tp > 0.8f * along && tp < 1.25f * along) along = tp;
+    Eigen::Vector3f ps;
+    const float along = db.dot(q - o);
+    const float tp = std::fabs(denom) > 0.03f ? nq.dot(q - o) / denom : -1.0f;
+    if (tp > 0.8f * along && tp < 1.25f * along) {
+      ps = M.transpose() * (tp * db);
+    } else {
+      ps = M.transpose() * (q - o);  // grazing: the sample itself (on the surface, a little off the ray)
     }
-    Eigen::Vector3f ps = M.transpose() * (along * db);
     float range = ps.norm();
     if (sigma > 0.0f) {
       // Gaussian range noise from a table of unit normals, indexed by a xorshift generator.

@@ -337,7 +337,9 @@ void make_building(Scene* s, Builder* b, double L, std::uint64_t seed) {
 }
 
 void make_tunnel(Scene* s, Builder* b, double L, std::uint64_t seed, bool long_tunnel) {
-  const double r = long_tunnel ? 4.0 : 4.5, zc = 1.5, x0 = -6.0, x1 = L + 6.0;
+  // The tube runs on past both ends of the path beyond the renderer's range, so no end wall gives
+  // away the position along the axis.
+  const double r = long_tunnel ? 4.0 : 4.5, zc = 1.5, x0 = -130.0, x1 = L + 130.0;
   Tube t;
   for (double x = x0; x <= x1; x += b->step()) t.centre.emplace_back(x, 0.0, zc);
   t.radius = [r](std::size_t, double) { return r; };
@@ -350,7 +352,7 @@ void make_tunnel(Scene* s, Builder* b, double L, std::uint64_t seed, bool long_t
   const double wall_y = std::sqrt(r * r - zc * zc);
   if (long_tunnel) {
     // Rare features: a niche frame, a pipe run or a parked cart every 150 to 300 m.
-    for (double x = 60.0 + 100.0 * u(rng); x < L; x += 150.0 + 150.0 * u(rng)) {
+    for (double x = 150.0 + 100.0 * u(rng); x < L; x += 150.0 + 150.0 * u(rng)) {
       const int kind = static_cast<int>(u(rng) * 3);
       const double side = u(rng) < 0.5 ? -1.0 : 1.0;
       if (kind == 0) b->box({x, side * (wall_y - 0.6) - 0.3, 0}, {x + 2.0, side * (wall_y - 0.6) + 0.3, 2.2});
@@ -367,7 +369,9 @@ void make_tunnel(Scene* s, Builder* b, double L, std::uint64_t seed, bool long_t
     }
   }
   s->path = straight_path(0, L, [](double) { return 0.0; }, [](double) { return 2.0; });
-  warp_all(Warp(L, long_tunnel ? 1.0 / 600.0 : 1.0 / 200.0, 150.0, long_tunnel ? 1.0 : 0.5, 200.0, seed), s);
+  // The long tunnel is nearly straight and level (its walls say nothing about the position along
+  // it); the shorter one bends gently.
+  warp_all(Warp(L, long_tunnel ? 1.0 / 4000.0 : 1.0 / 200.0, 300.0, long_tunnel ? 0.2 : 0.5, 400.0, seed), s);
 }
 
 // Irregular tube passage used by the lava tube and the cave: radius varies around and along.

@@ -1,0 +1,93 @@
+// Ingest: every IMU sample and LiDAR point is checked before LIO sees it: NaN or Inf, values
+// beyond the sensor's range, timestamps that go backwards, gaps. Rejections are counted, never
+// fatal; the counters go to the status topic.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+
+#include "core/math.hpp"
+#include "core/status.hpp"
+#include "core/time.hpp"
+
+namespace aware::tasks {
+
+struct ImuSample {
+  TimeNs stamp;
+  Vec3 gyro_rad_s = Vec3::Zero();    // body angular rate
+  Vec3 accel_m_s2 = Vec3::Zero();    // specific force, body frame (hover reads +g up)
+};
+
+// One LiDAR return in the body frame (the LiDAR is mounted at the body origin) and its time after
+// the scan start.
+struct TimedPoint {
+  float x_m = 0.0f, y_m = 0.0f, z_m = 0.0f;
+  float dt_s = 0.0f;
+};
+
+struct IngestConfig {
+  double max_gyro_rad_s = 35.0;      // BMI088 full scale is 2000 deg/s
+  double max_accel_m_s2 = 24.0 * 9.81;
+  DurationNs max_imu_gap = DurationNs::from_ms(50);
+  float range_min_m = 0.1f, range_max_m = 500.0f;
+  float max_point_dt_s = 0.2f;
+};
+
+struct IngestStats {
+  std::uint64_t imu_ok = 0, imu_not_finite = 0, imu_out_of_range = 0, imu_out_of_order = 0, imu_gaps = 0;
+  std::uint64_t points_ok = 0, points_not_finite = 0, points_out_of_range = 0;
+};
+
+class Ingest {
+ public:
+  explicit Ingest(const IngestConfig& cfg = {}) : cfg_(cfg) {}
+  void configure(const IngestConfig& cfg) { cfg_ = cfg; }
+
+  // kOk, or why the sample is rejected; a gap is accepted but counted (kTimeout is returned).
+  Status check_imu(const ImuSample& s) {
+    if (!s.gyro_rad_s.allFinite() || !s.accel_m_s2.allFinite()) return reject(&stats_.imu_not_finite, Status::kNotFinite);
+    if (s.gyro_rad_s.cwiseAbs().maxCoeff() > cfg_.max_gyro_rad_s || s.accel_m_s2.cwiseAbs().maxCoeff() > cfg_.max_accel_m_s2) {
+      return reject(&stats_.imu_out_of_range, Status::kInvalidArgument);
+    }
+    if (have_last_ && s.stamp <= last_imu_) return reject(&stats_.imu_out_of_order, Status::kOutOfOrder);
+    const bool gap = have_last_ && s.stamp - last_imu_ > cfg_.max_imu_gap;
+    last_imu_ = s.stamp;
+    have_last_ = true;
+    ++stats_.imu_ok;
+    if (gap) {
+      ++stats_.imu_gaps;
+      return Status::kTimeout;
+    }
+    return Status::kOk;
+  }
+
+  bool check_point(const TimedPoint& p) {
+    if (!std::isfinite(p.x_m) || !std::isfinite(p.y_m) || !std::isfinite(p.z_m) || !std::isfinite(p.dt_s)) {
+      ++stats_.points_not_finite;
+      return false;
+    }
+    const float r2 = p.x_m * p.x_m + p.y_m * p.y_m + p.z_m * p.z_m;
+    if (r2 < cfg_.range_min_m * cfg_.range_min_m || r2 > cfg_.range_max_m * cfg_.range_max_m || p.dt_s < 0.0f ||
+        p.dt_s > cfg_.max_point_dt_s) {
+      ++stats_.points_out_of_range;
+      return false;
+    }
+    ++stats_.points_ok;
+    return true;
+  }
+
+  const IngestStats& stats() const { return stats_; }
+  void reset_clock() { have_last_ = false; }
+
+ private:
+  Status reject(std::uint64_t* counter, Status s) {
+    ++*counter;
+    return s;
+  }
+  IngestConfig cfg_;
+  IngestStats stats_{};
+  TimeNs last_imu_{};
+  bool have_last_ = false;
+};
+
+}  // namespace aware::tasks

@@ -1,0 +1,159 @@
+// LiDAR-inertial odometry as an onboard task: an iterated error-state Kalman filter in the style
+// of FAST-LIO2. IMU propagation; deskew of each scan by the propagated poses to the scan end; a
+// voxel-filtered scan registered point-to-plane against a fixed-capacity hashed voxel map (LRU
+// eviction, Faster-LIO's iVox) in up to four iterations; static initialisation. All memory is
+// sized by the template parameters; nothing allocates.
+//
+// Error state (18): rotation (right perturbation), position, velocity, gyro bias, accel bias,
+// gravity. The pose and velocity come out with their covariance, and the eigenvalues of the
+// point-to-plane information matrix go to the status, so degeneracy is visible.
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "core/fixed_vector.hpp"
+#include "core/math.hpp"
+#include "core/status.hpp"
+#include "core/time.hpp"
+#include "tasks/ingest/ingest.hpp"
+#include "tasks/lio/voxel_map.hpp"
+#include "tasks/panorama/panorama.hpp"
+
+namespace aware::tasks {
+
+struct LioConfig {
+  float scan_voxel_m = 0.4f;       // registration points: one centroid per voxel of the scan
+  float map_voxel_m = 0.5f;        // map hash voxel
+  float map_min_distance_m = 0.15f;  // map points closer than this to a stored one are not added
+  int max_iterations = 4;
+  int plane_points = 5;
+  float plane_max_distance_m = 1.5f;  // farthest neighbour allowed in a plane fit
+  float plane_thickness_m = 0.1f;     // every neighbour within this of the fitted plane
+  double point_sigma_m = 0.03;        // point-to-plane measurement noise (FAST-LIO: 0.001 m^2)
+  double gyro_noise_rad_s = 0.01;     // per IMU sample, inflated over the datasheet for robustness
+  double accel_noise_m_s2 = 0.1;
+  double gyro_bias_walk = 1e-4;       // per sqrt(s)
+  double accel_bias_walk = 1e-3;
+  double init_duration_s = 1.0;       // static initialisation: this much still IMU first
+  double init_max_accel_std_m_s2 = 0.3;
+  int min_correspondences = 30;       // fewer: the update is skipped, the status says degraded
+  double max_speed_m_s = 30.0;        // beyond (or a non-finite state): diverged
+  double max_position_sigma_m = 10.0;
+  bool deskew = true;
+};
+
+enum class LioPhase : std::uint8_t { kInitialising, kRunning, kDiverged };
+
+struct LioStatus {
+  LioPhase phase = LioPhase::kInitialising;
+  Status last = Status::kOk;
+  int correspondences = 0, iterations = 0, scan_points = 0, registration_points = 0;
+  double mean_residual_m = 0.0;
+  Vec6 info_eigenvalues = Vec6::Zero();   // of the point-to-plane information [rotation, position]
+  Vec3 position_info_eigenvalues = Vec3::Zero();  // of its position block (axial degeneracy)
+  std::uint64_t scans = 0, degraded_scans = 0, divergences = 0, empty_scans = 0, imu_gaps = 0;
+  std::uint64_t imu_rejected = 0, points_rejected = 0, stale_imu = 0;
+  std::size_t map_voxels = 0, map_points = 0;
+  std::uint64_t map_evictions = 0;
+};
+
+struct LioState {
+  Mat3 R_world_body = Mat3::Identity();
+  Vec3 p_world_m = Vec3::Zero();
+  Vec3 v_world_m_s = Vec3::Zero();
+  Vec3 gyro_bias = Vec3::Zero();
+  Vec3 accel_bias = Vec3::Zero();
+  Vec3 gravity_m_s2 = Vec3(0.0, 0.0, -9.81);
+};
+
+template <std::size_t MaxScan>
+struct LioOutput {
+  TimeNs stamp;                          // scan end
+  LioState state{};
+  Mat6 pose_covariance = Mat6::Identity();  // [rotation, position]
+  FixedVector<PointXYZ, MaxScan> deskewed;  // body frame at the scan end
+  Mat3 R_curr_prev = Mat3::Identity();      // previous body frame in the current one
+  Vec3 t_curr_prev = Vec3::Zero();
+  bool valid = false;
+};
+
+template <std::size_t MaxScan, std::size_t MapVoxels, int PerVoxel, std::size_t MaxImu>
+class LioTask {
+ public:
+  using Output = LioOutput<MaxScan>;
+  static constexpr std::size_t kMapVoxels = MapVoxels;
+
+  explicit LioTask(const LioConfig& cfg = {}) { configure(cfg); }
+  void configure(const LioConfig& cfg);
+  void reset();
+
+  // IMU samples in time order (checked by ingest; rejected ones are counted and dropped).
+  Status add_imu(const ImuSample& s);
+  // One scan [scan_start, scan_start + duration] with per-point times; propagates with the IMU up to
+  // the scan end, deskews, registers and updates the map. kEmpty / kDegraded / kNotFinite etc.
+  // describe what happened; the output always holds the best state (never NaN).
+  Status process_scan(TimeNs scan_start, DurationNs duration, const TimedPoint* points, std::size_t n, Output* out);
+
+  const LioStatus& status() const { return status_; }
+  const LioState& state() const { return x_; }
+  const Mat<18, 18>& covariance() const { return P_; }
+  const VoxelMap<MapVoxels, PerVoxel>& map() const { return map_; }
+
+ private:
+  struct Node {  // the propagated state at one IMU time (for deskew)
+    double t_s;
+    Mat3 R;
+    Vec3 p, v, a_world, w_body;
+  };
+  void initialise_from_imu();
+  void propagate_to(double t_s);
+  void predict(const Vec3& gyro, const Vec3& accel, double dt);
+  Status update();
+  void body_pose_at(double t_s, Mat3* R, Vec3* p) const;
+
+  LioConfig cfg_{};
+  Ingest ingest_{};
+  LioStatus status_{};
+  LioState x_{};
+  Mat<18, 18> P_ = Mat<18, 18>::Identity();
+  VoxelMap<MapVoxels, PerVoxel> map_{};
+  // IMU samples waiting to be integrated, and the last one integrated (held between samples).
+  std::array<ImuSample, MaxImu> imu_{};
+  std::size_t imu_n_ = 0;
+  ImuSample last_imu_{};
+  bool have_imu_ = false;
+  double t_state_s_ = 0.0;  // time of x_
+  // Initialisation accumulators.
+  Vec3 acc_sum_ = Vec3::Zero(), acc_sq_ = Vec3::Zero(), gyro_sum_ = Vec3::Zero();
+  int init_n_ = 0;
+  double init_start_s_ = -1.0;
+  bool map_empty_ = true;
+  // Deskew nodes for the current scan.
+  std::array<Node, MaxImu + 2> nodes_{};
+  std::size_t nodes_n_ = 0;
+  // Registration points (body frame at the scan end), after the voxel filter.
+  std::array<Vec3f, MaxScan> reg_{};
+  std::size_t reg_n_ = 0;
+  // Voxel filter scratch: open-addressed keys and sums.
+  static constexpr std::size_t filter_size() {
+    std::size_t n = 1;
+    while (n < 2 * MaxScan) n <<= 1;
+    return n;
+  }
+  static constexpr std::size_t kFilter = filter_size();
+  std::array<std::int64_t, kFilter> fkey_{};
+  std::array<std::uint32_t, kFilter> fslot_{};
+  std::array<Vec3f, MaxScan> fsum_{};
+  std::array<int, MaxScan> fcount_{};
+  // Per-point plane data of the last iteration.
+  std::array<Vec3f, MaxScan> plane_n_{};
+  std::array<float, MaxScan> plane_d_{};
+  std::array<std::uint8_t, MaxScan> plane_ok_{};
+  Mat3 R_prev_ = Mat3::Identity();
+  Vec3 p_prev_ = Vec3::Zero();
+};
+
+}  // namespace aware::tasks
+
+#include "tasks/lio/lio_impl.hpp"

@@ -1,0 +1,424 @@
+// LioTask implementation (included by lio.hpp).
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+
+namespace aware::tasks {
+namespace lio_detail {
+
+inline Mat3 skew(const Vec3& v) {
+  Mat3 m;
+  m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+  return m;
+}
+
+// Rodrigues: exp of the rotation vector w.
+inline Mat3 so3_exp(const Vec3& w) {
+  const double th = w.norm();
+  const Mat3 K = skew(w);
+  if (th < 1e-8) return Mat3::Identity() + K;
+  return Mat3::Identity() + (std::sin(th) / th) * K + ((1.0 - std::cos(th)) / (th * th)) * K * K;
+}
+
+inline Vec3 so3_log(const Mat3& R) {
+  const double c = std::clamp((R.trace() - 1.0) * 0.5, -1.0, 1.0);
+  const double th = std::acos(c);
+  const Vec3 v(R(2, 1) - R(1, 2), R(0, 2) - R(2, 0), R(1, 0) - R(0, 1));
+  if (th < 1e-8) return 0.5 * v;
+  return (th / (2.0 * std::sin(th))) * v;
+}
+
+inline std::int64_t voxel_key(const Vec3f& p, float inv) {
+  const auto ix = static_cast<std::int64_t>(std::floor(p.x() * inv)), iy = static_cast<std::int64_t>(std::floor(p.y() * inv)),
+             iz = static_cast<std::int64_t>(std::floor(p.z() * inv));
+  return (ix & 0x1FFFFF) | ((iy & 0x1FFFFF) << 21) | ((iz & 0x1FFFFF) << 42);
+}
+
+}  // namespace lio_detail
+
+template <std::size_t S, std::size_t V, int K, std::size_t I>
+void LioTask<S, V, K, I>::configure(const LioConfig& cfg) {
+  cfg_ = cfg;
+  map_.configure(cfg.map_voxel_m, cfg.map_min_distance_m);
+  reset();
+}
+
+template <std::size_t S, std::size_t V, int K, std::size_t I>
+void LioTask<S, V, K, I>::reset() {
+  status_ = LioStatus{};
+  x_ = LioState{};
+  P_.setIdentity();
+  P_ *= 1e-4;
+  map_.clear();
+  ingest_.reset_clock();
+  imu_n_ = 0;
+  have_imu_ = false;
+  t_state_s_ = 0.0;
+  acc_sum_.setZero();
+  acc_sq_.setZero();
+  gyro_sum_.setZero();
+  init_n_ = 0;
+  init_start_s_ = -1.0;
+  map_empty_ = true;
+  R_prev_.setIdentity();
+  p_prev_.setZero();
+}
+
+template <std::size_t S, std::size_t V, int K, std::size_t I>
+void LioTask<S, V, K, I>::initialise_from_imu() {
+  // Static initialisation: gravity from the mean specific force (the world z axis points against
+  // it, yaw starts at zero), the gyro bias from the mean rate.
+  const Vec3 a = acc_sum_ / init_n_;
+  x_ = LioState{};
+  x_.R_world_body = Quat::FromTwoVectors(a.normalized(), Vec3::UnitZ()).toRotationMatrix();
+  x_.gyro_bias = gyro_sum_ / init_n_;
+  x_.gravity_m_s2 = Vec3(0.0, 0.0, -a.norm());
+  P_.setZero();
+  P_.diagonal() << Vec3(1e-4, 1e-4, 1e-6), Vec3::Constant(1e-6), Vec3::Constant(1e-4), Vec3::Constant(1e-5),
+      Vec3::Constant(1e-2), Vec3::Constant(1e-4);
+  R_prev_ = x_.R_world_body;
+  p_prev_ = x_.p_world_m;
+  status_.phase = LioPhase::kRunning;
+}
+
+template <std::size_t S, std::size_t V, int K, std::size_t I>
+Status LioTask<S, V, K, I>::add_imu(const ImuSample& s) {
+  const Status st = ingest_.check_imu(s);
+  if (st != Status::kOk && st != Status::kTimeout) {
+    ++status_.imu_rejected;
+    return st;
+  }
+  if (st == Status::kTimeout) ++status_.imu_gaps;
+  const double t = s.stamp.to_s();
+  if (status_.phase == LioPhase::kInitialising) {
+    if (init_start_s_ < 0.0 || st == Status::kTimeout) {
+      init_start_s_ = t;
+      acc_sum_.setZero();
+      acc_sq_.setZero();
+      gyro_sum_.setZero();
+      init_n_ = 0;
+    }
+    acc_sum_ += s.accel_m_s2;
+    acc_sq_ += s.accel_m_s2.cwiseProduct(s.accel_m_s2);
+    gyro_sum_ += s.gyro_rad_s;
+    ++init_n_;
+    const Vec3 mean = acc_sum_ / init_n_;
+    const Vec3 var = (acc_sq_ / init_n_ - mean.cwiseProduct(mean)).cwiseMax(0.0);
+    if (std::sqrt(var.maxCoeff()) > cfg_.init_max_accel_std_m_s2) {  // moving: start again
+      init_start_s_ = -1.0;
+      return Status::kDegraded;
+    }
+    if (t - init_start_s_ >= cfg_.init_duration_s && init_n_ >= 20) {
+      initialise_from_imu();
+      t_state_s_ = t;
+      last_imu_ = s;
+      have_imu_ = true;
+    }
+    return st;
+  }
+  if (status_.phase == LioPhase::kDiverged) return Status::kDegraded;
+  if (imu_n_ == I) {  // no scan for a while: integrate the oldest sample to make room
+    propagate_to(imu_[0].stamp.to_s());
+  }
+  imu_[imu_n_++] = s;
+  return st;
+}
+
+template <std::size_t S, std::size_t V, int K, std::size_t I>
+void LioTask<S, V, K, I>::predict(const Vec3& gyro, const Vec3& accel, double dt) {
+  if (!(dt > 0.0)) return;
+  const Vec3 w = gyro - x_.gyro_bias;
+  const Vec3 a_body = accel - x_.accel_bias;
+  const Mat3 R = x_.R_world_body;
+  const Vec3 a_world = R * a_body + x_.gravity_m_s2;
+  Mat<18, 18> F = Mat<18, 18>::Identity();
+  F.template block<3, 3>(0, 0) = lio_detail::so3_exp(-w * dt);
+  F.template block<3, 3>(0, 9) = -Mat3::Identity() * dt;
+  F.template block<3, 3>(3, 6) = Mat3::Identity() * dt;
+  F.template block<3, 3>(6, 0) = -R * lio_detail::skew(a_body) * dt;
+  F.template block<3, 3>(6, 12) = -R * dt;
+  F.template block<3, 3>(6, 15) = Mat3::Identity() * dt;
+  x_.p_world_m += x_.v_world_m_s * dt + 0.5 * a_world * dt * dt;
+  x_.v_world_m_s += a_world * dt;
+  x_.R_world_body = R * lio_detail::so3_exp(w * dt);
+  P_ = F * P_ * F.transpose();
+  const double qg = cfg_.gyro_noise_rad_s * dt, qa = cfg_.accel_noise_m_s2 * dt;
+  P_.diagonal().template segment<3>(0).array() += qg * qg;
+  P_.diagonal().template segment<3>(6).array() += qa * qa;
+  P_.diagonal().template segment<3>(9).array() += cfg_.gyro_bias_walk * cfg_.gyro_bias_walk * dt;
+  P_.diagonal().template segment<3>(12).array() += cfg_.accel_bias_walk * cfg_.accel_bias_walk * dt;
+}
+
+// Integrates the buffered IMU up to t_s (zero-order hold of each sample until the next), recording
+// deskew nodes along the way.
+template <std::size_t S, std::size_t V, int K, std::size_t I>
+void LioTask<S, V, K, I>::propagate_to(double t_s) {
+  auto push_node = [&] {
+    if (nodes_n_ == nodes_.size()) {  // keep the latest ones
+      for (std::size_t k = 1; k < nodes_.size(); ++k) nodes_[k - 1] = nodes_[k];
+      --nodes_n_;
+    }
+    const Vec3 w = last_imu_.gyro_rad_s - x_.gyro_bias;
+    const Vec3 a = x_.R_world_body * (last_imu_.accel_m_s2 - x_.accel_bias) + x_.gravity_m_s2;
+    nodes_[nodes_n_++] = Node{t_state_s_, x_.R_world_body, x_.p_world_m, x_.v_world_m_s, a, w};
+  };
+  std::size_t used = 0;
+  while (used < imu_n_ && imu_[used].stamp.to_s() <= t_s) {
+    const double ts = imu_[used].stamp.to_s();
+    push_node();
+    predict(last_imu_.gyro_rad_s, last_imu_.accel_m_s2, ts - t_state_s_);
+    t_state_s_ = std::max(t_state_s_, ts);
+    last_imu_ = imu_[used];
+    ++used;
+  }
+  for (std::size_t k = used; k < imu_n_; ++k) imu_[k - used] = imu_[k];
+  imu_n_ -= used;
+  if (t_s > t_state_s_) {
+    push_node();
+    predict(last_imu_.gyro_rad_s, last_imu_.accel_m_s2, t_s - t_state_s_);
+    t_state_s_ = t_s;
+  }
+}
+
+template <std::size_t S, std::size_t V, int K, std::size_t I>
+void LioTask<S, V, K, I>::body_pose_at(double t_s, Mat3* R, Vec3* p) const {
+  std::size_t k = 0;
+  while (k + 1 < nodes_n_ && nodes_[k + 1].t_s <= t_s) ++k;
+  const Node& n = nodes_[k];
+  const double dt = t_s - n.t_s;
+  *R = n.R * lio_detail::so3_exp(n.w_body * dt);
+  *p = n.p + n.v * dt + 0.5 * n.a_world * dt * dt;
+}
+
+template <std::size_t S, std::size_t V, int K, std::size_t I>
+Status LioTask<S, V, K, I>::update() {
+  const LioState x_prop = x_;
+  Mat<18, 18> P_inv;
+  {
+    const Eigen::LDLT<Mat<18, 18>> ldlt(P_);
+    P_inv = ldlt.solve(Mat<18, 18>::Identity());
+  }
+  if (!P_inv.allFinite()) return Status::kNumericalFailure;
+  const double w = 1.0 / (cfg_.point_sigma_m * cfg_.point_sigma_m);
+  const float max_d2 = cfg_.plane_max_distance_m * cfg_.plane_max_distance_m;
+  const int kp = std::min(cfg_.plane_points, 8);
+  Mat6 HTH = Mat6::Zero();
+  Mat<18, 18> hess;
+  int it = 0;
+  double last_step = 1.0;
+  for (; it < cfg_.max_iterations; ++it) {
+    HTH.setZero();
+    Vec6 HTr = Vec6::Zero();
+    int count = 0;
+    double sum_abs = 0.0;
+    const Mat3f Rf = x_.R_world_body.cast<float>();
+    const Vec3f pf = x_.p_world_m.cast<float>();
+    // Correspondences (k nearest map points and their plane) are searched in the first iteration
+    // and again only after a large step; small steps reuse them (as FAST-LIO2 does).
+    const bool search = it == 0 || last_step > 0.02;
+    for (std::size_t i = 0; i < reg_n_; ++i) {
+      const Vec3f pw = Rf * reg_[i] + pf;
+      if (search) {
+        plane_ok_[i] = 0;
+        Vec3f nb[8];
+        float d2[8];
+        if (map_.knn(pw, kp, max_d2, nb, d2) < kp) continue;
+        // Plane n.x + 1 = 0 through the neighbours (least squares, 3x3 normal equations by the
+        // adjugate), then unit normal and offset.
+        Mat3 AtA = Mat3::Zero();
+        Vec3 Atb = Vec3::Zero();
+        for (int j = 0; j < kp; ++j) {
+          const Vec3 q = nb[j].cast<double>();
+          AtA += q * q.transpose();
+          Atb -= q;
+        }
+        const double det = AtA.determinant();
+        if (!(std::fabs(det) > 1e-12)) continue;
+        const Vec3 nraw = AtA.inverse() * Atb;
+        const double norm = nraw.norm();
+        if (!std::isfinite(norm) || norm < 1e-9) continue;
+        const Vec3 n = nraw / norm;
+        const double d = 1.0 / norm;
+        bool flat = true;
+        for (int j = 0; j < kp && flat; ++j) flat = std::fabs(n.dot(nb[j].cast<double>()) + d) <= cfg_.plane_thickness_m;
+        if (!flat) continue;
+        plane_n_[i] = n.cast<float>();
+        plane_d_[i] = static_cast<float>(d);
+        plane_ok_[i] = 1;
+      }
+      if (!plane_ok_[i]) continue;
+      const Vec3f nf = plane_n_[i];
+      const Vec3 n = nf.cast<double>();
+      const Vec3f rb = reg_[i];
+      const Vec3 pb = rb.cast<double>();
+      const double r = n.dot(pw.cast<double>()) + plane_d_[i];
+      if (1.0 - 0.9 * std::fabs(r) / std::sqrt(std::max(pb.norm(), 1e-3)) <= 0.9) continue;  // FAST-LIO's gate
+      Vec6 J;
+      J.template head<3>() = pb.cross(x_.R_world_body.transpose() * n);
+      J.template tail<3>() = n;
+      HTH += w * J * J.transpose();
+      HTr += w * J * r;
+      sum_abs += std::fabs(r);
+      ++count;
+    }
+    status_.correspondences = count;
+    status_.mean_residual_m = count > 0 ? sum_abs / count : 0.0;
+    if (count < cfg_.min_correspondences) return Status::kDegraded;
+    // Gauss-Newton on the MAP cost: prior (x boxminus x_prop) weighted by P^-1 plus the planes.
+    Vec<18> dx;
+    dx.template segment<3>(0) = lio_detail::so3_log(x_prop.R_world_body.transpose() * x_.R_world_body);
+    dx.template segment<3>(3) = x_.p_world_m - x_prop.p_world_m;
+    dx.template segment<3>(6) = x_.v_world_m_s - x_prop.v_world_m_s;
+    dx.template segment<3>(9) = x_.gyro_bias - x_prop.gyro_bias;
+    dx.template segment<3>(12) = x_.accel_bias - x_prop.accel_bias;
+    dx.template segment<3>(15) = x_.gravity_m_s2 - x_prop.gravity_m_s2;
+    hess = P_inv;
+    hess.template topLeftCorner<6, 6>() += HTH;
+    Vec<18> grad = P_inv * dx;
+    grad.template head<6>() += HTr;
+    const Vec<18> step = -hess.ldlt().solve(grad);
+    if (!step.allFinite()) return Status::kNumericalFailure;
+    x_.R_world_body = x_.R_world_body * lio_detail::so3_exp(step.template segment<3>(0));
+    x_.p_world_m += step.template segment<3>(3);
+    x_.v_world_m_s += step.template segment<3>(6);
+    x_.gyro_bias += step.template segment<3>(9);
+    x_.accel_bias += step.template segment<3>(12);
+    x_.gravity_m_s2 += step.template segment<3>(15);
+    last_step = step.template head<6>().norm();
+    if (last_step < 1e-4) {
+      ++it;
+      break;
+    }
+  }
+  status_.iterations = it;
+  Mat<18, 18> P_new = hess.ldlt().solve(Mat<18, 18>::Identity());
+  P_ = 0.5 * (P_new + P_new.transpose());
+  const Eigen::SelfAdjointEigenSolver<Mat6> es(HTH / w, Eigen::EigenvaluesOnly);
+  status_.info_eigenvalues = es.eigenvalues();
+  const Eigen::SelfAdjointEigenSolver<Mat3> ep(HTH.template bottomRightCorner<3, 3>() / w, Eigen::EigenvaluesOnly);
+  status_.position_info_eigenvalues = ep.eigenvalues();
+  return Status::kOk;
+}
+
+template <std::size_t S, std::size_t V, int K, std::size_t I>
+Status LioTask<S, V, K, I>::process_scan(TimeNs scan_start, DurationNs duration, const TimedPoint* points, std::size_t n,
+                                         Output* out) {
+  out->valid = false;
+  out->deskewed.clear();
+  ++status_.scans;
+  if (status_.phase == LioPhase::kInitialising) return status_.last = Status::kSkipped;
+  if (status_.phase == LioPhase::kDiverged) return status_.last = Status::kNumericalFailure;
+  const double t0 = scan_start.to_s(), t1 = t0 + duration.to_s();
+  if (!(t1 > t_state_s_)) {  // the state already moved past this scan (IMU overflow or late scan)
+    ++status_.stale_imu;
+    return status_.last = Status::kStale;
+  }
+  const LioState before = x_;
+  const Mat<18, 18> P_before = P_;
+  nodes_n_ = 0;
+  propagate_to(t1);
+  const Mat3 R1 = x_.R_world_body;
+  const Vec3 p1 = x_.p_world_m;
+  // Deskew every valid point into the body frame at the scan end; filter for registration.
+  const float inv = 1.0f / cfg_.scan_voxel_m;
+  fkey_.fill(0);
+  fslot_.fill(0xFFFFFFFFu);
+  std::size_t cells = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const TimedPoint& tp = points[i];
+    if (!ingest_.check_point(tp)) {
+      ++status_.points_rejected;
+      continue;
+    }
+    Vec3 pb(tp.x_m, tp.y_m, tp.z_m);
+    if (cfg_.deskew) {
+      Mat3 Rt;
+      Vec3 pt;
+      body_pose_at(t0 + tp.dt_s, &Rt, &pt);
+      pb = R1.transpose() * (Rt * pb + pt - p1);
+    }
+    const Vec3f q = pb.cast<float>();
+    if (out->deskewed.push_back(PointXYZ{q.x(), q.y(), q.z()}) != Status::kOk) continue;
+    const std::int64_t key = lio_detail::voxel_key(q, inv);
+    std::size_t s = static_cast<std::size_t>((static_cast<std::uint64_t>(key) * 0x9E3779B97F4A7C15ull) >> 20) & (kFilter - 1);
+    while (fslot_[s] != 0xFFFFFFFFu && fkey_[s] != key) s = (s + 1) & (kFilter - 1);
+    if (fslot_[s] == 0xFFFFFFFFu) {
+      fkey_[s] = key;
+      fslot_[s] = static_cast<std::uint32_t>(cells);
+      fsum_[cells] = Vec3f::Zero();
+      fcount_[cells] = 0;
+      ++cells;
+    }
+    fsum_[fslot_[s]] += q;
+    ++fcount_[fslot_[s]];
+  }
+  status_.scan_points = static_cast<int>(out->deskewed.size());
+  reg_n_ = cells;
+  for (std::size_t c = 0; c < cells; ++c) reg_[c] = fsum_[c] / static_cast<float>(fcount_[c]);
+  status_.registration_points = static_cast<int>(reg_n_);
+  Status st = Status::kOk;
+  if (reg_n_ == 0) {
+    ++status_.empty_scans;
+    st = Status::kEmpty;
+  } else if (!map_empty_) {
+    st = update();
+    if (st == Status::kNumericalFailure) {  // keep the prediction, not a broken update
+      x_ = before;
+      P_ = P_before;
+      nodes_n_ = 0;
+      propagate_to(t1);
+    }
+    if (st != Status::kOk) ++status_.degraded_scans;
+  }
+  // Divergence: a non-finite or implausible state, or a position covariance that blew up.
+  const double pos_sigma = std::sqrt(std::max(0.0, P_.template block<3, 3>(3, 3).trace()));
+  if (!x_.p_world_m.allFinite() || !x_.R_world_body.allFinite() || !P_.allFinite() ||
+      x_.v_world_m_s.norm() > cfg_.max_speed_m_s || pos_sigma > cfg_.max_position_sigma_m) {
+    status_.phase = LioPhase::kDiverged;
+    ++status_.divergences;
+    x_ = before;  // report the last good state
+    P_ = P_before;
+    out->state = x_;
+    out->stamp = scan_start + duration;
+    return status_.last = Status::kNumericalFailure;
+  }
+  if (st == Status::kOk && reg_n_ > 0) {
+    const Mat3f Rf = x_.R_world_body.cast<float>();
+    const Vec3f pf = x_.p_world_m.cast<float>();
+    for (std::size_t i = 0; i < reg_n_; ++i) map_.insert(Rf * reg_[i] + pf);
+    map_empty_ = false;
+  }
+  status_.map_voxels = map_.voxels();
+  status_.map_points = map_.points();
+  status_.map_evictions = map_.evictions();
+  // Outputs: the updated state; the deskewed points stay in the propagated scan-end frame, which
+  // the update moved by a small correction: re-express them in the updated body frame.
+  const Mat3 dR = x_.R_world_body.transpose() * R1;
+  const Vec3 dt = x_.R_world_body.transpose() * (p1 - x_.p_world_m);
+  if (!dR.isIdentity(1e-9) || dt.norm() > 1e-9) {
+    const Mat3f dRf = dR.cast<float>();
+    const Vec3f dtf = dt.cast<float>();
+    for (auto& q : out->deskewed) {
+      const Vec3f v = dRf * Vec3f(q.x, q.y, q.z) + dtf;
+      q = PointXYZ{v.x(), v.y(), v.z()};
+    }
+  }
+  out->stamp = scan_start + duration;
+  out->state = x_;
+  Mat6 C;
+  C << P_.template block<3, 3>(0, 0), P_.template block<3, 3>(0, 3), P_.template block<3, 3>(3, 0),
+      P_.template block<3, 3>(3, 3);
+  out->pose_covariance = C;
+  out->R_curr_prev = x_.R_world_body.transpose() * R_prev_;
+  out->t_curr_prev = x_.R_world_body.transpose() * (p_prev_ - x_.p_world_m);
+  R_prev_ = x_.R_world_body;
+  p_prev_ = x_.p_world_m;
+  out->valid = true;
+  return status_.last = st;
+}
+
+}  // namespace aware::tasks

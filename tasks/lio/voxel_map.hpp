@@ -1,0 +1,187 @@
+// The LIO map: a hashed voxel grid in the style of Faster-LIO's iVox with a compile-time capacity.
+// Each voxel keeps up to PerVoxel points; when every voxel is in use the least recently used one
+// is evicted (the map follows the vehicle). Open addressing with linear probing and
+// backward-shift deletion: no allocation, no tombstones.
+#pragma once
+
+#include <array>
+#include <cmath>
+#include <cstdint>
+
+#include "core/math.hpp"
+
+namespace aware::tasks {
+
+template <std::size_t MaxVoxels, int PerVoxel>
+class VoxelMap {
+  static constexpr std::size_t table_size() {
+    std::size_t n = 1;
+    while (n < 2 * MaxVoxels) n <<= 1;
+    return n;
+  }
+  static constexpr std::size_t kTable = table_size();
+  static constexpr std::uint32_t kNone = 0xFFFFFFFFu;
+
+ public:
+  static constexpr std::size_t kCapacityVoxels = MaxVoxels;
+
+  explicit VoxelMap(float voxel_m = 0.5f) { configure(voxel_m, 0.1f); }
+  void configure(float voxel_m, float min_point_distance_m) {
+    voxel_m_ = voxel_m;
+    inv_ = 1.0f / voxel_m;
+    min_d2_ = min_point_distance_m * min_point_distance_m;
+    clear();
+  }
+  void clear() {
+    slots_.fill(kNone);
+    used_ = 0;
+    head_ = tail_ = kNone;
+    evictions_ = 0;
+    points_ = 0;
+  }
+
+  // Adds a world point unless its voxel already has one within the minimum distance or is full.
+  // Returns true if stored.
+  bool insert(const Vec3f& p) {
+    const std::int64_t key = key_of(p);
+    std::uint32_t v = find(key);
+    if (v == kNone) v = create(key);
+    touch(v);
+    Voxel& vox = voxels_[v];
+    for (int i = 0; i < vox.n; ++i) {
+      if ((vox.pts[static_cast<std::size_t>(i)] - p).squaredNorm() < min_d2_) return false;
+    }
+    if (vox.n >= PerVoxel) return false;
+    vox.pts[static_cast<std::size_t>(vox.n++)] = p;
+    ++points_;
+    return true;
+  }
+
+  // Up to k nearest points within sqrt(max_d2) among the query's voxel and its six face
+  // neighbours, nearest first. Returns how many were found.
+  int knn(const Vec3f& p, int k, float max_d2, Vec3f* out, float* out_d2) {
+    int n = 0;
+    const int ix = static_cast<int>(std::floor(p.x() * inv_)), iy = static_cast<int>(std::floor(p.y() * inv_)),
+              iz = static_cast<int>(std::floor(p.z() * inv_));
+    static constexpr int kOff[7][3] = {{0, 0, 0}, {1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+    for (int o = 0; o < 7; ++o) {
+      const std::uint32_t v = find(pack(ix + kOff[o][0], iy + kOff[o][1], iz + kOff[o][2]));
+      if (v == kNone) continue;
+      if (o == 0) touch(v);
+      const Voxel& vox = voxels_[v];
+      for (int i = 0; i < vox.n; ++i) {
+        const Vec3f& q = vox.pts[static_cast<std::size_t>(i)];
+        const float d2 = (q - p).squaredNorm();
+        if (d2 > max_d2 || (n == k && d2 >= out_d2[k - 1])) continue;
+        int j = n < k ? n++ : k - 1;  // insertion into the sorted list
+        while (j > 0 && out_d2[j - 1] > d2) {
+          out_d2[j] = out_d2[j - 1];
+          out[j] = out[j - 1];
+          --j;
+        }
+        out_d2[j] = d2;
+        out[j] = q;
+      }
+    }
+    return n;
+  }
+
+  std::size_t voxels() const { return used_; }
+  std::size_t points() const { return points_; }
+  std::uint64_t evictions() const { return evictions_; }
+  float voxel_m() const { return voxel_m_; }
+
+ private:
+  struct Voxel {
+    std::int64_t key = 0;
+    std::uint32_t prev = kNone, next = kNone;  // LRU list: head is the most recently used
+    std::uint32_t slot = kNone;
+    int n = 0;
+    std::array<Vec3f, PerVoxel> pts{};
+  };
+
+  static std::int64_t pack(int x, int y, int z) {
+    return (static_cast<std::int64_t>(x) & 0x1FFFFF) | ((static_cast<std::int64_t>(y) & 0x1FFFFF) << 21) |
+           ((static_cast<std::int64_t>(z) & 0x1FFFFF) << 42);
+  }
+  std::int64_t key_of(const Vec3f& p) const {
+    return pack(static_cast<int>(std::floor(p.x() * inv_)), static_cast<int>(std::floor(p.y() * inv_)),
+                static_cast<int>(std::floor(p.z() * inv_)));
+  }
+  static std::size_t home(std::int64_t key) {
+    return static_cast<std::size_t>((static_cast<std::uint64_t>(key) * 0x9E3779B97F4A7C15ull) >> 20) & (kTable - 1);
+  }
+  std::uint32_t find(std::int64_t key) const {
+    for (std::size_t s = home(key);; s = (s + 1) & (kTable - 1)) {
+      const std::uint32_t v = slots_[s];
+      if (v == kNone) return kNone;
+      if (voxels_[v].key == key) return v;
+    }
+  }
+  std::uint32_t create(std::int64_t key) {
+    std::uint32_t v;
+    if (used_ < MaxVoxels) {
+      v = static_cast<std::uint32_t>(used_++);
+    } else {
+      v = tail_;  // evict the least recently used voxel and reuse its storage
+      unlink(v);
+      erase_slot(voxels_[v].slot);
+      points_ -= static_cast<std::size_t>(voxels_[v].n);
+      ++evictions_;
+    }
+    Voxel& vox = voxels_[v];
+    vox.key = key;
+    vox.n = 0;
+    vox.prev = vox.next = kNone;
+    std::size_t s = home(key);
+    while (slots_[s] != kNone) s = (s + 1) & (kTable - 1);
+    slots_[s] = v;
+    vox.slot = static_cast<std::uint32_t>(s);
+    push_front(v);
+    return v;
+  }
+  // Backward-shift deletion keeps every probe sequence unbroken.
+  void erase_slot(std::uint32_t slot) {
+    std::size_t hole = slot;
+    slots_[hole] = kNone;
+    for (std::size_t s = (hole + 1) & (kTable - 1); slots_[s] != kNone; s = (s + 1) & (kTable - 1)) {
+      const std::uint32_t v = slots_[s];
+      const std::size_t h = home(voxels_[v].key);
+      // Move v into the hole if its home is not cyclically in (hole, s].
+      const bool between = hole <= s ? (h > hole && h <= s) : (h > hole || h <= s);
+      if (!between) {
+        slots_[hole] = v;
+        voxels_[v].slot = static_cast<std::uint32_t>(hole);
+        slots_[s] = kNone;
+        hole = s;
+      }
+    }
+  }
+  void unlink(std::uint32_t v) {
+    Voxel& x = voxels_[v];
+    if (x.prev != kNone) voxels_[x.prev].next = x.next; else head_ = x.next;
+    if (x.next != kNone) voxels_[x.next].prev = x.prev; else tail_ = x.prev;
+    x.prev = x.next = kNone;
+  }
+  void push_front(std::uint32_t v) {
+    voxels_[v].next = head_;
+    voxels_[v].prev = kNone;
+    if (head_ != kNone) voxels_[head_].prev = v;
+    head_ = v;
+    if (tail_ == kNone) tail_ = v;
+  }
+  void touch(std::uint32_t v) {
+    if (head_ == v) return;
+    unlink(v);
+    push_front(v);
+  }
+
+  float voxel_m_ = 0.5f, inv_ = 2.0f, min_d2_ = 0.01f;
+  std::array<std::uint32_t, kTable> slots_{};
+  std::array<Voxel, MaxVoxels> voxels_{};
+  std::size_t used_ = 0, points_ = 0;
+  std::uint32_t head_ = kNone, tail_ = kNone;
+  std::uint64_t evictions_ = 0;
+};
+
+}  // namespace aware::tasks

@@ -1,0 +1,98 @@
+// `aware bench lio [--scene NAME|map:FILE] [--seconds T] [--yaw-rate R] [--no-deskew] [--json]`:
+// LIO per-scan time and accuracy on an open-loop simulated flight (the vehicle flies the expert
+// path at a constant yaw rate; the LIO task runs on the simulated IMU and scans).
+#include <algorithm>
+#include <cstdio>
+#include <string>
+
+#include "tools/aware/cli.hpp"
+#include "tools/aware/commands.hpp"
+#include "tools/eval/lio_flight.hpp"
+
+namespace aware::tools {
+
+int bench_lio(const std::vector<std::string>& args) {
+  eval::LioFlightConfig cfg;
+  cfg.seconds = 60.0;
+  bool json = false;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    double v = 0.0;
+    if (a == "--help" || a == "-h") {
+      std::printf("usage: aware bench lio [--scene NAME|map:FILE] [--seconds T] [--yaw-rate R] [--seed K]\n"
+                  "                       [--sensor avia|mid70|mid360] [--no-deskew] [--json]\n"
+                  "  Flies the scene's expert path for T s (default 60; scene default building) at a constant\n"
+                  "  yaw rate R rad/s (default 0) with the LIO task on the simulated IMU and LiDAR; prints the\n"
+                  "  per-scan LIO time (p50, p99, max), APE after SE(3) alignment, drift rate, the map's size\n"
+                  "  and the task's static memory.\n");
+      return 0;
+    } else if (a == "--json") {
+      json = true;
+    } else if (a == "--no-deskew") {
+      cfg.lio.deskew = false;
+    } else if (a == "--scene" && i + 1 < args.size()) {
+      cfg.scene = args[++i];
+    } else if (a == "--seconds" && i + 1 < args.size()) {
+      if (!parse_number("aware bench lio", a, args[++i], 1, 3600, &cfg.seconds)) return 2;
+    } else if (a == "--yaw-rate" && i + 1 < args.size()) {
+      if (!parse_number("aware bench lio", a, args[++i], -10, 10, &cfg.yaw_rate_rad_s)) return 2;
+    } else if (a == "--seed" && i + 1 < args.size()) {
+      if (!parse_number("aware bench lio", a, args[++i], 0, 1e9, &v)) return 2;
+      cfg.seed = static_cast<std::uint64_t>(v);
+    } else if (a == "--sensor" && i + 1 < args.size()) {
+      const models::LidarModel* s = sensor_by_name(args[++i]);
+      if (s == nullptr) {
+        std::fprintf(stderr, "aware bench lio: unknown sensor '%s' (avia, mid70, mid360)\n", args[i].c_str());
+        return 2;
+      }
+      cfg.sensor = *s;
+    } else {
+      std::fprintf(stderr, "aware bench lio: unknown or incomplete option '%s'\n", a.c_str());
+      return 2;
+    }
+  }
+  eval::LioFlightResult r;
+  std::string error;
+  if (!eval::fly_lio(cfg, &r, &error)) {
+    std::fprintf(stderr, "aware bench lio: %s\n", error.c_str());
+    return 2;
+  }
+  const auto& st = r.status;
+  const double p50 = percentile(r.scan_us, 0.5), p99 = percentile(r.scan_us, 0.99), mx = percentile(r.scan_us, 1.0);
+  if (json) {
+    std::printf("{\"scene\": \"%s\", \"seconds\": %.1f, \"yaw_rate\": %.2f, \"deskew\": %s, \"scans\": %zu, "
+                "\"scan_us_p50\": %.0f, \"scan_us_p99\": %.0f, \"scan_us_max\": %.0f, \"path_length_m\": %.1f, "
+                "\"ape_rmse_m\": %.4f, \"ape_max_m\": %.4f, \"drift_rate_pct\": %.3f, \"rmse_over_length_pct\": %.3f, "
+                "\"degraded_scans\": %llu, \"diverged\": %s, \"map_voxels\": %zu, \"map_points\": %zu, "
+                "\"map_evictions\": %llu, \"static_bytes\": %zu}\n",
+                cfg.scene.c_str(), cfg.seconds, cfg.yaw_rate_rad_s, cfg.lio.deskew ? "true" : "false", r.scan_us.size(),
+                p50, p99, mx, r.ape.path_length_m, r.ape.rmse_m, r.ape.max_m, r.ape.drift_rate_pct,
+                r.ape.path_length_m > 0 ? r.ape.rmse_m / r.ape.path_length_m * 100 : 0.0,
+                static_cast<unsigned long long>(st.degraded_scans), st.phase == tasks::LioPhase::kDiverged ? "true" : "false",
+                st.map_voxels, st.map_points, static_cast<unsigned long long>(st.map_evictions), sizeof(eval::Lio));
+  } else {
+    std::printf("%s, %.0f s at %.1f rad/s%s: %zu scans, flown %.1f m\n", cfg.scene.c_str(), cfg.seconds,
+                cfg.yaw_rate_rad_s, cfg.lio.deskew ? "" : " (no deskew)", r.scan_us.size(), r.ape.path_length_m);
+    std::printf("  LIO per scan   p50 %6.0f us  p99 %6.0f us  max %6.0f us\n", p50, p99, mx);
+    std::printf("  APE            rmse %.3f m  max %.3f m  (rmse %.3f%% of path, drift rate %.3f%%)\n", r.ape.rmse_m,
+                r.ape.max_m, r.ape.path_length_m > 0 ? r.ape.rmse_m / r.ape.path_length_m * 100 : 0.0,
+                r.ape.drift_rate_pct);
+    double pmin = 1e300, pmax = 0.0;
+    for (const auto& e : r.position_info) {
+      if (e[2] <= 0.0) continue;  // scans without an update (the first one builds the map)
+      pmin = std::min(pmin, e[0]);
+      pmax = std::max(pmax, e[2]);
+    }
+    std::printf("  status         degraded %llu, divergences %llu, correspondences (last) %d\n",
+                static_cast<unsigned long long>(st.degraded_scans), static_cast<unsigned long long>(st.divergences),
+                st.correspondences);
+    std::printf("  information    position eigenvalues over the flight: smallest %.3g, largest %.3g (1/m^2)\n", pmin,
+                pmax);
+    std::printf("  map            %zu voxels, %zu points, %llu evictions; task static memory %.1f MiB\n", st.map_voxels,
+                st.map_points, static_cast<unsigned long long>(st.map_evictions),
+                static_cast<double>(sizeof(eval::Lio)) / 1048576.0);
+  }
+  return 0;
+}
+
+}  // namespace aware::tools

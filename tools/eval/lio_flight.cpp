@@ -1,0 +1,59 @@
+#include "tools/eval/lio_flight.hpp"
+
+#include <chrono>
+#include <cmath>
+
+namespace aware::eval {
+
+bool fly_lio(const LioFlightConfig& cfg, LioFlightResult* out, std::string* error) {
+  *out = LioFlightResult{};
+  sim::Scene scene;
+  sim::SceneOptions so;
+  so.seed = cfg.seed;
+  so.length_m = std::max(30.0, cfg.seconds * 1.6 + 10.0);
+  if (!sim::open_scene(cfg.scene, so, "", &scene, error)) return false;
+  sim::WorldConfig wc;
+  wc.sensor = cfg.sensor;
+  wc.seed = cfg.seed;
+  sim::World world(scene.points, scene.normals, scene.point_spacing_m, wc);
+  const Eigen::Vector3d d = scene.path[1] - scene.path[0];
+  const double yaw0 = std::atan2(d.y(), d.x());
+  world.reset(scene.path[0], yaw0);
+  sim::ExpertPilot pilot(scene.path, sim::PilotConfig{.seed = cfg.seed});
+  sim::StickTracker tracker(&pilot, scene.path[0], yaw0, cfg.yaw_rate_rad_s);
+  auto lio = std::make_unique<Lio>(cfg.lio);
+  std::vector<tasks::TimedPoint> pts;
+  sim::Frame frame;
+  sim::Setpoint hold;
+  hold.p_world_m = scene.path[0];
+  hold.yaw_rad = yaw0;
+  const int frames = static_cast<int>(std::ceil((cfg.seconds + cfg.hover_s) * cfg.sensor.rate_hz));
+  Lio::Output o;
+  for (int f = 0; f < frames; ++f) {
+    const bool hovering = frame.t0_s < cfg.hover_s;
+    world.advance([&](const sim::QuadState& s) { return hovering ? hold : tracker(s); }, &frame);
+    for (const auto& s : frame.imu) {
+      lio->add_imu({TimeNs(static_cast<std::int64_t>(std::llround(s.t_s * 1e9))), s.gyro_rps, s.accel_mps2});
+    }
+    pts.resize(frame.scan.size());
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+      pts[i] = {frame.scan[i].x_m, frame.scan[i].y_m, frame.scan[i].z_m, frame.scan[i].dt_s};
+    }
+    const auto t0 = std::chrono::steady_clock::now();
+    lio->process_scan(TimeNs(static_cast<std::int64_t>(std::llround(frame.t0_s * 1e9))),
+                      DurationNs::from_s(world.period_s()), pts.data(), pts.size(), &o);
+    const double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
+    if (!o.valid) continue;
+    out->scan_us.push_back(us);
+    const auto& gt = frame.truth.back();
+    out->gt.push_back(gt);
+    out->est.push_back({gt.t_s, o.state.p_world_m, Eigen::Quaterniond(o.state.R_world_body)});
+    out->position_info.push_back(lio->status().position_info_eigenvalues);
+  }
+  out->status = lio->status();
+  out->flown_m = pilot.progress_m();
+  if (!ape(out->est, out->gt, true, &out->ape, error)) return false;
+  return true;
+}
+
+}  // namespace aware::eval

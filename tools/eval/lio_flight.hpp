@@ -1,0 +1,41 @@
+// Open-loop LIO flights: the simulator flies a scene's expert path (pilot sticks integrated into
+// the setpoint, constant yaw rate) while the onboard LIO task runs on its IMU and scans. For the
+// LIO tests and `aware bench lio`; the closed loop (executive deciding the yaw) is board/sil.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "board/common/config.hpp"
+#include "tasks/lio/lio.hpp"
+#include "tools/eval/trajectory_eval.hpp"
+#include "tools/sim/planner.hpp"
+
+namespace aware::eval {
+
+using Lio = tasks::LioTask<board::Capacity::kScanPoints, board::Capacity::kLioMapVoxels,
+                           board::Capacity::kLioPointsPerVoxel, board::Capacity::kImuRing>;
+
+struct LioFlightConfig {
+  std::string scene = "building";  // or map:PATH
+  std::uint64_t seed = 1;
+  double seconds = 60.0;
+  double yaw_rate_rad_s = 0.0;     // 0: the vehicle keeps its initial heading
+  double hover_s = 1.5;            // still at the start (static initialisation)
+  models::LidarModel sensor = models::kAvia;
+  tasks::LioConfig lio{};
+};
+
+struct LioFlightResult {
+  Trajectory gt, est;
+  ApeStats ape;
+  std::vector<double> scan_us;  // LIO time per scan
+  tasks::LioStatus status{};
+  double flown_m = 0.0;
+  // Position information eigenvalues per scan (min, max) for degeneracy reports.
+  std::vector<Eigen::Vector3d> position_info;
+};
+
+bool fly_lio(const LioFlightConfig& cfg, LioFlightResult* out, std::string* error);
+
+}  // namespace aware::eval
