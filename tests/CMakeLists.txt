@@ -63,5 +63,14 @@ if(EXISTS "${AWARE_SHARED_DIR}/maps/mine_drift_jinchuan.pcd")
   target_compile_definitions(test_scenes PRIVATE AWARE_SHARED_DIR="${AWARE_SHARED_DIR}")
 endif()
 
+aware_add_test(test_lio LABELS lio SOURCES tasks/lio/test_lio.cpp LIBS aware_eval)
+if(EXISTS "${AWARE_SHARED_DIR}/maps/mine_drift_jinchuan.pcd")
+  target_compile_definitions(test_lio PRIVATE AWARE_SHARED_DIR="${AWARE_SHARED_DIR}")
+endif()
+if(NOT AWARE_SANITIZE)
+  aware_add_test(test_lio_nomalloc LABELS lio nomalloc SOURCES tasks/lio/test_lio_nomalloc.cpp
+                 LIBS aware_eval aware_alloc_counter)
+endif()
+
 aware_add_test(test_int8_kernels LABELS policy SOURCES tasks/policy/test_int8_kernels.cpp LIBS aware_tasks)
 aware_add_test(test_policy_mlp LABELS policy SOURCES tasks/policy/test_mlp.cpp LIBS aware_tasks)

@@ -1,0 +1,176 @@
+// LIO on simulated flights (accuracy, degeneracy, deskew) and on bad input.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <memory>
+
+#include "tools/eval/lio_flight.hpp"
+
+using namespace aware;
+using namespace aware::eval;
+
+namespace {
+
+LioFlightResult fly(const std::string& scene, double seconds, double yaw_rate, bool deskew = true) {
+  LioFlightConfig cfg;
+  cfg.scene = scene;
+  cfg.seconds = seconds;
+  cfg.yaw_rate_rad_s = yaw_rate;
+  cfg.lio.deskew = deskew;
+  LioFlightResult r;
+  std::string error;
+  INFO(error);
+  REQUIRE(fly_lio(cfg, &r, &error));
+  return r;
+}
+
+double rmse_over_length_pct(const LioFlightResult& r) { return r.ape.rmse_m / r.ape.path_length_m * 100.0; }
+
+double smallest_position_info(const LioFlightResult& r) {
+  double m = 1e300;
+  for (const auto& e : r.position_info) {
+    if (e[2] > 0.0) m = std::min(m, e[0]);
+  }
+  return m;
+}
+
+}  // namespace
+
+TEST_CASE("LIO drifts less than 1% of the distance in building and forest", "[lio]") {
+  for (const char* scene : {"building", "forest"}) {
+    const LioFlightResult r = fly(scene, 40.0, 0.0);
+    INFO(scene << ": APE rmse " << r.ape.rmse_m << " m over " << r.ape.path_length_m << " m");
+    CHECK(r.ape.path_length_m > 30.0);
+    CHECK(rmse_over_length_pct(r) < 1.0);
+    CHECK(r.status.divergences == 0);
+  }
+}
+
+#ifdef AWARE_SHARED_DIR
+TEST_CASE("LIO drifts less than 1% of the distance in the real mine map", "[lio]") {
+  const LioFlightResult r = fly(std::string("map:") + AWARE_SHARED_DIR + "/maps/mine_drift_jinchuan.pcd", 40.0, 0.0);
+  INFO("APE rmse " << r.ape.rmse_m << " m over " << r.ape.path_length_m << " m");
+  CHECK(r.ape.path_length_m > 25.0);
+  CHECK(rmse_over_length_pct(r) < 1.0);
+}
+#endif
+
+TEST_CASE("in the long featureless tunnel the error grows along the axis and the status shows it", "[lio]") {
+  const LioFlightResult tunnel = fly("tunnel-long", 40.0, 0.0);
+  const LioFlightResult forest = fly("forest", 20.0, 0.0);
+  const double t_info = smallest_position_info(tunnel), f_info = smallest_position_info(forest);
+  INFO("tunnel: APE max " << tunnel.ape.max_m << " m, smallest position information " << t_info << "; forest: "
+                          << forest.ape.max_m << " m, " << f_info);
+  CHECK(tunnel.ape.max_m > 10.0 * forest.ape.max_m);
+  CHECK(t_info < 0.1 * f_info);
+  // The error at the end is along the tunnel (the ground truth's direction of travel).
+  const auto& gt = tunnel.gt;
+  const Eigen::Vector3d axis = (gt.back().p_world_m - gt[gt.size() / 2].p_world_m).normalized();
+  const auto& a = tunnel.ape.alignment;
+  const Eigen::Vector3d err = a.R * tunnel.est.back().p_world_m + a.t - gt.back().p_world_m;
+  INFO("final error " << err.transpose() << ", axis " << axis.transpose());
+  CHECK(std::fabs(err.dot(axis)) > 0.8 * err.norm());
+}
+
+TEST_CASE("deskew matters at 8 rad/s of yaw", "[lio]") {
+  const LioFlightResult with = fly("building", 20.0, 8.0, true);
+  const LioFlightResult without = fly("building", 20.0, 8.0, false);
+  INFO("APE rmse with deskew " << with.ape.rmse_m << " m, without " << without.ape.rmse_m << " m");
+  CHECK(with.ape.rmse_m * 4.0 < without.ape.rmse_m);
+}
+
+namespace {
+
+// A small synthetic setup: the LIO task fed by hand with IMU at rest and scans of a box room.
+struct Bench {
+  std::unique_ptr<Lio> lio = std::make_unique<Lio>();
+  std::vector<tasks::TimedPoint> room;
+  Lio::Output out;
+  std::int64_t t_ns = 0;
+  Bench() {
+    for (double u = -4; u <= 4; u += 0.1)
+      for (double v = -2; v <= 3; v += 0.1) {
+        room.push_back({6.0f, static_cast<float>(u), static_cast<float>(v), 0.0f});
+        room.push_back({static_cast<float>(u + 2), 5.0f, static_cast<float>(v), 0.0f});
+        room.push_back({static_cast<float>(u + 2), -4.0f, static_cast<float>(v), 0.0f});
+        room.push_back({static_cast<float>(u + 2), static_cast<float>(v), -1.5f, 0.0f});
+      }
+    for (std::size_t i = 0; i < room.size(); ++i) room[i].dt_s = 0.1f * static_cast<float>(i) / room.size();
+  }
+  void imu_until(std::int64_t end_ns) {
+    for (; t_ns < end_ns; t_ns += 5000000) {
+      lio->add_imu({TimeNs(t_ns), Vec3::Zero(), Vec3(0, 0, 9.80665)});
+    }
+  }
+  Status scan(const std::vector<tasks::TimedPoint>& pts) {
+    const std::int64_t start = t_ns;
+    imu_until(start + 100000000);
+    return lio->process_scan(TimeNs(start), DurationNs::from_ms(100), pts.data(), pts.size(), &out);
+  }
+  bool finite() const { return out.state.p_world_m.allFinite() && out.state.R_world_body.allFinite(); }
+};
+
+}  // namespace
+
+TEST_CASE("LIO initialises from still IMU, then holds still against a static room", "[lio]") {
+  Bench b;
+  CHECK(b.scan(b.room) == Status::kSkipped);  // still initialising
+  b.imu_until(1200000000);
+  CHECK(b.lio->status().phase == tasks::LioPhase::kRunning);
+  for (int k = 0; k < 20; ++k) REQUIRE(b.scan(b.room) == Status::kOk);
+  CHECK(b.out.state.p_world_m.norm() < 0.01);
+  CHECK(b.lio->status().correspondences > 100);
+  CHECK(b.lio->status().info_eigenvalues[0] > 0.0);
+}
+
+TEST_CASE("LIO survives bad input with a status and never a NaN", "[lio][fault]") {
+  Bench b;
+  b.imu_until(1200000000);
+  REQUIRE(b.scan(b.room) == Status::kOk);
+  // NaN points are rejected and counted.
+  auto bad = b.room;
+  for (std::size_t i = 0; i < bad.size(); i += 7) bad[i].x_m = std::nanf("");
+  CHECK(b.scan(bad) == Status::kOk);
+  CHECK(b.lio->status().points_rejected >= bad.size() / 7);
+  CHECK(b.finite());
+  // An empty scan propagates and says so.
+  CHECK(b.scan({}) == Status::kEmpty);
+  CHECK(b.lio->status().empty_scans == 1);
+  CHECK(b.finite());
+  // IMU going backwards and non-finite IMU are rejected; a gap is counted.
+  CHECK(b.lio->add_imu({TimeNs(b.t_ns - 20000000), Vec3::Zero(), Vec3(0, 0, 9.8)}) == Status::kOutOfOrder);
+  CHECK(b.lio->add_imu({TimeNs(b.t_ns + 1000), Vec3(std::nan(""), 0, 0), Vec3(0, 0, 9.8)}) == Status::kNotFinite);
+  CHECK(b.lio->status().imu_rejected == 2);
+  b.t_ns += 300000000;  // 300 ms without IMU
+  CHECK(b.scan(b.room) == Status::kOk);
+  CHECK(b.lio->status().imu_gaps >= 1);
+  CHECK(b.finite());
+  // A scan older than the state is refused as stale.
+  CHECK(b.lio->process_scan(TimeNs(0), DurationNs::from_ms(100), b.room.data(), b.room.size(), &b.out) ==
+        Status::kStale);
+  CHECK(b.out.state.p_world_m.allFinite());
+}
+
+TEST_CASE("the voxel map keeps probing intact through LRU evictions", "[lio][unit]") {
+  tasks::VoxelMap<64, 4> map(1.0f);
+  map.configure(1.0f, 0.0f);
+  std::mt19937 rng(2);
+  std::uniform_int_distribution<int> cell(-20, 20);
+  // Insert into many more voxels than fit; the most recent 64 must always be found.
+  std::vector<Vec3f> recent;
+  for (int k = 0; k < 5000; ++k) {
+    const Vec3f p(cell(rng) + 0.5f, cell(rng) + 0.5f, cell(rng) + 0.5f);
+    map.insert(p);
+    recent.push_back(p);
+    if (recent.size() > 64) recent.erase(recent.begin());
+    REQUIRE(map.voxels() <= 64);
+  }
+  CHECK(map.evictions() > 4000);
+  int found = 0;
+  for (const auto& p : recent) {
+    Vec3f nb[1];
+    float d2[1];
+    found += map.knn(p, 1, 0.01f, nb, d2) == 1 ? 1 : 0;
+  }
+  CHECK(found >= 60);  // the last 64 distinct voxels (repeats in the window make it fewer)
+}
