@@ -13,6 +13,54 @@ void Stack::configure(const StackConfig& c) {
   mpc.configure(c.mpc);
   sfc.configure(c.sfc);
   weights = c.static_weights;
+  lio.configure(c.lio);
+}
+
+Status ingest_task(Stack& s, const FrameInfo&) {
+  // Drain the IMU ring into the LIO filter (it checks every sample and counts rejections).
+  tasks::ImuSample m;
+  while (s.imu_in.pop_front(&m) == Status::kOk) {
+    if (s.cfg.onboard_lio) (void)s.lio.add_imu(m);
+  }
+  return Status::kOk;
+}
+
+Status lio_task(Stack& s, const FrameInfo&) {
+  if (!s.cfg.onboard_lio || !s.raw_scan.fresh) return Status::kOk;
+  s.raw_scan.fresh = false;
+  const Status st = s.lio.process_scan(s.raw_scan.start, s.raw_scan.duration, s.raw_scan.points.data(),
+                                       s.raw_scan.points.size(), &s.lio_out);
+  if (!s.lio_out.valid) {
+    // Initialising or diverged: no odometry, no fresh scan for perception; the health task sees
+    // the status. Not an executive error.
+    return st == Status::kSkipped ? Status::kOk : st;
+  }
+  const auto& o = s.lio_out;
+  s.scan.points.clear();
+  for (const auto& q : o.deskewed) (void)s.scan.points.push_back(q);
+  s.scan.R_curr_prev = o.R_curr_prev;
+  s.scan.t_curr_prev = o.t_curr_prev;
+  s.scan.stamp = o.stamp;
+  s.scan.fresh = true;
+  s.R_world_body = o.state.R_world_body;
+  s.state.p_world_m = o.state.p_world_m;
+  s.state.v_world_m_s = o.state.v_world_m_s;
+  const Vec3 x = o.state.R_world_body.col(0);
+  s.state.yaw_rad = std::atan2(x.y(), x.x());
+  // Acceleration and the last inputs from what is being flown (the setpoint stream).
+  if (s.setpoint.valid) {
+    s.state.a_world_m_s2 = s.setpoint.a_world_m_s2;
+    s.state.jerk_prev_m_s3 = s.setpoint.jerk_world_m_s3;
+    s.state.yaw_rate_prev_rad_s = s.setpoint.yaw_rate_rad_s;
+  }
+  s.inputs.scan = o.stamp;
+  s.inputs.scan_seen = true;
+  return st == Status::kEmpty || st == Status::kDegraded ? Status::kDegraded : Status::kOk;
+}
+
+Status output_task(Stack& s, const FrameInfo& f) {
+  const Status st = tasks::sample_plan(s.plan, s.plan_stamp, f.due, &s.setpoint, &s.output_stats);
+  return st == Status::kStale ? Status::kOk : st;  // no plan yet: the flight controller holds
 }
 
 Status health_task(Stack& s, const FrameInfo& f) {
@@ -55,7 +103,9 @@ Status mpc_task(Stack& s, const FrameInfo& f) {
   in.yaw_mode = s.cfg.yaw_mode;
   in.fixed_yaw_rate_rad_s = s.cfg.fixed_yaw_rate_rad_s;
   in.hold = s.health.action != tasks::SafeAction::kNone || f.mode == Mode::kSafe;
-  return s.mpc.step(in, &s.plan);
+  const Status st = s.mpc.step(in, &s.plan);
+  s.plan_stamp = s.cfg.onboard_lio && s.lio_out.valid ? s.lio_out.stamp : f.due;
+  return st;
 }
 
 Status mpc_shift(Stack& s, const FrameInfo&) { return s.mpc.shift(&s.plan); }

@@ -8,11 +8,15 @@
 #include "board/common/config.hpp"
 #include "core/executive.hpp"
 #include "core/fixed_vector.hpp"
+#include "core/ring_buffer.hpp"
 #include "models/sensor.hpp"
 #include "models/vehicle.hpp"
 #include "tasks/health/health.hpp"
+#include "tasks/ingest/ingest.hpp"
+#include "tasks/lio/lio.hpp"
 #include "tasks/mpc/mpc.hpp"
 #include "tasks/observability/observability.hpp"
+#include "tasks/output/output.hpp"
 #include "tasks/panorama/panorama.hpp"
 #include "tasks/sfc/sfc.hpp"
 
@@ -24,6 +28,16 @@ using Sweep = tasks::ObservabilitySweep<Capacity::kPanoRows, Capacity::kPanoCols
 using Mpc = tasks::MpcTask<Capacity::kMpcHorizon, Capacity::kCorridorHalfspaces>;
 using Plan = tasks::MpcPlan<Capacity::kMpcHorizon>;
 using Sfc = tasks::SfcBuilder<Capacity::kCorridorHalfspaces, Capacity::kScanBlockPoints>;
+using Lio = tasks::LioTask<Capacity::kScanPoints, Capacity::kLioMapVoxels, Capacity::kLioPointsPerVoxel,
+                           Capacity::kImuRing>;
+
+// A raw scan as the LiDAR delivers it: body-frame points with their times after the scan start.
+struct RawScanTopic {
+  FixedVector<tasks::TimedPoint, Capacity::kScanPoints> points;
+  TimeNs start;
+  DurationNs duration = DurationNs::from_ms(100);
+  bool fresh = false;  // set by the board, cleared by the LIO task
+};
 
 // One deskewed scan in the body frame at its end time, and the pose increment since the last one.
 struct ScanTopic {
@@ -36,6 +50,10 @@ struct ScanTopic {
 
 struct StackConfig {
   models::LidarModel sensor = models::kAvia;
+  tasks::LioConfig lio{};
+  // Where odometry comes from: the onboard LIO task (raw scans and IMU in), or the board writes
+  // the deskewed scan and state itself (tests, or an external estimator).
+  bool onboard_lio = true;
   tasks::YawMode yaw_mode = tasks::YawMode::kObservability;
   double fixed_yaw_rate_rad_s = 0.0;
   models::MpcWeights static_weights{};  // used until (or without) a policy
@@ -48,7 +66,9 @@ struct StackConfig {
 
 struct Stack {
   // Inputs (written by the board).
-  ScanTopic scan{};
+  RingBuffer<tasks::ImuSample, Capacity::kImuRing> imu_in{};
+  RawScanTopic raw_scan{};
+  ScanTopic scan{};  // deskewed scan: from the LIO task (or the board when onboard_lio is off)
   tasks::VehicleState state{};
   Mat3 R_world_body = Mat3::Identity();  // attitude from the odometry (the ScanBlock is in the body frame)
   tasks::PilotCommand pilot{};
@@ -59,7 +79,13 @@ struct Stack {
   tasks::ObsQuadratic obs{};
   tasks::Corridor<Capacity::kCorridorHalfspaces> corridor{};
   Plan plan{};
+  TimeNs plan_stamp;          // the state time the plan starts from
+  tasks::Setpoint setpoint{};  // what goes to the flight controller (output task, minor frames)
+  tasks::OutputStats output_stats{};
+  std::uint64_t imu_overflows = 0;  // IMU samples dropped because the ring was full
   // Task states: every byte is here, sized by the board configuration.
+  Lio lio{};
+  Lio::Output lio_out{};
   Block block{};
   Pano pano{};
   Sweep sweep{};
@@ -72,6 +98,9 @@ struct Stack {
   void configure(const StackConfig& c);
 };
 
+Status ingest_task(Stack& s, const FrameInfo& f);
+Status lio_task(Stack& s, const FrameInfo& f);
+Status output_task(Stack& s, const FrameInfo& f);
 Status health_task(Stack& s, const FrameInfo& f);
 Status perception_task(Stack& s, const FrameInfo& f);
 Status observability_task(Stack& s, const FrameInfo& f);
@@ -80,11 +109,14 @@ Status mpc_task(Stack& s, const FrameInfo& f);
 Status mpc_shift(Stack& s, const FrameInfo& f);
 
 // The task table (ArduPilot-style rows): name, entry, group, rate divider, budget, priority,
-// overrun policy and fallback. Budgets: perception p99 measured 2.7 ms and the sweep 0.3 ms
-// (`aware bench perception`), the corridor (`aware bench sfc`) and the MPC 0.85 ms max
-// (`aware bench mpc`), each with margin. A skipped corridor keeps the last one.
-inline constexpr std::array<TaskSpec<Stack>, 5> kTaskTable{{
+// overrun policy and fallback. Budgets from the benchmarks, with margin: LIO p99 about 7 ms
+// (`aware bench lio`), perception p99 2.7 ms and the sweep 0.3 ms (`aware bench perception`), the
+// corridor 1 ms and the MPC 0.85 ms max (`aware bench mpc`). A skipped corridor keeps the last one.
+inline constexpr std::array<TaskSpec<Stack>, 8> kTaskTable{{
+    {.name = "ingest", .entry = &ingest_task, .group = Group::kMinor, .budget_us = 100, .priority = 10},
+    {.name = "output", .entry = &output_task, .group = Group::kMinor, .budget_us = 50, .priority = 20},
     {.name = "health", .entry = &health_task, .group = Group::kMinor, .divider = 2, .budget_us = 50, .priority = 50},
+    {.name = "lio", .entry = &lio_task, .group = Group::kMajor, .budget_us = 12000, .priority = 10},
     {.name = "perception", .entry = &perception_task, .group = Group::kMajor, .budget_us = 4000, .priority = 20},
     {.name = "observability", .entry = &observability_task, .group = Group::kMajor, .budget_us = 600,
      .priority = 30, .policy = OverrunPolicy::kOptional},

@@ -58,7 +58,9 @@ struct Rig {
   board::Stack stack;
   board::StackExecutive exec{board::kTaskTable, board::kExecConfig, clock};
   Rig() {
-    stack.configure(board::StackConfig{});
+    board::StackConfig cfg;
+    cfg.onboard_lio = false;  // the test writes the deskewed scan itself
+    stack.configure(cfg);
     stack.exec_status = &exec.status();
     stack.start = clock.now();
   }

@@ -14,5 +14,6 @@ int bench_sim(const std::vector<std::string>& args);
 int bench_lio(const std::vector<std::string>& args);
 int cmd_scenes(const std::vector<std::string>& args);
 int cmd_render(const std::vector<std::string>& args);
+int cmd_sim(const std::vector<std::string>& args);
 
 }  // namespace aware::tools

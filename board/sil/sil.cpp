@@ -1,0 +1,428 @@
+#include "board/sil/sil.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+
+#include "board/common/stack.hpp"
+#include "tools/eval/trajectory_eval.hpp"
+#include "tools/sim/planner.hpp"
+#include "tools/sim/world.hpp"
+
+namespace aware::board {
+namespace {
+
+// Lockstep time with real compute inside frames: the simulator sets the time at every tick; while
+// the executive runs, now() moves on with the wall clock, so task timings and deadlines are real.
+// Faults shift it (a clock jump) or stall it once (an overrun).
+class SilClock final : public Clock {
+ public:
+  TimeNs now() const override {
+    const auto real = std::chrono::steady_clock::now() - mark_;
+    TimeNs t = sim_ + DurationNs(std::chrono::duration_cast<std::chrono::nanoseconds>(real).count()) + offset_;
+    if (stall_armed_) {
+      stall_armed_ = false;
+      offset_ = offset_ + stall_;
+      t = t + stall_;
+    }
+    return t;
+  }
+  Status sleep_until(TimeNs) override { return Status::kOk; }
+  void set(TimeNs sim) {
+    sim_ = sim;
+    mark_ = std::chrono::steady_clock::now();
+  }
+  void jump(DurationNs d) { offset_ = offset_ + d; }
+  void stall_once(DurationNs d) {
+    stall_ = d;
+    stall_armed_ = true;
+  }
+
+ private:
+  TimeNs sim_{};
+  std::chrono::steady_clock::time_point mark_ = std::chrono::steady_clock::now();
+  mutable DurationNs offset_{};
+  mutable bool stall_armed_ = false;
+  DurationNs stall_{};
+};
+
+constexpr double kVehicleRadius_m = 0.25;
+
+TimeNs to_ns(double t_s) { return TimeNs(static_cast<std::int64_t>(std::llround(t_s * 1e9))); }
+
+Eigen::Isometry3d iso(const Eigen::Matrix3d& R, const Eigen::Vector3d& p) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = R;
+  T.translation() = p;
+  return T;
+}
+
+double yaw_of(const Eigen::Matrix3d& R) { return std::atan2(R(1, 0), R(0, 0)); }
+
+std::string jnum(double v) {  // JSON has no NaN or Inf
+  if (!std::isfinite(v)) return "null";
+  char b[64];
+  std::snprintf(b, sizeof b, "%.6g", v);
+  return b;
+}
+
+bool known_fault(const std::string& f) {
+  return f.empty() || f == "lidar-dropout" || f == "imu-gap" || f == "nan-points" || f == "clock-jump" ||
+         f == "overrun" || f == "pilot-loss";
+}
+
+}  // namespace
+
+const char* sil_usage() {
+  return "usage: aware sim --scene NAME|map:PATH --method METHOD --seed K --duration SECONDS --out DIR\n"
+         "                 [--sensor avia|mid70|mid360] [--pilot expert|wall-push] [--fault NAME]\n"
+         "                 [--policy FILE] [--path FILE] [--progress]\n"
+         "  Flies the onboard stack (LIO, perception, observability, corridor, MPC, output) in lockstep\n"
+         "  with the simulator and writes DIR/metrics.json, gt.tum, est.tum, trace.csv, timing.json.\n"
+         "  METHOD: fixed-slow (1 rad/s), fixed-fast (8 rad/s), static:LAMBDA (lambda_obs fixed, e.g.\n"
+         "  static:500), aware (the trained int8 policy; --policy FILE for another one).\n"
+         "  --fault: lidar-dropout, imu-gap, nan-points, clock-jump, overrun, pilot-loss (at mid-flight).\n"
+         "  Scenes: aware scenes. The flight starts with 1.5 s of hover for the LIO's static initialisation.\n";
+}
+
+bool parse_sil_args(const std::vector<std::string>& args, SilConfig* cfg, std::string* error, bool* help) {
+  *help = false;
+  bool have_out = false;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    if (a == "--help" || a == "-h") {
+      *help = true;
+      return true;
+    }
+    if (a == "--progress") {
+      cfg->progress = true;
+      continue;
+    }
+    if (i + 1 >= args.size()) {
+      *error = "unknown or incomplete option '" + a + "'";
+      return false;
+    }
+    const std::string v = args[++i];
+    char* end = nullptr;
+    if (a == "--scene") {
+      cfg->scene = v;
+    } else if (a == "--method") {
+      cfg->method = v;
+    } else if (a == "--seed") {
+      const unsigned long long s = std::strtoull(v.c_str(), &end, 10);
+      if (v.empty() || *end != '\0') {
+        *error = "--seed must be a non-negative integer, got '" + v + "'";
+        return false;
+      }
+      cfg->seed = s;
+    } else if (a == "--duration") {
+      const double d = std::strtod(v.c_str(), &end);
+      if (v.empty() || *end != '\0' || !(d >= 1.0 && d <= 36000.0)) {
+        *error = "--duration must be in [1, 36000] s, got '" + v + "'";
+        return false;
+      }
+      cfg->duration_s = d;
+    } else if (a == "--out") {
+      cfg->out_dir = v;
+      have_out = true;
+    } else if (a == "--sensor") {
+      if (v == "avia") cfg->sensor = models::kAvia;
+      else if (v == "mid70") cfg->sensor = models::kMid70;
+      else if (v == "mid360") cfg->sensor = models::kMid360;
+      else {
+        *error = "unknown sensor '" + v + "' (avia, mid70, mid360)";
+        return false;
+      }
+    } else if (a == "--pilot") {
+      if (v != "expert" && v != "wall-push") {
+        *error = "unknown pilot '" + v + "' (expert, wall-push)";
+        return false;
+      }
+      cfg->pilot = v;
+    } else if (a == "--fault") {
+      if (!known_fault(v)) {
+        *error = "unknown fault '" + v + "' (lidar-dropout, imu-gap, nan-points, clock-jump, overrun, pilot-loss)";
+        return false;
+      }
+      cfg->fault = v;
+    } else if (a == "--policy") {
+      cfg->policy_file = v;
+    } else if (a == "--path") {
+      cfg->path_file = v;
+    } else {
+      *error = "unknown option '" + a + "'";
+      return false;
+    }
+  }
+  if (!have_out) {
+    *error = "--out DIR is required";
+    return false;
+  }
+  return true;
+}
+
+int run_sil(const SilConfig& cfg, std::string* error) {
+  // Method -> the stack's configuration.
+  StackConfig sc;
+  sc.sensor = cfg.sensor;
+  if (cfg.method == "fixed-slow" || cfg.method == "fixed-fast") {
+    sc.yaw_mode = tasks::YawMode::kFixedRate;
+    sc.fixed_yaw_rate_rad_s = cfg.method == "fixed-slow" ? 1.0 : 8.0;
+  } else if (cfg.method.rfind("static:", 0) == 0) {
+    char* end = nullptr;
+    const std::string v = cfg.method.substr(7);
+    const double lambda = std::strtod(v.c_str(), &end);
+    if (v.empty() || *end != '\0' || !(lambda >= 0.0 && lambda <= 1e5)) {
+      *error = "static:LAMBDA needs a lambda_obs in [0, 100000], got '" + v + "'";
+      return 2;
+    }
+    sc.yaw_mode = tasks::YawMode::kObservability;
+    sc.static_weights.lambda_obs = lambda;
+  } else if (cfg.method == "aware") {
+    const std::string file = cfg.policy_file.empty() ? std::string("models/policy/aware.int8") : cfg.policy_file;
+    if (!std::filesystem::exists(file)) {
+      *error = "method aware needs a trained int8 policy: " + file +
+               " does not exist (no policy has been trained yet; train one with `aware train`, quantize it "
+               "with `aware quantize`, or pass --policy FILE)";
+      return 2;
+    }
+    *error = "method aware: loading int8 policy files is not implemented yet (" + file + ")";
+    return 2;
+  } else {
+    *error = "unknown method '" + cfg.method + "' (fixed-slow, fixed-fast, static:LAMBDA, aware)";
+    return 2;
+  }
+  if (!known_fault(cfg.fault)) {
+    *error = "unknown fault '" + cfg.fault + "'";
+    return 2;
+  }
+  std::error_code ec;
+  std::filesystem::create_directories(cfg.out_dir, ec);
+  if (ec || !std::filesystem::is_directory(cfg.out_dir)) {
+    *error = cfg.out_dir + ": cannot create the output directory";
+    return 2;
+  }
+
+  // The world.
+  constexpr double kHover_s = 1.5;
+  sim::Scene scene;
+  sim::SceneOptions so;
+  so.seed = cfg.seed;
+  so.length_m = cfg.duration_s * 1.6 + 20.0;  // the pilot flies at most 1.5 m/s
+  if (!sim::open_scene(cfg.scene, so, cfg.path_file, &scene, error)) return 2;
+  sim::WorldConfig wc;
+  wc.sensor = cfg.sensor;
+  wc.seed = cfg.seed;
+  sim::World world(scene.points, scene.normals, scene.point_spacing_m, wc);
+  const Eigen::Vector3d d0 = scene.path[1] - scene.path[0];
+  const double yaw0 = std::atan2(d0.y(), d0.x());
+  world.reset(scene.path[0], yaw0);
+  const sim::NearestIndex index(scene.points, 0.5);
+  sim::ExpertPilot expert(scene.path, sim::PilotConfig{.seed = cfg.seed});
+  sim::WallPushPilot wall(index, 1.0);
+
+  // The onboard stack (large: on the heap here, static on a flight board).
+  auto stack = std::make_unique<Stack>();
+  stack->configure(sc);
+  SilClock clock;
+  auto exec = std::make_unique<StackExecutive>(kTaskTable, kExecConfig, clock);
+  stack->exec_status = &exec->status();
+  stack->start = clock.now();
+  const int lio_index = exec->find("lio");
+
+  // Frames: the LIO's world L starts at the vehicle's pose when it initialised (still, level).
+  const Eigen::Isometry3d T_WL = iso(Eigen::AngleAxisd(yaw0, Eigen::Vector3d::UnitZ()).toRotationMatrix(), scene.path[0]);
+  Eigen::Isometry3d T_map = T_WL;  // L-frame setpoints -> true world, including the estimation error
+  const double fault_t = kHover_s + cfg.duration_s / 2;
+  auto in_fault = [&](const char* name, double t, double len) {
+    return cfg.fault == name && t >= fault_t && t < fault_t + len;
+  };
+
+  sim::Setpoint hold;
+  hold.p_world_m = scene.path[0];
+  hold.yaw_rad = yaw0;
+  sim::Setpoint current = hold;
+  double next_tick = 0.0, next_stick = 0.0;
+  bool stalled = false, jumped = false;
+  std::vector<double> frame_ms, decision_ms;
+  double major_ms_this_frame = 0.0;
+  auto on_step = [&](const sim::QuadState& s) -> sim::Setpoint {
+    if (s.t_s + 1e-9 >= next_stick) {  // the pilot's sticks at 50 Hz
+      next_stick += 0.02;
+      if (s.t_s >= kHover_s) {
+        const sim::StickCommand c =
+            cfg.pilot == "wall-push" ? wall.command(s.p_world_m, 0.02) : expert.command(s.p_world_m, 0.02);
+        stack->pilot.vel_world_m_s = T_map.linear().transpose() * c.v_world_mps;
+      }
+      if (!in_fault("pilot-loss", s.t_s, 2.0)) {
+        stack->inputs.pilot = clock.now();
+        stack->inputs.pilot_seen = true;
+      }
+    }
+    if (s.t_s + 1e-9 >= next_tick) {  // a minor frame: the executive runs (and its major frame)
+      next_tick += 0.005;
+      clock.set(to_ns(s.t_s));
+      if (cfg.fault == "clock-jump" && !jumped && s.t_s >= fault_t) {
+        clock.jump(DurationNs::from_ms(500));
+        jumped = true;
+      }
+      const std::uint64_t majors = exec->status().major_frames;
+      const auto t0 = std::chrono::steady_clock::now();
+      exec->poll(*stack);
+      if (exec->status().major_frames != majors) {
+        major_ms_this_frame = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      }
+      if (stack->setpoint.valid && s.t_s >= kHover_s) {
+        const auto& sp = stack->setpoint;
+        current.p_world_m = T_map * sp.p_world_m;
+        current.v_world_mps = T_map.linear() * sp.v_world_m_s;
+        current.a_world_mps2 = T_map.linear() * sp.a_world_m_s2;
+        current.yaw_rad = std::remainder(sp.yaw_rad + yaw_of(T_map.linear()), 2 * kPi);
+        current.yaw_rate_rps = sp.yaw_rate_rad_s;
+      }
+    }
+    return s.t_s >= kHover_s ? current : hold;
+  };
+
+  eval::Trajectory gt, est;
+  std::ofstream trace(cfg.out_dir + "/trace.csv");
+  trace << "t_s,yaw_rad,yaw_rate_rad_s,lambda_p,lambda_v,lambda_a,lambda_yaw_rate,lambda_obs,j_obs_current,"
+           "best_heading_rad\n";
+  double min_clearance = 1e9, yaw_rate_abs = 0.0, lambda_sum = 0.0;
+  int collisions = 0, frames = 0, samples = 0;
+  bool in_collision = false;
+  sim::Frame frame;
+  sim::StampedPose truth_at_scan{};
+  bool have_scan = false;
+  const int total = static_cast<int>(std::ceil((cfg.duration_s + kHover_s) * cfg.sensor.rate_hz));
+  std::mt19937 nan_rng(cfg.seed);
+  for (int f = 0; f < total; ++f) {
+    major_ms_this_frame = 0.0;
+    world.advance(on_step, &frame);
+    const double t_end = frame.t0_s + world.period_s();
+    // The scan that the last major frame processed: its estimate against the truth at its end.
+    if (have_scan && stack->lio_out.valid && stack->lio_out.stamp == to_ns(truth_at_scan.t_s)) {
+      const auto& o = stack->lio_out;
+      const Eigen::Isometry3d T_W_est = T_WL * iso(o.state.R_world_body, o.state.p_world_m);
+      const Eigen::Isometry3d T_W_true = iso(truth_at_scan.q_world_body.toRotationMatrix(), truth_at_scan.p_world_m);
+      // The flight controller flies its estimate: map setpoints through the estimation error.
+      T_map = T_W_true * T_W_est.inverse() * T_WL;
+      gt.push_back(truth_at_scan);
+      est.push_back({truth_at_scan.t_s, T_W_est.translation(), Eigen::Quaterniond(T_W_est.linear())});
+      if (major_ms_this_frame > 0.0) {
+        frame_ms.push_back(major_ms_this_frame);
+        if (lio_index >= 0) {
+          decision_ms.push_back(major_ms_this_frame -
+                                exec->task_perf(static_cast<std::size_t>(lio_index)).last().to_ms());
+        }
+      }
+      const auto& r = stack->sweep.result();
+      const auto& w = stack->weights;
+      const double yaw_true = yaw_of(truth_at_scan.q_world_body.toRotationMatrix());
+      trace << truth_at_scan.t_s << ',' << yaw_true << ',' << world.vehicle().state().w_body_rps.z() << ','
+            << w.lambda_p << ',' << w.lambda_v << ',' << w.lambda_a << ',' << w.lambda_yaw_rate << ',' << w.lambda_obs
+            << ',' << jnum(r.j_current) << ',' << std::remainder(yaw_true + r.best_yaw_body_rad, 2 * kPi) << '\n';
+      lambda_sum += w.lambda_obs;
+      ++samples;
+    }
+    // Safety: clearance of the true vehicle to the map.
+    const sim::QuadState& qs = world.vehicle().state();
+    const double clearance = index.nearest(qs.p_world_m, 3.0);
+    if (frame.t0_s >= kHover_s) {
+      min_clearance = std::min(min_clearance, clearance);
+      yaw_rate_abs += std::fabs(qs.w_body_rps.z());
+      ++frames;
+    }
+    if (clearance < kVehicleRadius_m && !in_collision) ++collisions;
+    in_collision = clearance < kVehicleRadius_m;
+    // Inputs for the next frame: the IMU of this one and its scan (faults may withhold them).
+    if (!in_fault("imu-gap", frame.t0_s, 0.3)) {
+      for (const auto& m : frame.imu) {
+        if (stack->imu_in.push({to_ns(m.t_s), m.gyro_rps, m.accel_mps2}) != Status::kOk) ++stack->imu_overflows;
+        stack->inputs.imu = to_ns(m.t_s);
+        stack->inputs.imu_seen = true;
+      }
+    }
+    if (!in_fault("lidar-dropout", frame.t0_s, 1.0)) {
+      auto& raw = stack->raw_scan;
+      raw.points.clear();
+      const bool nan = in_fault("nan-points", frame.t0_s, 2.0);
+      std::uniform_real_distribution<float> u(0.0f, 1.0f);
+      for (const auto& p : frame.scan) {
+        tasks::TimedPoint q{p.x_m, p.y_m, p.z_m, p.dt_s};
+        if (nan && u(nan_rng) < 0.1f) q.x_m = std::nanf("");
+        if (raw.points.push_back(q) != Status::kOk) break;
+      }
+      raw.start = to_ns(frame.t0_s);
+      raw.duration = DurationNs::from_s(world.period_s());
+      raw.fresh = true;
+      clock.set(to_ns(t_end));
+      if (cfg.fault == "overrun" && !stalled && frame.t0_s >= fault_t) {
+        clock.stall_once(DurationNs::from_ms(150));
+        stalled = true;
+      }
+      exec->notify_scan();
+      truth_at_scan = frame.truth.back();
+      have_scan = true;
+    }
+    if (cfg.progress && f % 50 == 0) {
+      std::fprintf(stderr, "\r%s %s seed %llu: %5.1f / %.0f s", cfg.scene.c_str(), cfg.method.c_str(),
+                   static_cast<unsigned long long>(cfg.seed), t_end, cfg.duration_s + kHover_s);
+    }
+  }
+  if (cfg.progress) std::fprintf(stderr, "\n");
+  trace.close();
+
+  // Evaluation and files.
+  eval::ApeStats a;
+  const bool ape_ok = eval::ape(est, gt, true, &a, error);
+  if (!sim::write_tum(cfg.out_dir + "/gt.tum", gt, error) || !sim::write_tum(cfg.out_dir + "/est.tum", est, error)) {
+    return 2;
+  }
+  auto pct = [](std::vector<double> v, double q) {
+    if (v.empty()) return 0.0;
+    std::sort(v.begin(), v.end());
+    return v[std::min(v.size() - 1, static_cast<std::size_t>(std::ceil(q * static_cast<double>(v.size())) - 1))];
+  };
+  const auto& es = exec->status();
+  const bool diverged = stack->lio.status().phase == tasks::LioPhase::kDiverged || !ape_ok;
+  {
+    std::ofstream m(cfg.out_dir + "/metrics.json");
+    m << "{\"scene\": \"" << cfg.scene << "\", \"method\": \"" << cfg.method << "\", \"seed\": " << cfg.seed
+      << ", \"duration_s\": " << jnum(cfg.duration_s) << ", \"path_length_m\": " << jnum(a.path_length_m)
+      << ", \"ape_rmse_m\": " << jnum(ape_ok ? a.rmse_m : NAN) << ", \"ape_mean_m\": " << jnum(ape_ok ? a.mean_m : NAN)
+      << ", \"ape_median_m\": " << jnum(ape_ok ? a.median_m : NAN) << ", \"ape_max_m\": " << jnum(ape_ok ? a.max_m : NAN)
+      << ", \"drift_rate_pct\": " << jnum(ape_ok ? a.drift_rate_pct : NAN)
+      << ", \"rte_10m_rmse_m\": " << jnum(eval::relative_translation_rmse(est, gt, 10.0))
+      << ", \"min_clearance_m\": " << jnum(min_clearance) << ", \"collisions\": " << collisions
+      << ", \"frames\": " << frame_ms.size() << ", \"deadline_misses\": " << es.deadline_misses
+      << ", \"frame_ms_p99\": " << jnum(pct(frame_ms, 0.99)) << ", \"frame_ms_max\": " << jnum(pct(frame_ms, 1.0))
+      << ", \"yaw_rate_abs_mean\": " << jnum(frames ? yaw_rate_abs / frames : 0.0)
+      << ", \"lambda_obs_mean\": " << jnum(samples ? lambda_sum / samples : 0.0)
+      << ", \"diverged\": " << (diverged ? "true" : "false") << ", \"sensor\": \"" << cfg.sensor.name
+      << "\", \"pilot\": \"" << cfg.pilot << "\", \"fault\": \"" << cfg.fault << "\", \"safe_mode_entries\": "
+      << es.safe_mode_entries << ", \"lio_degraded_scans\": " << stack->lio.status().degraded_scans
+      << ", \"points_rejected\": " << stack->lio.status().points_rejected
+      << ", \"setpoints_rejected\": " << stack->output_stats.rejected << "}\n";
+  }
+  {
+    std::ofstream t(cfg.out_dir + "/timing.json");
+    t << "{\"frames\": " << frame_ms.size() << ", \"frame_ms_p50\": " << jnum(pct(frame_ms, 0.5))
+      << ", \"frame_ms_p99\": " << jnum(pct(frame_ms, 0.99)) << ", \"frame_ms_max\": " << jnum(pct(frame_ms, 1.0))
+      << ", \"decision_ms_p99\": " << jnum(pct(decision_ms, 0.99)) << ", \"deadline_misses\": " << es.deadline_misses
+      << ", \"frame_slips\": " << es.frame_slips << ", \"tasks\": {";
+    for (std::size_t i = 0; i < kTaskTable.size(); ++i) {
+      const auto& p = exec->task_perf(i);
+      t << (i ? ", " : "") << "\"" << kTaskTable[i].name << "\": {\"budget_us\": " << kTaskTable[i].budget_us
+        << ", \"p50_us\": " << jnum(p.p50().to_us()) << ", \"p99_us\": " << jnum(p.p99().to_us())
+        << ", \"max_us\": " << jnum(p.max().to_us()) << ", \"overruns\": " << p.overruns() << "}";
+    }
+    t << "}}\n";
+  }
+  return ape_ok ? 0 : 1;
+}
+
+}  // namespace aware::board

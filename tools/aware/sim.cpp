@@ -1,0 +1,26 @@
+// `aware sim`: one closed-loop flight (the SIL board's run, see board/sil).
+#include <cstdio>
+
+#include "board/sil/sil.hpp"
+#include "tools/aware/commands.hpp"
+
+namespace aware::tools {
+
+int cmd_sim(const std::vector<std::string>& args) {
+  board::SilConfig cfg;
+  std::string error;
+  bool help = false;
+  if (!board::parse_sil_args(args, &cfg, &error, &help)) {
+    std::fprintf(stderr, "aware sim: %s\n", error.c_str());
+    return 2;
+  }
+  if (help) {
+    std::printf("%s", board::sil_usage());
+    return 0;
+  }
+  const int rc = board::run_sil(cfg, &error);
+  if (rc != 0) std::fprintf(stderr, "aware sim: %s\n", error.c_str());
+  return rc;
+}
+
+}  // namespace aware::tools
