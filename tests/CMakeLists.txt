@@ -63,6 +63,13 @@ if(EXISTS "${AWARE_SHARED_DIR}/maps/mine_drift_jinchuan.pcd")
   target_compile_definitions(test_scenes PRIVATE AWARE_SHARED_DIR="${AWARE_SHARED_DIR}")
 endif()
 
+aware_add_test(test_eval LABELS sim SOURCES sim/test_eval.cpp LIBS aware_eval)
+aware_add_test(test_sil LABELS sim SOURCES board/test_sil.cpp LIBS aware_board_sil)
+# The command line: a bad flag is exit status 2 with one line on stderr.
+add_test(NAME "aware_cli: bad flags exit with status 2"
+         COMMAND sh -c "for c in 'sim --bogus' 'scenes --bogus' 'render --scene moon --out /tmp/x.pcd' 'bench sim --frames 0' 'bench lio --bogus'; do $<TARGET_FILE:aware> $c 2>/dev/null; test $? -eq 2 || exit 1; done")
+set_tests_properties("aware_cli: bad flags exit with status 2" PROPERTIES LABELS "sim;fault")
+
 aware_add_test(test_lio LABELS lio SOURCES tasks/lio/test_lio.cpp LIBS aware_eval)
 if(EXISTS "${AWARE_SHARED_DIR}/maps/mine_drift_jinchuan.pcd")
   target_compile_definitions(test_lio PRIVATE AWARE_SHARED_DIR="${AWARE_SHARED_DIR}")

@@ -26,6 +26,11 @@ struct Capacity {
   // about 33,000 m^2 of surface, so a kilometre of tunnel is in memory at once.
   static constexpr std::size_t kLioMapVoxels = 131072;
   static constexpr int kLioPointsPerVoxel = 8;
+  // The corridor sees the ScanBlock plus up to this many LIO map points around the vehicle (walls
+  // seen earlier that left the ScanBlock), plus virtual points for unseen space.
+  static constexpr std::size_t kSfcMapPoints = 16384;
+  static constexpr std::size_t kUnseenAnchors = 8;
+  static constexpr std::size_t kSfcPoints = kScanBlockPoints + kSfcMapPoints + kUnseenAnchors;
 };
 
 // The executive: a major frame per 100 ms LiDAR scan, 5 ms minor frames, a timer frame when no

@@ -1,5 +1,7 @@
 #include "board/common/stack.hpp"
 
+#include <algorithm>
+
 namespace aware::board {
 
 void Stack::configure(const StackConfig& c) {
@@ -88,8 +90,73 @@ Status sfc_task(Stack& s, const FrameInfo&) {
   // The pilot's intent over the horizon: the reference at its end (paper's T_int).
   const double horizon_s = Capacity::kMpcHorizon * s.cfg.mpc.vehicle.dt_s;
   const Vec3 ref_end = s.state.p_world_m + s.pilot.vel_world_m_s * horizon_s;
-  const Status st = s.sfc.build(s.block.x(), s.block.y(), s.block.z(), s.block.size(), s.R_world_body,
-                                s.state.p_world_m, ref_end, &s.corridor);
+  // Obstacles: the ScanBlock (recent, dense) ...
+  std::size_t n = s.block.size();
+  std::copy_n(s.block.x(), n, s.sfc_x.begin());
+  std::copy_n(s.block.y(), n, s.sfc_y.begin());
+  std::copy_n(s.block.z(), n, s.sfc_z.begin());
+  // ... the LIO map around the vehicle (walls seen before, body frame) ...
+  if (s.cfg.onboard_lio && s.lio_out.valid) {
+    const Mat3f Rt = s.R_world_body.transpose().cast<float>();
+    const Vec3f p = s.state.p_world_m.cast<float>();
+    const std::size_t cap = n + Capacity::kSfcMapPoints;
+    const float half = static_cast<float>(s.cfg.sfc.local_range_m + s.cfg.sfc.vehicle_radius_m + s.cfg.sfc.margin_m);
+    s.lio.map().for_each_near(p, half, [&](const Vec3f& q) {
+      if (n >= cap) {
+        ++s.sfc_map_points_dropped;
+        return;
+      }
+      const Vec3f b = Rt * (q - p);
+      s.sfc_x[n] = b.x();
+      s.sfc_y[n] = b.y();
+      s.sfc_z[n] = b.z();
+      ++n;
+    });
+  }
+  // ... and unseen space in the direction the pilot wants to go: a virtual obstacle, kept in the
+  // world frame (pushing on does not move it along) until its direction has been seen.
+  auto seen_towards = [&](const Vec3& u_body) {
+    const int c0 = Pano::Grid::col_of_azimuth(std::atan2(u_body.y(), u_body.x()));
+    const int r0 = Pano::Grid::row_of_elevation(std::asin(std::clamp(u_body.z(), -1.0, 1.0)));
+    // Observed if any pixel within about 8 deg has a return (the panorama cannot tell "nothing
+    // within range" from "not looked at" for one pixel; a neighbourhood can).
+    for (int dr = -8; dr <= 8; ++dr)
+      for (int dc = -8; dc <= 8; ++dc) {
+        const int r = std::clamp(r0 + dr, 0, Pano::Grid::kRows - 1);
+        const int c = (c0 + dc + Pano::Grid::kCols) % Pano::Grid::kCols;
+        if (s.pano.has_point(r, c)) return true;
+      }
+    return false;
+  };
+  const Mat3& R = s.R_world_body;
+  const Vec3& p_now = s.state.p_world_m;
+  std::size_t kept = 0;
+  for (std::size_t i = 0; i < s.unseen_anchors.size(); ++i) {  // drop anchors now seen or far away
+    const Vec3 rel = s.unseen_anchors[i] - p_now;
+    if (rel.norm() > 2.0 * s.cfg.unseen_obstacle_m + s.cfg.sfc.local_range_m || seen_towards(R.transpose() * rel.normalized())) continue;
+    s.unseen_anchors[kept++] = s.unseen_anchors[i];
+  }
+  (void)s.unseen_anchors.resize_down(kept);
+  const Vec3 dir = R.transpose() * (ref_end - p_now);
+  if (dir.norm() > 0.3 && s.cfg.unseen_obstacle_m > 0.0 && !seen_towards(dir.normalized())) {
+    const Vec3 u_world = R * dir.normalized();
+    bool covered = false;  // an anchor already stands in this direction
+    for (const auto& a : s.unseen_anchors) covered = covered || (a - p_now).normalized().dot(u_world) > std::cos(0.5);
+    if (!covered) {
+      if (s.unseen_anchors.full()) (void)s.unseen_anchors.resize_down(s.unseen_anchors.size() - 1);
+      (void)s.unseen_anchors.push_back(p_now + u_world * s.cfg.unseen_obstacle_m);
+      ++s.sfc_unseen;
+    }
+  }
+  for (const auto& a : s.unseen_anchors) {
+    const Vec3 v = R.transpose() * (a - p_now);
+    s.sfc_x[n] = static_cast<float>(v.x());
+    s.sfc_y[n] = static_cast<float>(v.y());
+    s.sfc_z[n] = static_cast<float>(v.z());
+    ++n;
+  }
+  const Status st = s.sfc.build(s.sfc_x.data(), s.sfc_y.data(), s.sfc_z.data(), n, s.R_world_body, s.state.p_world_m,
+                                ref_end, &s.corridor);
   return st == Status::kOverflow ? Status::kDegraded : st;  // shrunk but still safe
 }
 

@@ -27,7 +27,7 @@ using Pano = tasks::Panorama<Capacity::kPanoRows, Capacity::kPanoCols, Capacity:
 using Sweep = tasks::ObservabilitySweep<Capacity::kPanoRows, Capacity::kPanoCols, Capacity::kYawCandidates>;
 using Mpc = tasks::MpcTask<Capacity::kMpcHorizon, Capacity::kCorridorHalfspaces>;
 using Plan = tasks::MpcPlan<Capacity::kMpcHorizon>;
-using Sfc = tasks::SfcBuilder<Capacity::kCorridorHalfspaces, Capacity::kScanBlockPoints>;
+using Sfc = tasks::SfcBuilder<Capacity::kCorridorHalfspaces, Capacity::kSfcPoints>;
 using Lio = tasks::LioTask<Capacity::kScanPoints, Capacity::kLioMapVoxels, Capacity::kLioPointsPerVoxel,
                            Capacity::kImuRing>;
 
@@ -61,6 +61,9 @@ struct StackConfig {
   tasks::ObservabilityConfig observability{};
   tasks::MpcConfig mpc{};
   tasks::SfcConfig sfc{};
+  // Unseen space is not free: when the panorama has no return within a few degrees of the pilot's
+  // intended direction, the corridor gets a virtual obstacle this far along it.
+  double unseen_obstacle_m = 1.2;
   tasks::HealthConfig health{};
 };
 
@@ -86,6 +89,10 @@ struct Stack {
   // Task states: every byte is here, sized by the board configuration.
   Lio lio{};
   Lio::Output lio_out{};
+  // Corridor input (body frame, SoA): the ScanBlock, map points near the vehicle, a virtual point.
+  std::array<float, Capacity::kSfcPoints> sfc_x{}, sfc_y{}, sfc_z{};
+  std::uint64_t sfc_unseen = 0, sfc_map_points_dropped = 0;
+  FixedVector<Vec3, Capacity::kUnseenAnchors> unseen_anchors;  // virtual obstacles for unseen space, world
   Block block{};
   Pano pano{};
   Sweep sweep{};

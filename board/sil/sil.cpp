@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -297,6 +298,7 @@ int run_sil(const SilConfig& cfg, std::string* error) {
   sim::Frame frame;
   sim::StampedPose truth_at_scan{};
   bool have_scan = false;
+  TimeNs last_recorded{-1};
   const int total = static_cast<int>(std::ceil((cfg.duration_s + kHover_s) * cfg.sensor.rate_hz));
   std::mt19937 nan_rng(cfg.seed);
   for (int f = 0; f < total; ++f) {
@@ -304,7 +306,9 @@ int run_sil(const SilConfig& cfg, std::string* error) {
     world.advance(on_step, &frame);
     const double t_end = frame.t0_s + world.period_s();
     // The scan that the last major frame processed: its estimate against the truth at its end.
-    if (have_scan && stack->lio_out.valid && stack->lio_out.stamp == to_ns(truth_at_scan.t_s)) {
+    if (have_scan && stack->lio_out.valid && stack->lio_out.stamp == to_ns(truth_at_scan.t_s) &&
+        stack->lio_out.stamp > last_recorded) {
+      last_recorded = stack->lio_out.stamp;
       const auto& o = stack->lio_out;
       const Eigen::Isometry3d T_W_est = T_WL * iso(o.state.R_world_body, o.state.p_world_m);
       const Eigen::Isometry3d T_W_true = iso(truth_at_scan.q_world_body.toRotationMatrix(), truth_at_scan.p_world_m);
@@ -336,6 +340,20 @@ int run_sil(const SilConfig& cfg, std::string* error) {
       yaw_rate_abs += std::fabs(qs.w_body_rps.z());
       ++frames;
     }
+    if (std::getenv("AWARE_SIL_DEBUG") != nullptr) {
+      const auto& ss = stack->sfc.stats();
+      double viol_plan = -1e9, viol_now = -1e9;
+      for (const auto& h : stack->corridor) {
+        viol_now = std::max(viol_now, h.n.dot(stack->state.p_world_m) - h.d);
+        for (const auto& pp : stack->plan.p) viol_plan = std::max(viol_plan, h.n.dot(pp) - h.d);
+      }
+      std::fprintf(stderr, "viol now %.2f plan %.2f  ", viol_now, viol_plan);
+      std::fprintf(stderr, "t %.1f clr %.2f hs %d short %d inside %d infl %.2f src %d pilot %.2f %.2f sp %.2f %.2f est %.2f %.2f true %.2f %.2f mode %d\n",
+                   frame.t0_s, clearance, ss.halfspaces, ss.seed_shortened, ss.inside_margin, ss.inflation_m,
+                   static_cast<int>(stack->plan.source), stack->pilot.vel_world_m_s.x(), stack->pilot.vel_world_m_s.y(),
+                   stack->setpoint.p_world_m.x(), stack->setpoint.p_world_m.y(), stack->state.p_world_m.x(),
+                   stack->state.p_world_m.y(), qs.p_world_m.x(), qs.p_world_m.y(), static_cast<int>(exec->status().mode));
+    }
     if (clearance < kVehicleRadius_m && !in_collision) ++collisions;
     in_collision = clearance < kVehicleRadius_m;
     // Inputs for the next frame: the IMU of this one and its scan (faults may withhold them).
@@ -360,11 +378,11 @@ int run_sil(const SilConfig& cfg, std::string* error) {
       raw.duration = DurationNs::from_s(world.period_s());
       raw.fresh = true;
       clock.set(to_ns(t_end));
+      exec->notify_scan();
       if (cfg.fault == "overrun" && !stalled && frame.t0_s >= fault_t) {
-        clock.stall_once(DurationNs::from_ms(150));
+        clock.stall_once(DurationNs::from_ms(150));  // the next frame takes 150 ms longer than it does
         stalled = true;
       }
-      exec->notify_scan();
       truth_at_scan = frame.truth.back();
       have_scan = true;
     }

@@ -86,6 +86,22 @@ class VoxelMap {
     return n;
   }
 
+  // Calls f(point) for every stored point in the voxels that overlap the cube centre +- half_m.
+  template <class F>
+  void for_each_near(const Vec3f& centre, float half_m, F&& f) const {
+    const int x0 = static_cast<int>(std::floor((centre.x() - half_m) * inv_)), x1 = static_cast<int>(std::floor((centre.x() + half_m) * inv_));
+    const int y0 = static_cast<int>(std::floor((centre.y() - half_m) * inv_)), y1 = static_cast<int>(std::floor((centre.y() + half_m) * inv_));
+    const int z0 = static_cast<int>(std::floor((centre.z() - half_m) * inv_)), z1 = static_cast<int>(std::floor((centre.z() + half_m) * inv_));
+    for (int ix = x0; ix <= x1; ++ix)
+      for (int iy = y0; iy <= y1; ++iy)
+        for (int iz = z0; iz <= z1; ++iz) {
+          const std::uint32_t v = find(pack(ix, iy, iz));
+          if (v == kNone) continue;
+          const Voxel& vox = voxels_[v];
+          for (int i = 0; i < vox.n; ++i) f(vox.pts[static_cast<std::size_t>(i)]);
+        }
+  }
+
   std::size_t voxels() const { return used_; }
   std::size_t points() const { return points_; }
   std::uint64_t evictions() const { return evictions_; }

@@ -1,0 +1,111 @@
+// Closed-loop flights through the SIL board: every method, every fault, bad input.
+#include <catch2/catch.hpp>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "board/sil/sil.hpp"
+#include "tools/sim/world.hpp"
+
+using namespace aware;
+
+namespace {
+
+std::string slurp(const std::string& f) {
+  std::ifstream in(f);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// A number field of a flat JSON object (our writers put one space after the colon).
+double field(const std::string& json, const std::string& key) {
+  const auto at = json.find("\"" + key + "\": ");
+  if (at == std::string::npos) return std::nan("");
+  return std::strtod(json.c_str() + at + key.size() + 4, nullptr);
+}
+
+board::SilConfig flight(const std::string& method, const std::string& fault, double seconds) {
+  board::SilConfig c;
+  c.scene = "tunnel";
+  c.method = method;
+  c.fault = fault;
+  c.duration_s = seconds;
+  c.out_dir = "/tmp/aware_test_sil_" + method.substr(0, method.find(':')) + (fault.empty() ? "" : "_" + fault);
+  return c;
+}
+
+void check_outputs(const board::SilConfig& c) {
+  const std::string m = slurp(c.out_dir + "/metrics.json");
+  INFO(m);
+  for (const char* k : {"ape_rmse_m", "ape_max_m", "drift_rate_pct", "min_clearance_m", "frame_ms_p99",
+                        "yaw_rate_abs_mean", "lambda_obs_mean", "path_length_m"}) {
+    CHECK(std::isfinite(field(m, k)));
+  }
+  CHECK(m.find("\"diverged\": false") != std::string::npos);
+  CHECK(field(m, "setpoints_rejected") == 0);
+  std::vector<sim::StampedPose> gt, est;
+  std::string error;
+  REQUIRE(sim::read_tum(c.out_dir + "/gt.tum", &gt, &error));
+  REQUIRE(sim::read_tum(c.out_dir + "/est.tum", &est, &error));
+  CHECK(est.size() == gt.size());
+  CHECK(est.size() > 5);
+  const std::string timing = slurp(c.out_dir + "/timing.json");
+  CHECK(timing.find("\"tasks\": {\"ingest\"") != std::string::npos);
+  const std::string trace = slurp(c.out_dir + "/trace.csv");
+  CHECK(std::count(trace.begin(), trace.end(), '\n') > 5);
+}
+
+}  // namespace
+
+TEST_CASE("a short closed-loop flight per method completes with finite metrics", "[sim][sil]") {
+  for (const char* method : {"fixed-slow", "fixed-fast", "static:500"}) {
+    const board::SilConfig c = flight(method, "", 8.0);
+    std::string error;
+    INFO(method << ": " << error);
+    REQUIRE(board::run_sil(c, &error) == 0);
+    check_outputs(c);
+    const std::string m = slurp(c.out_dir + "/metrics.json");
+    if (std::string(method) == "fixed-fast") CHECK(field(m, "yaw_rate_abs_mean") > 5.0);
+    if (std::string(method) == "fixed-slow") CHECK(field(m, "yaw_rate_abs_mean") == Approx(1.0).margin(0.3));
+    CHECK(field(m, "path_length_m") > 5.0);
+  }
+}
+
+TEST_CASE("every fault is survived with a status and finite outputs", "[sim][sil][fault]") {
+  for (const char* fault : {"lidar-dropout", "imu-gap", "nan-points", "clock-jump", "overrun", "pilot-loss"}) {
+    const board::SilConfig c = flight("static:500", fault, 10.0);
+    std::string error;
+    INFO(fault << ": " << error);
+    REQUIRE(board::run_sil(c, &error) == 0);
+    check_outputs(c);
+    const std::string m = slurp(c.out_dir + "/metrics.json");
+    if (std::string(fault) == "nan-points") CHECK(field(m, "points_rejected") > 1000);
+    if (std::string(fault) == "overrun") CHECK(field(m, "deadline_misses") >= 1);
+  }
+}
+
+TEST_CASE("bad flags, scenes, files and methods are refused with one line", "[sim][sil][fault]") {
+  board::SilConfig c;
+  std::string error;
+  bool help = false;
+  CHECK_FALSE(board::parse_sil_args({"--scene", "tunnel"}, &c, &error, &help));
+  CHECK(error == "--out DIR is required");
+  CHECK_FALSE(board::parse_sil_args({"--duration", "abc", "--out", "/tmp/x"}, &c, &error, &help));
+  CHECK_FALSE(board::parse_sil_args({"--sensor", "velodyne", "--out", "/tmp/x"}, &c, &error, &help));
+  CHECK_FALSE(board::parse_sil_args({"--fault", "meteor", "--out", "/tmp/x"}, &c, &error, &help));
+  CHECK_FALSE(board::parse_sil_args({"--wat"}, &c, &error, &help));
+  REQUIRE(board::parse_sil_args({"--out", "/tmp/aware_test_sil_bad"}, &c, &error, &help));
+  c.duration_s = 2.0;
+  for (const auto& [scene, method] : std::vector<std::pair<std::string, std::string>>{
+           {"moon", "static:500"}, {"map:/nonexistent.pcd", "static:500"}, {"tunnel", "static:-5"},
+           {"tunnel", "wobble"}, {"tunnel", "aware"}}) {
+    c.scene = scene;
+    c.method = method;
+    error.clear();
+    CHECK(board::run_sil(c, &error) == 2);
+    CHECK_FALSE(error.empty());
+    CHECK(error.find('\n') == std::string::npos);
+  }
+}
