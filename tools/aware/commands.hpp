@@ -12,6 +12,7 @@ int bench_mpc(const std::vector<std::string>& args);
 int bench_perception(const std::vector<std::string>& args);
 int bench_sim(const std::vector<std::string>& args);
 int bench_lio(const std::vector<std::string>& args);
+int bench_accuracy(const std::vector<std::string>& args);
 int cmd_scenes(const std::vector<std::string>& args);
 int cmd_render(const std::vector<std::string>& args);
 int cmd_sim(const std::vector<std::string>& args);

@@ -11,7 +11,8 @@ int cmd_bench(const std::vector<std::string>& args) {
       "  mpc        reference MPC problem: speed, iterations, u0 error, allocations\n"
       "  perception ScanBlock, panorama and observability sweep on a full ScanBlock\n"
       "  sim        simulator: LiDAR rendering from a real map and the whole 100 ms simulation step\n"
-      "  lio        LIO per-scan time and accuracy on a simulated flight\n";
+      "  lio        LIO per-scan time and accuracy on a simulated flight\n"
+      "  accuracy   the paper's APE comparison: closed-loop flights by scene, method and seed\n";
   if (args.empty()) {
     std::fprintf(stderr, "%s", usage);
     return 2;
@@ -26,7 +27,8 @@ int cmd_bench(const std::vector<std::string>& args) {
   if (what == "perception") return bench_perception(rest);
   if (what == "sim") return bench_sim(rest);
   if (what == "lio") return bench_lio(rest);
-  if (what == "policy" || what == "timing" || what == "accuracy") {
+  if (what == "accuracy") return bench_accuracy(rest);
+  if (what == "policy" || what == "timing") {
     std::fprintf(stderr, "aware bench %s: not available yet in this build; it comes with its issue\n", what.c_str());
     return 3;
   }
