@@ -303,7 +303,13 @@ int run_sil(const SilConfig& cfg, std::string* error) {
   std::mt19937 nan_rng(cfg.seed);
   for (int f = 0; f < total; ++f) {
     major_ms_this_frame = 0.0;
-    world.advance(on_step, &frame);
+    // The IMU reaches the stack sample by sample (faults may withhold it).
+    world.advance(on_step, &frame, [&](const sim::ImuSample& m) {
+      if (in_fault("imu-gap", m.t_s, 0.3)) return;
+      if (stack->imu_in.push({to_ns(m.t_s), m.gyro_rps, m.accel_mps2}) != Status::kOk) ++stack->imu_overflows;
+      stack->inputs.imu = to_ns(m.t_s);
+      stack->inputs.imu_seen = true;
+    });
     const double t_end = frame.t0_s + world.period_s();
     // The scan that the last major frame processed: its estimate against the truth at its end.
     if (have_scan && stack->lio_out.valid && stack->lio_out.stamp == to_ns(truth_at_scan.t_s) &&
@@ -353,17 +359,13 @@ int run_sil(const SilConfig& cfg, std::string* error) {
                    static_cast<int>(stack->plan.source), stack->pilot.vel_world_m_s.x(), stack->pilot.vel_world_m_s.y(),
                    stack->setpoint.p_world_m.x(), stack->setpoint.p_world_m.y(), stack->state.p_world_m.x(),
                    stack->state.p_world_m.y(), qs.p_world_m.x(), qs.p_world_m.y(), static_cast<int>(exec->status().mode));
+      std::fprintf(stderr, "   health %d flags %u plan_valid %d src %d mpc %s lio %d\n", static_cast<int>(stack->health.action),
+                   stack->health.flags, stack->plan.valid, static_cast<int>(stack->plan.source),
+                   to_string(stack->mpc.status().status), static_cast<int>(stack->lio.status().phase));
     }
     if (clearance < kVehicleRadius_m && !in_collision) ++collisions;
     in_collision = clearance < kVehicleRadius_m;
     // Inputs for the next frame: the IMU of this one and its scan (faults may withhold them).
-    if (!in_fault("imu-gap", frame.t0_s, 0.3)) {
-      for (const auto& m : frame.imu) {
-        if (stack->imu_in.push({to_ns(m.t_s), m.gyro_rps, m.accel_mps2}) != Status::kOk) ++stack->imu_overflows;
-        stack->inputs.imu = to_ns(m.t_s);
-        stack->inputs.imu_seen = true;
-      }
-    }
     if (!in_fault("lidar-dropout", frame.t0_s, 1.0)) {
       auto& raw = stack->raw_scan;
       raw.points.clear();

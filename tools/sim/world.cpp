@@ -29,7 +29,7 @@ void World::reset(const Eigen::Vector3d& p_world_m, double yaw_rad) {
   next_imu_s_ = 0.0;
 }
 
-void World::advance(const SetpointSource& setpoint, Frame* out) {
+void World::advance(const SetpointSource& setpoint, Frame* out, const std::function<void(const ImuSample&)>& on_imu) {
   const double period = period_s(), dt = cfg_.quad.dt_s;
   out->t0_s = quad_.state().t_s;
   out->scan.clear();
@@ -48,6 +48,7 @@ void World::advance(const SetpointSource& setpoint, Frame* out) {
     if (k == steps) break;  // the end pose belongs to this scan; the next frame steps from here
     if (s.t_s + 1e-9 >= next_imu_s_) {
       out->imu.push_back(imu_.sample(s));
+      if (on_imu) on_imu(out->imu.back());
       next_imu_s_ += 1.0 / cfg_.imu_rate_hz;
     }
     quad_.step(setpoint(s));

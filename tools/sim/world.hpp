@@ -44,7 +44,8 @@ class World {
   World(const Points& map, const Points& normals, double map_spacing_m, const WorldConfig& config);
   void reset(const Eigen::Vector3d& p_world_m, double yaw_rad);
   // Flies one LiDAR period (dynamics and IMU at their rates), then renders the scan of that period.
-  void advance(const SetpointSource& setpoint, Frame* out);
+  // on_imu, if given, sees every IMU sample the moment it is taken (as a driver would deliver it).
+  void advance(const SetpointSource& setpoint, Frame* out, const std::function<void(const ImuSample&)>& on_imu = nullptr);
   const Quadrotor& vehicle() const { return quad_; }
   const Imu& imu() const { return imu_; }
   const RenderStats& render_stats() const { return renderer_.stats(); }
