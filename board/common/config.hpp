@@ -30,7 +30,9 @@ struct Capacity {
   // seen earlier that left the ScanBlock), plus virtual points for unseen space.
   static constexpr std::size_t kSfcMapPoints = 16384;
   static constexpr std::size_t kUnseenAnchors = 8;
-  static constexpr std::size_t kSfcPoints = kScanBlockPoints + kSfcMapPoints + kUnseenAnchors;
+  static constexpr int kUnseenPatchHalf = 7;  // a 15 x 15 patch, 0.4 m apart: 5.6 m square
+  static constexpr std::size_t kSfcPoints =
+      kScanBlockPoints + kSfcMapPoints + kUnseenAnchors * (2 * kUnseenPatchHalf + 1) * (2 * kUnseenPatchHalf + 1);
 };
 
 // The executive: a major frame per 100 ms LiDAR scan, 5 ms minor frames, a timer frame when no

@@ -131,29 +131,41 @@ Status sfc_task(Stack& s, const FrameInfo&) {
   const Mat3& R = s.R_world_body;
   const Vec3& p_now = s.state.p_world_m;
   std::size_t kept = 0;
-  for (std::size_t i = 0; i < s.unseen_anchors.size(); ++i) {  // drop anchors now seen or far away
-    const Vec3 rel = s.unseen_anchors[i] - p_now;
-    if (rel.norm() > 2.0 * s.cfg.unseen_obstacle_m + s.cfg.sfc.local_range_m || seen_towards(R.transpose() * rel.normalized())) continue;
-    s.unseen_anchors[kept++] = s.unseen_anchors[i];
+  for (std::size_t i = 0; i < s.unseen_anchors.size(); ++i) {  // drop walls now seen, passed or far away
+    const UnseenWall& w = s.unseen_anchors[i];
+    const Vec3 rel = w.point - p_now;
+    if (rel.norm() > 2.0 * s.cfg.unseen_obstacle_m + s.cfg.sfc.local_range_m || w.normal.dot(rel) <= 0.0 ||
+        seen_towards(R.transpose() * w.normal)) {
+      continue;
+    }
+    s.unseen_anchors[kept++] = w;
   }
   (void)s.unseen_anchors.resize_down(kept);
   const Vec3 dir = R.transpose() * (ref_end - p_now);
   if (dir.norm() > 0.3 && s.cfg.unseen_obstacle_m > 0.0 && !seen_towards(dir.normalized())) {
     const Vec3 u_world = R * dir.normalized();
-    bool covered = false;  // an anchor already stands in this direction
-    for (const auto& a : s.unseen_anchors) covered = covered || (a - p_now).normalized().dot(u_world) > std::cos(0.5);
+    bool covered = false;  // a virtual wall already stands across this direction
+    for (const auto& w : s.unseen_anchors) covered = covered || w.normal.dot(u_world) > std::cos(0.6);
     if (!covered) {
       if (s.unseen_anchors.full()) (void)s.unseen_anchors.resize_down(s.unseen_anchors.size() - 1);
-      (void)s.unseen_anchors.push_back(p_now + u_world * s.cfg.unseen_obstacle_m);
+      (void)s.unseen_anchors.push_back(UnseenWall{p_now + u_world * s.cfg.unseen_obstacle_m, u_world});
       ++s.sfc_unseen;
     }
   }
-  for (const auto& a : s.unseen_anchors) {
-    const Vec3 v = R.transpose() * (a - p_now);
-    s.sfc_x[n] = static_cast<float>(v.x());
-    s.sfc_y[n] = static_cast<float>(v.y());
-    s.sfc_z[n] = static_cast<float>(v.z());
-    ++n;
+  // Each virtual wall is a square patch of points across its direction, so the vehicle cannot
+  // slide around it.
+  for (const auto& w : s.unseen_anchors) {
+    const Vec3 a = std::fabs(w.normal.z()) < 0.9 ? Vec3::UnitZ() : Vec3::UnitX();
+    const Vec3 e1 = w.normal.cross(a).normalized(), e2 = w.normal.cross(e1);
+    constexpr int kHalf = Capacity::kUnseenPatchHalf;
+    for (int i = -kHalf; i <= kHalf; ++i)
+      for (int j = -kHalf; j <= kHalf; ++j) {
+        const Vec3 q = R.transpose() * (w.point + e1 * (0.4 * i) + e2 * (0.4 * j) - p_now);
+        s.sfc_x[n] = static_cast<float>(q.x());
+        s.sfc_y[n] = static_cast<float>(q.y());
+        s.sfc_z[n] = static_cast<float>(q.z());
+        ++n;
+      }
   }
   const Status st = s.sfc.build(s.sfc_x.data(), s.sfc_y.data(), s.sfc_z.data(), n, s.R_world_body, s.state.p_world_m,
                                 ref_end, &s.corridor);

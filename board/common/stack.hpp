@@ -48,6 +48,13 @@ struct ScanTopic {
   bool fresh = false;  // set by the board, cleared by the perception task
 };
 
+// A virtual wall where the pilot pushes into space no scan has shown: a point and the direction
+// it blocks (world frame).
+struct UnseenWall {
+  Vec3 point = Vec3::Zero();
+  Vec3 normal = Vec3::UnitX();
+};
+
 struct StackConfig {
   models::LidarModel sensor = models::kAvia;
   tasks::LioConfig lio{};
@@ -92,7 +99,7 @@ struct Stack {
   // Corridor input (body frame, SoA): the ScanBlock, map points near the vehicle, a virtual point.
   std::array<float, Capacity::kSfcPoints> sfc_x{}, sfc_y{}, sfc_z{};
   std::uint64_t sfc_unseen = 0, sfc_map_points_dropped = 0;
-  FixedVector<Vec3, Capacity::kUnseenAnchors> unseen_anchors;  // virtual obstacles for unseen space, world
+  FixedVector<UnseenWall, Capacity::kUnseenAnchors> unseen_anchors;  // virtual walls for unseen space
   Block block{};
   Pano pano{};
   Sweep sweep{};

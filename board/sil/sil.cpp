@@ -359,6 +359,7 @@ int run_sil(const SilConfig& cfg, std::string* error) {
                    static_cast<int>(stack->plan.source), stack->pilot.vel_world_m_s.x(), stack->pilot.vel_world_m_s.y(),
                    stack->setpoint.p_world_m.x(), stack->setpoint.p_world_m.y(), stack->state.p_world_m.x(),
                    stack->state.p_world_m.y(), qs.p_world_m.x(), qs.p_world_m.y(), static_cast<int>(exec->status().mode));
+      std::fprintf(stderr, "   anchors %zu unseen_total %llu ", stack->unseen_anchors.size(), static_cast<unsigned long long>(stack->sfc_unseen));
       std::fprintf(stderr, "   health %d flags %u plan_valid %d src %d mpc %s lio %d\n", static_cast<int>(stack->health.action),
                    stack->health.flags, stack->plan.valid, static_cast<int>(stack->plan.source),
                    to_string(stack->mpc.status().status), static_cast<int>(stack->lio.status().phase));
