@@ -16,10 +16,10 @@ target_link_libraries(aware_eval PUBLIC aware_sim aware_board_common)
 
 add_executable(aware aware/main.cpp aware/footprint.cpp bench/bench.cpp bench/bench_mpc.cpp
                bench/bench_perception.cpp
-               bench/bench_sim.cpp bench/bench_lio.cpp bench/bench_accuracy.cpp aware/scenes.cpp aware/sim.cpp)
+               bench/bench_sim.cpp bench/bench_lio.cpp bench/bench_accuracy.cpp aware/scenes.cpp aware/sim.cpp aware/plot.cpp)
 target_link_libraries(aware PRIVATE aware_board_common aware_board_sil aware_tools_bench aware_sim aware_eval)
 get_filename_component(AWARE_SHARED_ABS "${PROJECT_SOURCE_DIR}/../shared" ABSOLUTE)
-target_compile_definitions(aware PRIVATE AWARE_SHARED_DIR="${AWARE_SHARED_ABS}")
+target_compile_definitions(aware PRIVATE AWARE_SHARED_DIR="${AWARE_SHARED_ABS}" AWARE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 if(NOT AWARE_SANITIZE)
   target_link_libraries(aware PRIVATE aware_alloc_counter)
 else()

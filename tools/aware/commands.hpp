@@ -16,5 +16,6 @@ int bench_accuracy(const std::vector<std::string>& args);
 int cmd_scenes(const std::vector<std::string>& args);
 int cmd_render(const std::vector<std::string>& args);
 int cmd_sim(const std::vector<std::string>& args);
+int cmd_plot(const std::vector<std::string>& args);
 
 }  // namespace aware::tools

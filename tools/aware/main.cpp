@@ -26,7 +26,7 @@ const Command kCommands[] = {
      &aware::tools::cmd_bench, nullptr},
     {"train", "train the policy with PPO", nullptr, "the trainer"},
     {"quantize", "quantize a float policy checkpoint to int8", nullptr, "the policy issue (#8)"},
-    {"plot", "plot flight results", nullptr, "closed-loop flights (issue #7)"},
+    {"plot", "plot flight results (PNG, python3-matplotlib)", &aware::tools::cmd_plot, nullptr},
 };
 
 void usage(FILE* out) {

@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <cstdio>
 #include <filesystem>
@@ -22,6 +23,9 @@
 #include "tools/aware/commands.hpp"
 #include "tools/sim/planner.hpp"
 
+#ifndef AWARE_SOURCE_DIR
+#define AWARE_SOURCE_DIR "."
+#endif
 #ifndef AWARE_SHARED_DIR
 #define AWARE_SHARED_DIR "../shared"
 #endif
@@ -295,6 +299,11 @@ int bench_accuracy(const std::vector<std::string>& args) {
   for (const auto& s : skipped) md << "\nSkipped: " << s << '\n';
   md.close();
   std::printf("%s", slurp(out_dir + "/ape_table.md").c_str());
+  // Plots (box plots and error CDF) when Debian's python3-matplotlib is there.
+  const std::string plot = "/usr/bin/python3 " + std::string(AWARE_SOURCE_DIR) + "/tools/plots/aware_plots.py accuracy '" +
+                           out_dir + "' > /dev/null";
+  const bool plotted = std::system(plot.c_str()) == 0;
+  std::printf("%s", plotted ? "plots: ape_boxplot.png, ape_cdf.png\n" : "plots: not made (python3-matplotlib missing?)\n");
   std::printf("\n%zu flights, %zu failed, %.0f s; tables in %s/ape_table.{md,csv,json}\n", runs.size(), failed,
               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), out_dir.c_str());
   return failed == runs.size() ? 1 : 0;

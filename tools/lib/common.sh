@@ -2,7 +2,7 @@
 # shellcheck shell=bash
 
 # Packages the build, the tests and the tools need. Keep in sync with the README.
-AWARE_APT_PACKAGES=(cmake g++ make libeigen3-dev catch2 ccache python3 liblzf-dev)
+AWARE_APT_PACKAGES=(cmake g++ make libeigen3-dev catch2 ccache python3 liblzf-dev python3-matplotlib python3-numpy)
 
 aware_log() { printf '[aware] %s\n' "$*" >&2; }
 
