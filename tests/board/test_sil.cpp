@@ -59,9 +59,15 @@ void check_outputs(const board::SilConfig& c) {
 
 }  // namespace
 
+#ifdef AWARE_SANITIZE
+constexpr double kScale = 0.5;  // sanitizer builds fly shorter (same code paths, faults included)
+#else
+constexpr double kScale = 1.0;
+#endif
+
 TEST_CASE("a short closed-loop flight per method completes with finite metrics", "[sim][sil]") {
   for (const char* method : {"fixed-slow", "fixed-fast", "static:500"}) {
-    const board::SilConfig c = flight(method, "", 8.0);
+    const board::SilConfig c = flight(method, "", 8.0 * kScale);
     std::string error;
     INFO(method << ": " << error);
     REQUIRE(board::run_sil(c, &error) == 0);
@@ -69,13 +75,13 @@ TEST_CASE("a short closed-loop flight per method completes with finite metrics",
     const std::string m = slurp(c.out_dir + "/metrics.json");
     if (std::string(method) == "fixed-fast") CHECK(field(m, "yaw_rate_abs_mean") > 5.0);
     if (std::string(method) == "fixed-slow") CHECK(field(m, "yaw_rate_abs_mean") == Approx(1.0).margin(0.3));
-    CHECK(field(m, "path_length_m") > 3.0);  // it flew (about 1 m/s after the hover)
+    CHECK(field(m, "path_length_m") > 3.0 * kScale);  // it flew (about 1 m/s after the hover)
   }
 }
 
 TEST_CASE("every fault is survived with a status and finite outputs", "[sim][sil][fault]") {
   for (const char* fault : {"lidar-dropout", "imu-gap", "nan-points", "clock-jump", "overrun", "pilot-loss"}) {
-    const board::SilConfig c = flight("static:500", fault, 10.0);
+    const board::SilConfig c = flight("static:500", fault, 10.0 * kScale);
     std::string error;
     INFO(fault << ": " << error);
     REQUIRE(board::run_sil(c, &error) == 0);

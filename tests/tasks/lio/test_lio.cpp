@@ -36,6 +36,15 @@ double smallest_position_info(const LioFlightResult& r) {
 
 }  // namespace
 
+// The accuracy flights take minutes under sanitizers; there one short flight keeps the whole LIO
+// path covered (the accuracy itself is checked in the optimised build).
+#ifdef AWARE_SANITIZE
+TEST_CASE("LIO flies a short simulated flight under sanitizers", "[lio]") {
+  const LioFlightResult r = fly("building", 6.0, 2.0);
+  CHECK(r.status.divergences == 0);
+  CHECK(std::isfinite(r.ape.rmse_m));
+}
+#else
 TEST_CASE("LIO drifts less than 1% of the distance in building and forest", "[lio]") {
   for (const char* scene : {"building", "forest"}) {
     const LioFlightResult r = fly(scene, 40.0, 0.0);
@@ -78,6 +87,8 @@ TEST_CASE("deskew matters at 8 rad/s of yaw", "[lio]") {
   INFO("APE rmse with deskew " << with.ape.rmse_m << " m, without " << without.ape.rmse_m << " m");
   CHECK(with.ape.rmse_m * 4.0 < without.ape.rmse_m);
 }
+
+#endif  // AWARE_SANITIZE
 
 namespace {
 
