@@ -209,18 +209,12 @@ int run_sil(const SilConfig& cfg, std::string* error) {
 
   // The world.
   constexpr double kHover_s = 1.5;
-  sim::Scene scene;
-  sim::SceneOptions so;
-  so.seed = cfg.seed;
-  so.length_m = cfg.duration_s * 1.6 + 20.0;  // the pilot flies at most 1.5 m/s
-  if (!sim::open_scene(cfg.scene, so, cfg.path_file, &scene, error)) return 2;
-  sim::WorldConfig wc;
-  wc.sensor = cfg.sensor;
-  wc.seed = cfg.seed;
-  sim::World world(scene.points, scene.normals, scene.point_spacing_m, wc);
-  const Eigen::Vector3d d0 = scene.path[1] - scene.path[0];
-  const double yaw0 = std::atan2(d0.y(), d0.x());
-  world.reset(scene.path[0], yaw0);
+  sim::Flight fl;
+  // The pilot flies at most 1.5 m/s: the scene is made long enough for the whole flight.
+  if (!sim::open_flight(cfg.scene, cfg.seed, cfg.duration_s * 1.6 + 20.0, cfg.path_file, cfg.sensor, &fl, error)) return 2;
+  const sim::Scene& scene = fl.scene;
+  sim::World& world = *fl.world;
+  const double yaw0 = fl.yaw0_rad;
   const sim::NearestIndex index(scene.points, 0.5);
   sim::ExpertPilot expert(scene.path, sim::PilotConfig{.seed = cfg.seed});
   sim::WallPushPilot wall(index, 1.0);

@@ -7,18 +7,13 @@ namespace aware::eval {
 
 bool fly_lio(const LioFlightConfig& cfg, LioFlightResult* out, std::string* error) {
   *out = LioFlightResult{};
-  sim::Scene scene;
-  sim::SceneOptions so;
-  so.seed = cfg.seed;
-  so.length_m = std::max(30.0, cfg.seconds * 1.6 + 10.0);
-  if (!sim::open_scene(cfg.scene, so, "", &scene, error)) return false;
-  sim::WorldConfig wc;
-  wc.sensor = cfg.sensor;
-  wc.seed = cfg.seed;
-  sim::World world(scene.points, scene.normals, scene.point_spacing_m, wc);
-  const Eigen::Vector3d d = scene.path[1] - scene.path[0];
-  const double yaw0 = std::atan2(d.y(), d.x());
-  world.reset(scene.path[0], yaw0);
+  sim::Flight fl;
+  if (!sim::open_flight(cfg.scene, cfg.seed, std::max(30.0, cfg.seconds * 1.6 + 10.0), "", cfg.sensor, &fl, error)) {
+    return false;
+  }
+  const sim::Scene& scene = fl.scene;
+  sim::World& world = *fl.world;
+  const double yaw0 = fl.yaw0_rad;
   sim::ExpertPilot pilot(scene.path, sim::PilotConfig{.seed = cfg.seed});
   sim::StickTracker tracker(&pilot, scene.path[0], yaw0, cfg.yaw_rate_rad_s);
   auto lio = std::make_unique<Lio>(cfg.lio);

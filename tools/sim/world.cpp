@@ -5,6 +5,8 @@
 #include <fstream>
 #include <sstream>
 
+#include "tools/sim/planner.hpp"
+
 namespace aware::sim {
 namespace {
 
@@ -57,6 +59,23 @@ void World::advance(const SetpointSource& setpoint, Frame* out, const std::funct
   const auto t_render = std::chrono::steady_clock::now();
   renderer_.render(out->t0_s, poses_, &out->scan);
   out->render_us = us_since(t_render);
+}
+
+bool open_flight(const std::string& spec, std::uint64_t seed, double length_m, const std::string& path_file,
+                 const models::LidarModel& sensor, Flight* out, std::string* error) {
+  SceneOptions so;
+  so.seed = seed;
+  so.length_m = length_m;
+  if (!open_scene(spec, so, path_file, &out->scene, error)) return false;
+  WorldConfig wc;
+  wc.sensor = sensor;
+  wc.seed = seed;
+  const Scene& sc = out->scene;
+  out->world = std::make_unique<World>(sc.points, sc.normals, sc.point_spacing_m, wc);
+  const Eigen::Vector3d d = sc.path[1] - sc.path[0];
+  out->yaw0_rad = std::atan2(d.y(), d.x());
+  out->world->reset(sc.path[0], out->yaw0_rad);
+  return true;
 }
 
 Setpoint StickTracker::operator()(const QuadState& s) {

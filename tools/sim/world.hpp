@@ -4,6 +4,8 @@
 #pragma once
 
 #include <functional>
+#include <memory>
+#include <string>
 #include <vector>
 
 #include "tools/sim/lidar.hpp"
@@ -59,6 +61,16 @@ class World {
   double next_imu_s_ = 0.0;
   std::vector<Pose> poses_;
 };
+
+// A scene ready to fly: its points and path, and a world with the vehicle at rest at the path's start,
+// facing along it. length_m sizes procedural scenes (0: the paper's length).
+struct Flight {
+  Scene scene;
+  std::unique_ptr<World> world;
+  double yaw0_rad = 0.0;
+};
+bool open_flight(const std::string& spec, std::uint64_t seed, double length_m, const std::string& path_file,
+                 const models::LidarModel& sensor, Flight* out, std::string* error);
 
 // A stand-in for the executive in tests and benchmarks: integrates the pilot's sticks (read at
 // 50 Hz) into a position reference and yaws at a constant rate.
