@@ -23,7 +23,10 @@
 namespace aware::tasks {
 
 struct LioConfig {
-  float scan_voxel_m = 0.4f;       // registration points: one centroid per voxel of the scan
+  // Registration points: one centroid per voxel of the scan. 0.4 m by measurement (`aware bench lio
+  // --scan-voxel`, 30 s in building / forest): 0.25 m gave 0.022 / 0.021 m APE at 1.3x / 1.5x the time,
+  // 0.4 m 0.015 / 0.021 m, 0.6 m 0.016 / 0.025 m at 0.7x / 0.9x.
+  float scan_voxel_m = 0.4f;
   float map_voxel_m = 0.5f;        // map hash voxel
   float map_min_distance_m = 0.15f;  // map points closer than this to a stored one are not added
   int max_iterations = 4;

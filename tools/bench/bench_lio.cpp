@@ -20,7 +20,7 @@ int bench_lio(const std::vector<std::string>& args) {
     double v = 0.0;
     if (a == "--help" || a == "-h") {
       std::printf("usage: aware bench lio [--scene NAME|map:FILE] [--seconds T] [--yaw-rate R] [--seed K]\n"
-                  "                       [--sensor avia|mid70|mid360] [--no-deskew] [--json]\n"
+                  "                       [--sensor avia|mid70|mid360] [--scan-voxel M] [--no-deskew] [--json]\n"
                   "  Flies the scene's expert path for T s (default 60; scene default building) at a constant\n"
                   "  yaw rate R rad/s (default 0) with the LIO task on the simulated IMU and LiDAR; prints the\n"
                   "  per-scan LIO time (p50, p99, max), APE after SE(3) alignment, drift rate, the map's size\n"
@@ -36,6 +36,9 @@ int bench_lio(const std::vector<std::string>& args) {
       if (!parse_number("aware bench lio", a, args[++i], 1, 3600, &cfg.seconds)) return 2;
     } else if (a == "--yaw-rate" && i + 1 < args.size()) {
       if (!parse_number("aware bench lio", a, args[++i], -10, 10, &cfg.yaw_rate_rad_s)) return 2;
+    } else if (a == "--scan-voxel" && i + 1 < args.size()) {
+      if (!parse_number("aware bench lio", a, args[++i], 0.05, 2.0, &v)) return 2;
+      cfg.lio.scan_voxel_m = static_cast<float>(v);
     } else if (a == "--seed" && i + 1 < args.size()) {
       if (!parse_number("aware bench lio", a, args[++i], 0, 1e9, &v)) return 2;
       cfg.seed = static_cast<std::uint64_t>(v);
