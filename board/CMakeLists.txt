@@ -3,6 +3,6 @@ target_link_libraries(aware_board_common PUBLIC aware_tasks aware_hal)
 
 # SIL: the stack in lockstep with the simulator (a host board; it may use the tools' libraries).
 add_library(aware_board_sil STATIC sil/sil.cpp)
-target_link_libraries(aware_board_sil PUBLIC aware_board_common aware_sim aware_eval)
+target_link_libraries(aware_board_sil PUBLIC aware_board_common aware_sim aware_eval aware_quantize)
 add_executable(aware-sil sil/main.cpp)
 target_link_libraries(aware-sil PRIVATE aware_board_sil)

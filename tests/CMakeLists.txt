@@ -80,4 +80,5 @@ if(NOT AWARE_SANITIZE)
 endif()
 
 aware_add_test(test_int8_kernels LABELS policy SOURCES tasks/policy/test_int8_kernels.cpp LIBS aware_tasks)
-aware_add_test(test_policy_mlp LABELS policy SOURCES tasks/policy/test_mlp.cpp LIBS aware_tasks)
+aware_add_test(test_policy_mlp LABELS policy SOURCES tasks/policy/test_mlp.cpp LIBS aware_quantize)
+aware_add_test(test_policy_task LABELS policy fault SOURCES tasks/policy/test_policy_task.cpp LIBS aware_quantize)

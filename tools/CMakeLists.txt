@@ -3,6 +3,10 @@ add_library(aware_alloc_counter STATIC alloc/alloc_counter.cpp)
 target_link_libraries(aware_alloc_counter PUBLIC aware_core)
 
 add_library(aware_tools_bench STATIC bench/mpc_reference.cpp)
+
+# Post-training quantisation of the policy (GPTQ, bias correction, calibrated ranges).
+add_library(aware_quantize STATIC quantize/quantize.cpp quantize/states_io.cpp)
+target_link_libraries(aware_quantize PUBLIC aware_tasks)
 target_link_libraries(aware_tools_bench PUBLIC aware_tasks)
 
 # The simulator: map files, procedural scenes, LiDAR rendering, vehicle, IMU, pilots, planner.
@@ -16,8 +20,10 @@ target_link_libraries(aware_eval PUBLIC aware_sim aware_board_common)
 
 add_executable(aware aware/main.cpp aware/footprint.cpp bench/bench.cpp bench/bench_mpc.cpp
                bench/bench_perception.cpp
-               bench/bench_sim.cpp bench/bench_lio.cpp bench/bench_accuracy.cpp aware/scenes.cpp aware/sim.cpp aware/plot.cpp)
-target_link_libraries(aware PRIVATE aware_board_common aware_board_sil aware_tools_bench aware_sim aware_eval)
+               bench/bench_sim.cpp bench/bench_lio.cpp bench/bench_accuracy.cpp bench/bench_policy.cpp aware/scenes.cpp aware/sim.cpp
+               aware/plot.cpp aware/quantize.cpp)
+target_link_libraries(aware PRIVATE aware_board_common aware_board_sil aware_tools_bench aware_sim aware_eval
+                      aware_quantize)
 get_filename_component(AWARE_SHARED_ABS "${PROJECT_SOURCE_DIR}/../shared" ABSOLUTE)
 target_compile_definitions(aware PRIVATE AWARE_SHARED_DIR="${AWARE_SHARED_ABS}" AWARE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 if(NOT AWARE_SANITIZE)

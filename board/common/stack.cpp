@@ -1,6 +1,8 @@
 #include "board/common/stack.hpp"
 
 #include <algorithm>
+#include <array>
+#include <cstdio>
 
 namespace aware::board {
 
@@ -84,6 +86,42 @@ Status observability_task(Stack& s, const FrameInfo&) {
   const auto& r = s.sweep.result();
   s.obs = tasks::ObsQuadratic{r.h, r.g, r.c, r.fit_valid && st != Status::kEmpty};
   return st == Status::kEmpty ? Status::kOk : st;  // nothing seen yet is not an error
+}
+
+Status policy_task(Stack& s, const FrameInfo&) {
+  tasks::policy::PolicyObservation o;
+  o.p_world_m = s.state.p_world_m;
+  o.v_world_m_s = s.state.v_world_m_s;
+  o.a_world_m_s2 = s.state.a_world_m_s2;
+  o.yaw_rad = s.state.yaw_rad;
+  o.yaw_rate_rad_s = s.state.yaw_rate_prev_rad_s;
+  o.pilot_vel_world_m_s = s.pilot.vel_world_m_s;
+  const auto& r = s.sweep.result();
+  static_assert(tasks::kCobsSamples == tasks::policy::kCobsInputs, "c_obs layout");
+  for (int i = 0; i < tasks::kCobsSamples; ++i) o.c_obs[static_cast<std::size_t>(i)] = r.c_obs[static_cast<std::size_t>(i)];
+  o.c_obs_valid = s.obs.valid;
+  o.pano_low_range_m = s.pano.low().data();
+  const Status st = s.policy.step(o, s.cfg.mpc.vehicle, s.cfg.static_weights, &s.weights);
+  return st == Status::kSkipped ? Status::kOk : st;  // no policy loaded: static weights, by design
+}
+
+Status load_policy_file(Stack& s, const char* path, const char** why) {
+  static std::array<std::uint8_t, tasks::policy::kQuantFileBytes + 1> buf;  // +1 detects a longer file
+  std::FILE* f = std::fopen(path, "rb");
+  if (f == nullptr) {
+    *why = "cannot open the policy file";
+    return Status::kIoError;
+  }
+  const std::size_t n = std::fread(buf.data(), 1, buf.size(), f);
+  const bool err = std::ferror(f) != 0;
+  std::fclose(f);
+  if (err) {
+    *why = "read error on the policy file";
+    return Status::kIoError;
+  }
+  const Status st = s.policy.load(buf.data(), n);
+  *why = s.policy.stats().load_error;
+  return st;
 }
 
 Status sfc_task(Stack& s, const FrameInfo&) {

@@ -18,6 +18,7 @@
 #include "tasks/observability/observability.hpp"
 #include "tasks/output/output.hpp"
 #include "tasks/panorama/panorama.hpp"
+#include "tasks/policy/policy.hpp"
 #include "tasks/sfc/sfc.hpp"
 
 namespace aware::board {
@@ -104,6 +105,7 @@ struct Stack {
   Pano pano{};
   Sweep sweep{};
   Sfc sfc{};
+  tasks::PolicyTask policy{};
   Mpc mpc{};
   StackConfig cfg{};
   const ExecStatus* exec_status = nullptr;  // wired by the board once the executive exists
@@ -112,12 +114,17 @@ struct Stack {
   void configure(const StackConfig& c);
 };
 
+// Loads a policy file (models/policy/*.int8) into the stack's policy task. Reads into a static
+// buffer (init time only). On failure the stack keeps the static weights and `why` says why.
+Status load_policy_file(Stack& s, const char* path, const char** why);
+
 Status ingest_task(Stack& s, const FrameInfo& f);
 Status lio_task(Stack& s, const FrameInfo& f);
 Status output_task(Stack& s, const FrameInfo& f);
 Status health_task(Stack& s, const FrameInfo& f);
 Status perception_task(Stack& s, const FrameInfo& f);
 Status observability_task(Stack& s, const FrameInfo& f);
+Status policy_task(Stack& s, const FrameInfo& f);
 Status sfc_task(Stack& s, const FrameInfo& f);
 Status mpc_task(Stack& s, const FrameInfo& f);
 Status mpc_shift(Stack& s, const FrameInfo& f);
@@ -125,8 +132,9 @@ Status mpc_shift(Stack& s, const FrameInfo& f);
 // The task table (ArduPilot-style rows): name, entry, group, rate divider, budget, priority,
 // overrun policy and fallback. Budgets from the benchmarks, with margin: LIO p99 about 7 ms
 // (`aware bench lio`), perception p99 2.7 ms and the sweep 0.3 ms (`aware bench perception`), the
-// corridor 1 ms and the MPC 0.85 ms max (`aware bench mpc`). A skipped corridor keeps the last one.
-inline constexpr std::array<TaskSpec<Stack>, 8> kTaskTable{{
+// corridor 1 ms and the MPC 0.85 ms max (`aware bench mpc`), the policy 0.1 ms (`aware bench
+// policy`). A skipped corridor keeps the last one; a skipped policy keeps the last weights.
+inline constexpr std::array<TaskSpec<Stack>, 9> kTaskTable{{
     {.name = "ingest", .entry = &ingest_task, .group = Group::kMinor, .budget_us = 100, .priority = 10},
     {.name = "output", .entry = &output_task, .group = Group::kMinor, .budget_us = 50, .priority = 20},
     {.name = "health", .entry = &health_task, .group = Group::kMinor, .divider = 2, .budget_us = 50, .priority = 50},
@@ -134,6 +142,8 @@ inline constexpr std::array<TaskSpec<Stack>, 8> kTaskTable{{
     {.name = "perception", .entry = &perception_task, .group = Group::kMajor, .budget_us = 4000, .priority = 20},
     {.name = "observability", .entry = &observability_task, .group = Group::kMajor, .budget_us = 600,
      .priority = 30, .policy = OverrunPolicy::kOptional},
+    {.name = "policy", .entry = &policy_task, .group = Group::kMajor, .budget_us = 300, .priority = 35,
+     .policy = OverrunPolicy::kOptional},
     {.name = "sfc", .entry = &sfc_task, .group = Group::kMajor, .budget_us = 1500, .priority = 40,
      .policy = OverrunPolicy::kOptional},
     {.name = "mpc", .entry = &mpc_task, .group = Group::kMajor, .budget_us = 1500, .priority = 50,

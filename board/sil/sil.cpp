@@ -9,6 +9,7 @@
 #include <memory>
 
 #include "board/common/stack.hpp"
+#include "tools/quantize/states_io.hpp"
 #include "tools/eval/trajectory_eval.hpp"
 #include "tools/sim/planner.hpp"
 #include "tools/sim/world.hpp"
@@ -80,11 +81,12 @@ bool known_fault(const std::string& f) {
 const char* sil_usage() {
   return "usage: aware sim --scene NAME|map:PATH --method METHOD --seed K --duration SECONDS --out DIR\n"
          "                 [--sensor avia|mid70|mid360] [--pilot expert|wall-push] [--fault NAME]\n"
-         "                 [--policy FILE] [--path FILE] [--progress]\n"
+         "                 [--policy FILE] [--path FILE] [--record-states FILE] [--progress]\n"
          "  Flies the onboard stack (LIO, perception, observability, corridor, MPC, output) in lockstep\n"
          "  with the simulator and writes DIR/metrics.json, gt.tum, est.tum, trace.csv, timing.json.\n"
          "  METHOD: fixed-slow (1 rad/s), fixed-fast (8 rad/s), static:LAMBDA (lambda_obs fixed, e.g.\n"
          "  static:500), aware (the trained int8 policy; --policy FILE for another one).\n"
+         "  --record-states FILE: the policy's encoded state every frame (any method), for aware quantize.\n"
          "  --fault: lidar-dropout, imu-gap, nan-points, clock-jump, overrun, pilot-loss (at mid-flight).\n"
          "  Scenes: aware scenes. The flight starts with 1.5 s of hover for the LIO's static initialisation.\n";
 }
@@ -151,6 +153,8 @@ bool parse_sil_args(const std::vector<std::string>& args, SilConfig* cfg, std::s
       cfg->fault = v;
     } else if (a == "--policy") {
       cfg->policy_file = v;
+    } else if (a == "--record-states") {
+      cfg->record_states = v;
     } else if (a == "--path") {
       cfg->path_file = v;
     } else {
@@ -183,16 +187,8 @@ int run_sil(const SilConfig& cfg, std::string* error) {
     sc.yaw_mode = tasks::YawMode::kObservability;
     sc.static_weights.lambda_obs = lambda;
   } else if (cfg.method == "aware") {
-    const std::string file = cfg.policy_file.empty() ? std::string("models/policy/aware.int8") : cfg.policy_file;
-    if (!std::filesystem::exists(file)) {
-      *error = "method aware needs a trained int8 policy: " + file +
-               " does not exist (no policy has been trained yet; train one with `aware train`, quantize it "
-               "with `aware quantize`, or pass --policy FILE)";
-      return 2;
-    }
-    *error = "method aware: loading int8 policy files is not implemented yet (" + file + ")";
-    return 2;
-  } else {
+    sc.yaw_mode = tasks::YawMode::kObservability;  // the policy sets the weights, lambda_obs included
+    } else {
     *error = "unknown method '" + cfg.method + "' (fixed-slow, fixed-fast, static:LAMBDA, aware)";
     return 2;
   }
@@ -222,6 +218,22 @@ int run_sil(const SilConfig& cfg, std::string* error) {
   // The onboard stack (large: on the heap here, static on a flight board).
   auto stack = std::make_unique<Stack>();
   stack->configure(sc);
+  if (cfg.method == "aware") {
+    const std::string file = cfg.policy_file.empty() ? std::string("models/policy/aware.int8") : cfg.policy_file;
+    if (!std::filesystem::exists(file)) {
+      *error = "method aware needs a trained int8 policy: " + file +
+               " does not exist (train one with `aware train`, quantize it with `aware quantize`, or pass "
+               "--policy FILE)";
+      return 2;
+    }
+    const char* why = "";
+    if (load_policy_file(*stack, file.c_str(), &why) != Status::kOk) {
+      *error = file + ": " + why;
+      return 2;
+    }
+  }
+  tools::quantize::StatesWriter states;
+  if (!cfg.record_states.empty() && !states.open(cfg.record_states, error)) return 2;
   SilClock clock;
   auto exec = std::make_unique<StackExecutive>(kTaskTable, kExecConfig, clock);
   stack->exec_status = &exec->status();
@@ -331,6 +343,7 @@ int run_sil(const SilConfig& cfg, std::string* error) {
             << ',' << jnum(r.j_current) << ',' << std::remainder(yaw_true + r.best_yaw_body_rad, 2 * kPi) << '\n';
       lambda_sum += w.lambda_obs;
       ++samples;
+      if (states.is_open()) (void)states.append(stack->policy.last_input());
     }
     // Safety: clearance of the true vehicle to the map.
     const sim::QuadState& qs = world.vehicle().state();

@@ -62,7 +62,61 @@ __attribute__((target("avx2,avxvnni"))) void gemv_vnni(const std::int8_t* w, con
     acc[r] = _mm_cvtsi128_si32(h) - 128 * row_sums[r];
   }
 }
+
+// 16x8: int16 activations times int8 weights (sign-extended to int16), pairs multiply-added into
+// int32 by vpmaddwd (AVX2) or vpdpwssd (AVX-VNNI). Exact as long as the sum fits int32, which the
+// layer sizes guarantee (see int8_kernels.hpp).
+__attribute__((target("avx2"))) void gemv16_avx2(const std::int8_t* w, int rows, int cols, const std::int16_t* x,
+                                                 std::int32_t* acc) {
+  for (int r = 0; r < rows; ++r) {
+    const std::int8_t* wr = w + static_cast<std::ptrdiff_t>(r) * cols;
+    __m256i s0 = _mm256_setzero_si256(), s1 = _mm256_setzero_si256();
+    for (int c = 0; c < cols; c += 32) {
+      const __m256i x0 = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(x + c));
+      const __m256i x1 = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(x + c + 16));
+      const __m256i w0 = _mm256_cvtepi8_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(wr + c)));
+      const __m256i w1 = _mm256_cvtepi8_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(wr + c + 16)));
+      s0 = _mm256_add_epi32(s0, _mm256_madd_epi16(x0, w0));
+      s1 = _mm256_add_epi32(s1, _mm256_madd_epi16(x1, w1));
+    }
+    const __m256i s = _mm256_add_epi32(s0, s1);
+    __m128i h = _mm_add_epi32(_mm256_castsi256_si128(s), _mm256_extracti128_si256(s, 1));
+    h = _mm_hadd_epi32(h, h);
+    h = _mm_hadd_epi32(h, h);
+    acc[r] = _mm_cvtsi128_si32(h);
+  }
+}
+
+__attribute__((target("avx2,avxvnni"))) void gemv16_vnni(const std::int8_t* w, int rows, int cols,
+                                                          const std::int16_t* x, std::int32_t* acc) {
+  for (int r = 0; r < rows; ++r) {
+    const std::int8_t* wr = w + static_cast<std::ptrdiff_t>(r) * cols;
+    __m256i s0 = _mm256_setzero_si256(), s1 = _mm256_setzero_si256();
+    for (int c = 0; c < cols; c += 32) {
+      const __m256i x0 = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(x + c));
+      const __m256i x1 = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(x + c + 16));
+      const __m256i w0 = _mm256_cvtepi8_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(wr + c)));
+      const __m256i w1 = _mm256_cvtepi8_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(wr + c + 16)));
+      s0 = _mm256_dpwssd_avx_epi32(s0, x0, w0);
+      s1 = _mm256_dpwssd_avx_epi32(s1, x1, w1);
+    }
+    const __m256i s = _mm256_add_epi32(s0, s1);
+    __m128i h = _mm_add_epi32(_mm256_castsi256_si128(s), _mm256_extracti128_si256(s, 1));
+    h = _mm_hadd_epi32(h, h);
+    h = _mm_hadd_epi32(h, h);
+    acc[r] = _mm_cvtsi128_si32(h);
+  }
+}
 #endif
+
+void gemv16_scalar(const std::int8_t* w, int rows, int cols, const std::int16_t* x, std::int32_t* acc) {
+  for (int r = 0; r < rows; ++r) {
+    const std::int8_t* wr = w + static_cast<std::ptrdiff_t>(r) * cols;
+    std::int32_t s = 0;
+    for (int c = 0; c < cols; ++c) s += static_cast<std::int32_t>(wr[c]) * static_cast<std::int32_t>(x[c]);
+    acc[r] = s;
+  }
+}
 
 }  // namespace
 
@@ -95,6 +149,16 @@ void gemv_s8(Kernel k, const std::int8_t* w, const std::int32_t* w_row_sums, int
   (void)k;
 #endif
   gemv_scalar(w, rows, cols, x, acc);
+}
+
+void gemv_s16s8(Kernel k, const std::int8_t* w, int rows, int cols, const std::int16_t* x, std::int32_t* acc) {
+#if defined(__x86_64__)
+  if (k == Kernel::kAvxVnni && kernel_available(k)) return gemv16_vnni(w, rows, cols, x, acc);
+  if (k == Kernel::kAvx2 && kernel_available(k)) return gemv16_avx2(w, rows, cols, x, acc);
+#else
+  (void)k;
+#endif
+  gemv16_scalar(w, rows, cols, x, acc);
 }
 
 void quantize_multiplier(double m, std::int32_t* m0, int* shift) {

@@ -1,6 +1,6 @@
 // int8 inference kernels in TFLite-Micro / CMSIS-NN conventions: int8 weights (symmetric, one
-// scale per output channel), int8 activations with a zero point, int32 accumulation and
-// fixed-point requantisation. Three kernels compute the same int32 accumulators (exact integer
+// scale per output channel), int8 activations with a zero point (8x8) or symmetric int16
+// activations (16x8), int32 accumulation and fixed-point requantisation. Three kernels compute the same int32 accumulators (exact integer
 // arithmetic, so they agree bit for bit): a scalar reference, AVX2 and AVX-VNNI; the fastest
 // one the CPU has is chosen at run time.
 #pragma once
@@ -32,6 +32,11 @@ Kernel best_kernel();
 // `w_row_sums` (sum_c w[r][c]) is needed by the VNNI kernel, which works on x + 128.
 void gemv_s8(Kernel k, const std::int8_t* w, const std::int32_t* w_row_sums, int rows, int cols,
              const std::int8_t* x, std::int32_t* acc);
+
+// 16x8 (TFLite's int16-activation mode): acc[r] = sum_c w[r * cols + c] * x[c] with int16 x.
+// Exact while cols * 127 * 32767 < 2^31, i.e. cols <= 516: the hidden layers (<= 288 padded).
+inline constexpr int kMaxCols16 = 516;
+void gemv_s16s8(Kernel k, const std::int8_t* w, int rows, int cols, const std::int16_t* x, std::int32_t* acc);
 
 // Real multiplier M = s_in * s_w / s_out as M0 * 2^shift, M0 in [2^30, 2^31) (Q31), as TFLite does.
 void quantize_multiplier(double m, std::int32_t* m0, int* shift);

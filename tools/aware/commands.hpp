@@ -17,5 +17,7 @@ int cmd_scenes(const std::vector<std::string>& args);
 int cmd_render(const std::vector<std::string>& args);
 int cmd_sim(const std::vector<std::string>& args);
 int cmd_plot(const std::vector<std::string>& args);
+int cmd_quantize(const std::vector<std::string>& args);
+int bench_policy(const std::vector<std::string>& args);
 
 }  // namespace aware::tools

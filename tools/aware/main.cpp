@@ -22,10 +22,11 @@ const Command kCommands[] = {
     {"render", "fly a scene's expert path and write what the simulated LiDAR saw", &aware::tools::cmd_render, nullptr},
     {"sim", "fly one closed-loop simulation (the onboard stack in lockstep with the simulator)",
      &aware::tools::cmd_sim, nullptr},
-    {"bench", "micro and frame benchmarks (mpc, perception, sim; policy, timing, accuracy to come)",
+    {"bench", "micro and frame benchmarks (mpc, perception, policy, sim, lio, accuracy)",
      &aware::tools::cmd_bench, nullptr},
     {"train", "train the policy with PPO", nullptr, "the trainer"},
-    {"quantize", "quantize a float policy checkpoint to int8", nullptr, "the policy issue (#8)"},
+    {"quantize", "quantize a float policy checkpoint to the int8 policy file (GPTQ, calibration)",
+     &aware::tools::cmd_quantize, nullptr},
     {"plot", "plot flight results (PNG, python3-matplotlib)", &aware::tools::cmd_plot, nullptr},
 };
 

@@ -9,6 +9,7 @@ int cmd_bench(const std::vector<std::string>& args) {
   const char* usage =
       "usage: aware bench <mpc|perception|policy|timing|accuracy> [options]   (--help on each)\n"
       "  mpc        reference MPC problem: speed, iterations, u0 error, allocations\n"
+      "  policy     the int8 actor: time per kernel, bit-exactness, error against float\n"
       "  perception ScanBlock, panorama and observability sweep on a full ScanBlock\n"
       "  sim        simulator: LiDAR rendering from a real map and the whole 100 ms simulation step\n"
       "  lio        LIO per-scan time and accuracy on a simulated flight\n"
@@ -28,7 +29,8 @@ int cmd_bench(const std::vector<std::string>& args) {
   if (what == "sim") return bench_sim(rest);
   if (what == "lio") return bench_lio(rest);
   if (what == "accuracy") return bench_accuracy(rest);
-  if (what == "policy" || what == "timing") {
+  if (what == "policy") return bench_policy(rest);
+  if (what == "timing") {
     std::fprintf(stderr, "aware bench %s: not available yet in this build; it comes with its issue\n", what.c_str());
     return 3;
   }

@@ -37,6 +37,36 @@ TEST_CASE("the three kernels give identical int32 accumulators on random layers"
   CHECK(compared > 0);  // this machine has at least AVX2
 }
 
+TEST_CASE("the 16x8 kernels give identical int32 accumulators and the exact sum", "[policy]") {
+  std::mt19937 rng(6);
+  std::uniform_int_distribution<int> B(-128, 127), S(-32768, 32767);
+  int compared = 0;
+  for (int trial = 0; trial < 60; ++trial) {
+    const int rows = 1 + trial * 11 % 257;
+    const int cols = padded(1 + (trial * 37) % kMaxCols16);
+    if (cols > kMaxCols16) continue;
+    std::vector<std::int8_t> w(static_cast<std::size_t>(rows) * cols);
+    std::vector<std::int16_t> x(static_cast<std::size_t>(cols));
+    const bool extreme = trial % 3 == 0;  // the largest sums the layer sizes allow
+    for (auto& v : w) v = static_cast<std::int8_t>(extreme ? 127 : B(rng));
+    for (auto& v : x) v = static_cast<std::int16_t>(extreme ? 32767 : S(rng));
+    std::vector<std::int32_t> ref(static_cast<std::size_t>(rows)), got(static_cast<std::size_t>(rows));
+    gemv_s16s8(Kernel::kScalar, w.data(), rows, cols, x.data(), ref.data());
+    for (int r = 0; r < rows; ++r) {
+      std::int64_t exact = 0;
+      for (int c = 0; c < cols; ++c) exact += std::int64_t{w[static_cast<std::size_t>(r) * cols + c]} * x[static_cast<std::size_t>(c)];
+      REQUIRE(exact == ref[static_cast<std::size_t>(r)]);  // no int32 overflow within kMaxCols16
+    }
+    for (Kernel k : {Kernel::kAvx2, Kernel::kAvxVnni}) {
+      if (!kernel_available(k)) continue;
+      gemv_s16s8(k, w.data(), rows, cols, x.data(), got.data());
+      REQUIRE(got == ref);
+      ++compared;
+    }
+  }
+  CHECK(compared > 0);
+}
+
 TEST_CASE("quantized multipliers reproduce the real multiplier", "[policy]") {
   for (double m : {1e-6, 3.7e-4, 0.0125, 0.5, 0.75, 0.99999, 1.0, 3.25}) {
     std::int32_t m0 = 0;

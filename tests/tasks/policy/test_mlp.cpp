@@ -1,58 +1,35 @@
-// The quantized policy network: the kernels bit-exact on the whole network, input clipping and
-// NaN handling. (The int8-against-float accuracy requirement is not met yet: see the issue note.)
+// The quantized policy network: kernels bit-exact on the whole network, int8 against float within
+// the requirement (max 0.02 on the actions), input clipping and NaN handling.
 #include <catch2/catch.hpp>
 
+#include <limits>
 #include <memory>
-#include <random>
 #include <vector>
 
 #include "tasks/policy/mlp.hpp"
+#include "tools/quantize/quantize.hpp"
 
 using namespace aware;
 using namespace aware::tasks::policy;
+namespace q = aware::tools::quantize;
 
 namespace {
-template <int In, int Out>
-void init(FLayer<In, Out>* l, std::mt19937* rng, double gain) {
-  const double a = gain * std::sqrt(6.0 / (In + Out));  // Glorot uniform
-  std::uniform_real_distribution<double> U(-a, a);
-  for (auto& w : l->w) w = static_cast<float>(U(*rng));
-  for (auto& b : l->b) b = static_cast<float>(0.1 * U(*rng));
-}
-
-std::unique_ptr<FloatPolicy> random_policy(std::uint32_t seed) {
-  auto p = std::make_unique<FloatPolicy>();
-  std::mt19937 rng(seed);
-  init(&p->enc, &rng, 1.0);
-  init(&p->l1, &rng, 1.4);
-  init(&p->l2, &rng, 1.4);
-  init(&p->l3, &rng, 1.4);
-  init(&p->out, &rng, 1.0);
-  return p;
-}
-
-// States as the task builds them: a panorama of ranges with structure, and a normalised state.
-std::vector<PolicyInput> states(std::uint32_t seed, int n) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<float> U(0.0f, 1.0f);
-  std::vector<PolicyInput> v(static_cast<std::size_t>(n));
-  for (auto& s : v) {
-    const float wall = 0.1f + 0.5f * U(rng);
-    for (int r = 0; r < 40; ++r)
-      for (int c = 0; c < 80; ++c)
-        s.pano[static_cast<std::size_t>(r * 80 + c)] = std::min(1.0f, wall / (0.2f + std::abs(std::sin(0.08f * c))) + 0.05f * U(rng));
-    for (auto& x : s.state) x = 2.0f * U(rng) - 1.0f;
-  }
-  return v;
+std::unique_ptr<QuantPolicy> quantized(const FloatPolicy& fp, const std::vector<PolicyInput>& calib,
+                                       q::QuantizeOptions opt = {}) {
+  auto qp = std::make_unique<QuantPolicy>();
+  std::string err;
+  REQUIRE(q::quantize_policy(fp, calib, opt, qp.get(), nullptr, &err));
+  return qp;
 }
 }  // namespace
 
 TEST_CASE("scalar, AVX2 and AVX-VNNI inference give identical actions", "[policy]") {
-  const auto fp = random_policy(7);
-  const auto calib = states(7, 50);
-  auto qp = std::make_unique<QuantPolicy>();
-  REQUIRE(quantize_policy(*fp, calib.data(), 50, qp.get()) == Status::kOk);
+  auto fp = std::make_unique<FloatPolicy>();
+  q::random_policy(7, fp.get());
+  const auto calib = q::synthetic_states(7, 50);
+  const auto qp = quantized(*fp, calib, {.rounding = q::WeightRounding::kNearest});
   static Int8Policy scalar(Kernel::kScalar), other;
+  int compared = 0;
   for (Kernel k : {Kernel::kAvx2, Kernel::kAvxVnni}) {
     if (!kernel_available(k)) continue;
     other.set_kernel(k);
@@ -61,15 +38,34 @@ TEST_CASE("scalar, AVX2 and AVX-VNNI inference give identical actions", "[policy
       scalar.infer(*qp, s, &a);
       other.infer(*qp, s, &b);
       REQUIRE(a == b);  // bit for bit
+      ++compared;
     }
+  }
+  CHECK(compared > 0);
+}
+
+TEST_CASE("int8 actions stay within 0.02 of the float network on held-out states", "[policy]") {
+  // Two random networks, calibrated on one set of states and checked on another.
+  for (unsigned seed : {8u, 9u}) {
+    auto fp = std::make_unique<FloatPolicy>();
+    q::random_policy(seed, fp.get());
+    const auto calib = q::synthetic_states(seed, 160), held_out = q::synthetic_states(seed + 100, 300);
+    const auto qp = quantized(*fp, calib);
+    const q::ErrorReport r = q::evaluate(*fp, *qp, held_out);
+    INFO("seed " << seed << ": max " << r.max_abs_err << ", p99 " << r.p99_abs_err);
+    CHECK(r.max_abs_err <= 0.02);
+    CHECK(r.mean_abs_err < 0.005);
+    // Round-to-nearest without corrections is measurably worse: the calibration steps matter.
+    const auto rtn = quantized(*fp, calib, {.rounding = q::WeightRounding::kNearest, .bias_correction = false});
+    CHECK(q::evaluate(*fp, *rtn, held_out).mean_abs_err > r.mean_abs_err);
   }
 }
 
 TEST_CASE("out-of-range and NaN inputs are clipped and counted", "[policy][fault]") {
-  const auto fp = random_policy(9);
-  auto calib = states(9, 20);
-  auto qp = std::make_unique<QuantPolicy>();
-  REQUIRE(quantize_policy(*fp, calib.data(), 20, qp.get()) == Status::kOk);
+  auto fp = std::make_unique<FloatPolicy>();
+  q::random_policy(9, fp.get());
+  auto calib = q::synthetic_states(9, 20);
+  const auto qp = quantized(*fp, calib, {.rounding = q::WeightRounding::kNearest});
   static Int8Policy net;
   PolicyInput s = calib[0];
   s.pano[0] = std::nanf("");

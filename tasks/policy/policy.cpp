@@ -1,0 +1,53 @@
+#include "tasks/policy/policy.hpp"
+
+#include <cmath>
+
+#include "tasks/mpc/mpc.hpp"
+
+namespace aware::tasks {
+
+Status PolicyTask::load(const std::uint8_t* bytes, std::size_t n) {
+  const char* why = "";
+  policy::StateEncoding enc{};
+  // Decode into the live network only on success: a bad file must not leave half a policy.
+  static policy::QuantPolicy staging;  // 0.5 MB: static, not on the stack
+  const Status st = bytes == nullptr ? Status::kInvalidArgument : policy::decode_policy(bytes, n, &staging, &enc, &why);
+  stats_.load_status = st;
+  if (st != Status::kOk) {
+    stats_.load_error = bytes == nullptr ? "no policy data" : why;
+    return st;
+  }
+  q_ = staging;
+  enc_ = enc;
+  loaded_ = true;
+  stats_.load_error = "";
+  return Status::kOk;
+}
+
+Status PolicyTask::step(const policy::PolicyObservation& obs, const models::VehicleModel& model,
+                        const models::MpcWeights& fallback, models::MpcWeights* out) {
+  // Encoded even without a policy, so flights with any method can record training and
+  // calibration states.
+  const Status enc_st = policy::encode_state(enc_, obs, &input_, &stats_.nonfinite_inputs);
+  if (!loaded_) {
+    *out = fallback;
+    ++stats_.fallback_frames;
+    return Status::kSkipped;
+  }
+  const Status net_st = net_.infer(q_, input_, &actions_);
+  ++stats_.inferences;
+  models::MpcWeights w{};
+  const int corrected = weights_from_actions(actions_, model.weights_min, model.weights_max, &w);
+  stats_.corrected_actions += static_cast<std::uint64_t>(corrected);
+  const bool finite = std::isfinite(w.lambda_p) && std::isfinite(w.lambda_v) && std::isfinite(w.lambda_a) &&
+                      std::isfinite(w.lambda_yaw_rate) && std::isfinite(w.lambda_obs);
+  if (!finite) {
+    *out = fallback;
+    ++stats_.fallback_frames;
+    return Status::kDegraded;
+  }
+  *out = w;
+  return enc_st == Status::kOk && net_st == Status::kOk && corrected == 0 ? Status::kOk : Status::kDegraded;
+}
+
+}  // namespace aware::tasks

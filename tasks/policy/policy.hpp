@@ -1,0 +1,58 @@
+// The policy task (paper, "RL-based Adaptive Parameter Tuning"): every major frame it encodes the
+// state, runs the quantized actor and maps its five actions to MPC weights (paper's "Action
+// Space"). Without a loaded policy, or when a load failed, the weights are the static ones and
+// the status says so.
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+
+#include "core/status.hpp"
+#include "models/vehicle.hpp"
+#include "tasks/policy/mlp.hpp"
+#include "tasks/policy/policy_file.hpp"
+#include "tasks/policy/state_encoding.hpp"
+
+namespace aware::tasks {
+
+struct PolicyStats {
+  std::uint64_t inferences = 0;
+  std::uint64_t fallback_frames = 0;     // static weights used (no policy, or a bad inference)
+  std::uint64_t nonfinite_inputs = 0;    // replaced by the state encoding
+  std::uint64_t corrected_actions = 0;   // clipped or NaN actions (weights_from_actions)
+  Status load_status = Status::kEmpty;   // kEmpty: none loaded yet
+  const char* load_error = "";           // reason of the last failed load (static string)
+};
+
+class PolicyTask {
+ public:
+  // Decodes a policy file image; on failure keeps running on the static weights.
+  Status load(const std::uint8_t* bytes, std::size_t n);
+  bool loaded() const { return loaded_; }
+  void unload() { loaded_ = false; }
+  void set_kernel(policy::Kernel k) { net_.set_kernel(k); }
+  policy::Kernel kernel() const { return net_.kernel(); }
+
+  // kOk: weights from the policy; kSkipped: no policy, `fallback` copied; kDegraded: inputs were
+  // replaced or actions clipped (weights still from the policy).
+  Status step(const policy::PolicyObservation& obs, const models::VehicleModel& model,
+              const models::MpcWeights& fallback, models::MpcWeights* out);
+
+  const PolicyStats& stats() const { return stats_; }
+  const std::array<double, policy::kActions>& last_actions() const { return actions_; }
+  const policy::PolicyInput& last_input() const { return input_; }  // for recording states
+  const policy::StateEncoding& encoding() const { return enc_; }
+  const policy::QuantPolicy& network() const { return q_; }
+
+ private:
+  policy::QuantPolicy q_{};
+  policy::StateEncoding enc_{};
+  policy::Int8Policy net_{};
+  policy::PolicyInput input_{};
+  std::array<double, policy::kActions> actions_{};
+  PolicyStats stats_{};
+  bool loaded_ = false;
+};
+
+}  // namespace aware::tasks
