@@ -20,16 +20,8 @@ Status Int8Policy::infer(const QuantPolicy& q, const PolicyInput& in, std::array
   ++stats_.inferences;
   const std::uint64_t bad_before = stats_.clipped_inputs + stats_.nan_inputs;
   // Inputs: see kPanoScale and kUnitScale.
-  // The panorama loop is branch-free so that it vectorises (3200 inputs per frame).
   std::uint32_t nan = 0, clipped = 0;
-  for (int i = 0; i < kPanoInputs; ++i) {
-    float v = in.pano[static_cast<std::size_t>(i)];
-    const bool bad = !(std::fabs(v) <= 3.4e38f);  // NaN or Inf
-    nan += bad ? 1u : 0u;
-    v = bad ? 0.0f : v;
-    clipped += (v < 0.0f || v > 1.0f) ? 1u : 0u;
-    x_pano_[static_cast<std::size_t>(i)] = pano_to_int8(v);
-  }
+  quantize_pano_s8(kernel_, in.pano.data(), kPanoInputs, x_pano_.data(), &nan, &clipped);
   stats_.nan_inputs += nan;
   stats_.clipped_inputs += clipped;
   std::array<std::int32_t, kEncoderOut> acc_enc{};

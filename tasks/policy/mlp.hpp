@@ -131,7 +131,7 @@ void run_layer(Kernel k, const QLayer<In, Out>& l, const X* x, std::int32_t* acc
 // Input quantisation: panorama [0, 1] at 1/255 with zero point -128 (int8); the state and the
 // encoder output [-1, 1] at 1/32767 (int16, symmetric).
 inline constexpr float kPanoScale = 1.0f / 255.0f;
-inline constexpr int kPanoZeroPoint = -128;
+inline constexpr int kPanoZeroPoint = kPanoZeroPointKernel;
 inline constexpr float kUnitScale = 1.0f / 32767.0f;
 inline constexpr double kInt16Max = 32767.0;
 
