@@ -31,6 +31,8 @@ aware_add_test(test_board_stack LABELS unit SOURCES board/test_stack.cpp LIBS aw
 if(NOT AWARE_SANITIZE)
   aware_add_test(test_nomalloc LABELS nomalloc SOURCES core/test_nomalloc.cpp
                  LIBS aware_test_support aware_board_common aware_alloc_counter)
+  aware_add_test(test_policy_nomalloc LABELS policy nomalloc SOURCES tasks/policy/test_policy_nomalloc.cpp
+                 LIBS aware_quantize aware_alloc_counter)
   aware_add_test(test_mpc_nomalloc LABELS mpc nomalloc SOURCES tasks/mpc/test_mpc_nomalloc.cpp
                  LIBS aware_tasks aware_alloc_counter)
 endif()
@@ -64,10 +66,10 @@ if(EXISTS "${AWARE_SHARED_DIR}/maps/mine_drift_jinchuan.pcd")
 endif()
 
 aware_add_test(test_eval LABELS sim SOURCES sim/test_eval.cpp LIBS aware_eval)
-aware_add_test(test_sil LABELS sim SOURCES board/test_sil.cpp LIBS aware_board_sil)
+aware_add_test(test_sil LABELS sim SOURCES board/test_sil.cpp LIBS aware_board_sil aware_quantize)
 # The command line: a bad flag is exit status 2 with one line on stderr.
 add_test(NAME "aware_cli: bad flags exit with status 2"
-         COMMAND sh -c "for c in 'sim --bogus' 'scenes --bogus' 'render --scene moon --out /tmp/x.pcd' 'bench sim --frames 0' 'bench lio --bogus'; do $<TARGET_FILE:aware> $c 2>/dev/null; test $? -eq 2 || exit 1; done")
+         COMMAND sh -c "for c in 'sim --bogus' 'scenes --bogus' 'render --scene moon --out /tmp/x.pcd' 'bench sim --frames 0' 'bench lio --bogus' 'bench policy --bogus' 'quantize --bogus' 'quantize --in /nonexistent.f32 --out /tmp/x.int8 --synthetic 3' 'sim --scene tunnel --method aware --policy /nonexistent.int8 --duration 1 --out /tmp/aware_cli_x'; do $<TARGET_FILE:aware> $c 2>/dev/null; test $? -eq 2 || exit 1; done")
 set_tests_properties("aware_cli: bad flags exit with status 2" PROPERTIES LABELS "sim;fault")
 
 aware_add_test(test_lio LABELS lio SOURCES tasks/lio/test_lio.cpp LIBS aware_eval)

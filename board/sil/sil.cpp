@@ -434,7 +434,10 @@ int run_sil(const SilConfig& cfg, std::string* error) {
       << "\", \"pilot\": \"" << cfg.pilot << "\", \"fault\": \"" << cfg.fault << "\", \"safe_mode_entries\": "
       << es.safe_mode_entries << ", \"lio_degraded_scans\": " << stack->lio.status().degraded_scans
       << ", \"points_rejected\": " << stack->lio.status().points_rejected
-      << ", \"setpoints_rejected\": " << stack->output_stats.rejected << "}\n";
+      << ", \"setpoints_rejected\": " << stack->output_stats.rejected
+      << ", \"policy_inferences\": " << stack->policy.stats().inferences
+      << ", \"policy_nonfinite_inputs\": " << stack->policy.stats().nonfinite_inputs
+      << ", \"states_recorded\": " << states.written() << "}\n";
   }
   {
     std::ofstream t(cfg.out_dir + "/timing.json");

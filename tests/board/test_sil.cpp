@@ -2,10 +2,13 @@
 #include <catch2/catch.hpp>
 
 #include <filesystem>
+#include <memory>
 #include <fstream>
 #include <sstream>
 
 #include "board/sil/sil.hpp"
+#include "tools/quantize/quantize.hpp"
+#include "tools/quantize/states_io.hpp"
 #include "tools/sim/world.hpp"
 
 using namespace aware;
@@ -114,4 +117,49 @@ TEST_CASE("bad flags, scenes, files and methods are refused with one line", "[si
     CHECK_FALSE(error.empty());
     CHECK(error.find('\n') == std::string::npos);
   }
+}
+
+TEST_CASE("method aware flies a policy file calibrated on states recorded in flight", "[sim][sil][policy]") {
+  namespace q = aware::tools::quantize;
+  // 1. Record the encoded states of a static flight.
+  board::SilConfig rec = flight("static:500", "", 5.0 * kScale);
+  rec.out_dir = "/tmp/aware_test_sil_record";
+  rec.record_states = rec.out_dir + ".states";
+  std::string error;
+  REQUIRE(board::run_sil(rec, &error) == 0);
+  std::vector<tasks::policy::PolicyInput> states;
+  REQUIRE(q::read_states(rec.record_states, &states, &error));
+  CHECK(field(slurp(rec.out_dir + "/metrics.json"), "states_recorded") == static_cast<double>(states.size()));
+  REQUIRE(states.size() > 20);
+  for (const auto& s : states)
+    for (float v : s.state) REQUIRE(std::abs(v) <= 4.0f);  // normalised, finite
+  // 2. Quantize a (random, untrained) network on them and write the policy file.
+  auto fp = std::make_unique<tasks::policy::FloatPolicy>();
+  q::random_policy(11, fp.get());
+  REQUIRE(q::write_float_checkpoint("/tmp/aware_test_sil_policy.f32", *fp, {}, &error));
+  auto qp = std::make_unique<tasks::policy::QuantPolicy>();
+  REQUIRE(q::quantize_policy(*fp, states, {.rounding = q::WeightRounding::kNearest}, qp.get(), nullptr, &error));
+  CHECK(q::evaluate(*fp, *qp, states).max_abs_err <= 0.02);
+  const std::string file = "/tmp/aware_test_sil_policy.int8";
+  REQUIRE(q::write_quant_policy(file, *qp, tasks::policy::StateEncoding{}, &error));
+  // 3. Fly it: the weights come from the network every frame.
+  board::SilConfig c = flight("aware", "", 5.0 * kScale);
+  c.policy_file = file;
+  INFO(error);
+  REQUIRE(board::run_sil(c, &error) == 0);
+  check_outputs(c);
+  const std::string m = slurp(c.out_dir + "/metrics.json");
+  CHECK(field(m, "policy_inferences") > 20);
+  CHECK(field(m, "lambda_obs_mean") != Approx(500.0));
+  CHECK(field(m, "lambda_obs_mean") >= 0.0);
+  CHECK(field(m, "lambda_obs_mean") <= 2000.0);
+  // 4. A corrupt policy file is refused with its reason.
+  {
+    std::fstream f(file, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(1000);
+    f.put('\x5a');
+  }
+  error.clear();
+  CHECK(board::run_sil(c, &error) == 2);
+  CHECK(error.find("checksum") != std::string::npos);
 }
