@@ -19,5 +19,6 @@ int cmd_sim(const std::vector<std::string>& args);
 int cmd_plot(const std::vector<std::string>& args);
 int cmd_quantize(const std::vector<std::string>& args);
 int bench_policy(const std::vector<std::string>& args);
+int bench_timing(const std::vector<std::string>& args);
 
 }  // namespace aware::tools

@@ -13,6 +13,7 @@ int cmd_bench(const std::vector<std::string>& args) {
       "  perception ScanBlock, panorama and observability sweep on a full ScanBlock\n"
       "  sim        simulator: LiDAR rendering from a real map and the whole 100 ms simulation step\n"
       "  lio        LIO per-scan time and accuracy on a simulated flight\n"
+      "  timing     the whole executive on simulated inputs: per-task and frame times, allocations\n"
       "  accuracy   the paper's APE comparison: closed-loop flights by scene, method and seed\n";
   if (args.empty()) {
     std::fprintf(stderr, "%s", usage);
@@ -30,10 +31,7 @@ int cmd_bench(const std::vector<std::string>& args) {
   if (what == "lio") return bench_lio(rest);
   if (what == "accuracy") return bench_accuracy(rest);
   if (what == "policy") return bench_policy(rest);
-  if (what == "timing") {
-    std::fprintf(stderr, "aware bench %s: not available yet in this build; it comes with its issue\n", what.c_str());
-    return 3;
-  }
+  if (what == "timing") return bench_timing(rest);
   std::fprintf(stderr, "aware bench: unknown benchmark '%s'\n", what.c_str());
   return 2;
 }
