@@ -84,3 +84,17 @@ endif()
 aware_add_test(test_int8_kernels LABELS policy SOURCES tasks/policy/test_int8_kernels.cpp LIBS aware_tasks)
 aware_add_test(test_policy_mlp LABELS policy SOURCES tasks/policy/test_mlp.cpp LIBS aware_quantize)
 aware_add_test(test_policy_task LABELS policy fault SOURCES tasks/policy/test_policy_task.cpp LIBS aware_quantize)
+
+# CAN: the HAL backends, the decoder's fuzz target on its corpus, and interop with Debian's
+# python3-can (a second, independent implementation of the udp_multicast bus).
+aware_add_test(test_can LABELS unit fault SOURCES hal/test_can.cpp LIBS aware_hal_can)
+add_executable(fuzz_udp_frame fuzz/fuzz_udp_frame.cpp)
+target_link_libraries(fuzz_udp_frame PRIVATE aware_hal_can)
+set_target_properties(fuzz_udp_frame PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+add_test(NAME "fuzz: udp frame decoder on its corpus"
+         COMMAND fuzz_udp_frame ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/udp_frame 20000)
+set_tests_properties("fuzz: udp frame decoder on its corpus" PROPERTIES LABELS "fuzz;fault")
+add_test(NAME "interop: python3-can udp_multicast <-> aware can"
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/interop/test_python_can.py $<TARGET_FILE:aware>)
+set_tests_properties("interop: python3-can udp_multicast <-> aware can" PROPERTIES LABELS "interop" SKIP_RETURN_CODE 77
+                     RUN_SERIAL TRUE)

@@ -21,9 +21,9 @@ target_link_libraries(aware_eval PUBLIC aware_sim aware_board_common)
 add_executable(aware aware/main.cpp aware/footprint.cpp bench/bench.cpp bench/bench_mpc.cpp
                bench/bench_perception.cpp
                bench/bench_sim.cpp bench/bench_lio.cpp bench/bench_accuracy.cpp bench/bench_policy.cpp bench/bench_timing.cpp aware/scenes.cpp aware/sim.cpp
-               aware/plot.cpp aware/quantize.cpp)
+               aware/plot.cpp aware/quantize.cpp aware/can.cpp)
 target_link_libraries(aware PRIVATE aware_board_common aware_board_sil aware_tools_bench aware_sim aware_eval
-                      aware_quantize)
+                      aware_quantize aware_hal_can)
 get_filename_component(AWARE_SHARED_ABS "${PROJECT_SOURCE_DIR}/../shared" ABSOLUTE)
 target_compile_definitions(aware PRIVATE AWARE_SHARED_DIR="${AWARE_SHARED_ABS}" AWARE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 if(NOT AWARE_SANITIZE)

@@ -27,6 +27,8 @@ const Command kCommands[] = {
     {"train", "train the policy with PPO", nullptr, "the trainer"},
     {"quantize", "quantize a float policy checkpoint to the int8 policy file (GPTQ, calibration)",
      &aware::tools::cmd_quantize, nullptr},
+    {"can", "watch or poke a CAN bus (udp multicast as python-can, or socketcan): dump, send",
+     &aware::tools::cmd_can, nullptr},
     {"plot", "plot flight results (PNG, python3-matplotlib)", &aware::tools::cmd_plot, nullptr},
 };
 

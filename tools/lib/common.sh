@@ -2,7 +2,8 @@
 # shellcheck shell=bash
 
 # Packages the build, the tests and the tools need. Keep in sync with the README.
-AWARE_APT_PACKAGES=(cmake g++ make libeigen3-dev catch2 ccache python3 liblzf-dev python3-matplotlib python3-numpy)
+AWARE_APT_PACKAGES=(cmake g++ make libeigen3-dev catch2 ccache python3 liblzf-dev python3-matplotlib python3-numpy
+                    libmsgpack-cxx-dev python3-can python3-msgpack)
 
 aware_log() { printf '[aware] %s\n' "$*" >&2; }
 
