@@ -69,7 +69,7 @@ aware_add_test(test_eval LABELS sim SOURCES sim/test_eval.cpp LIBS aware_eval)
 aware_add_test(test_sil LABELS sim SOURCES board/test_sil.cpp LIBS aware_board_sil aware_quantize)
 # The command line: a bad flag is exit status 2 with one line on stderr.
 add_test(NAME "aware_cli: bad flags exit with status 2"
-         COMMAND sh -c "for c in 'sim --bogus' 'scenes --bogus' 'render --scene moon --out /tmp/x.pcd' 'bench sim --frames 0' 'bench lio --bogus' 'bench policy --bogus' 'bench timing --frames 0' 'quantize --bogus' 'quantize --in /nonexistent.f32 --out /tmp/x.int8 --synthetic 3' 'sim --scene tunnel --method aware --policy /nonexistent.int8 --duration 1 --out /tmp/aware_cli_x'; do $<TARGET_FILE:aware> $c 2>/dev/null; test $? -eq 2 || exit 1; done")
+         COMMAND sh -c "for c in 'sim --bogus' 'scenes --bogus' 'render --scene moon --out /tmp/x.pcd' 'bench sim --frames 0' 'bench lio --bogus' 'bench policy --bogus' 'bench timing --frames 0' 'quantize --bogus' 'can load --bogus' 'can dump --can serial:x' 'can send --can udp 12345#00' 'quantize --in /nonexistent.f32 --out /tmp/x.int8 --synthetic 3' 'sim --scene tunnel --method aware --policy /nonexistent.int8 --duration 1 --out /tmp/aware_cli_x'; do $<TARGET_FILE:aware> $c 2>/dev/null; test $? -eq 2 || exit 1; done")
 set_tests_properties("aware_cli: bad flags exit with status 2" PROPERTIES LABELS "sim;fault")
 
 aware_add_test(test_lio LABELS lio SOURCES tasks/lio/test_lio.cpp LIBS aware_eval)
@@ -88,6 +88,8 @@ aware_add_test(test_policy_task LABELS policy fault SOURCES tasks/policy/test_po
 # CAN: the HAL backends, the decoder's fuzz target on its corpus, and interop with Debian's
 # python3-can (a second, independent implementation of the udp_multicast bus).
 aware_add_test(test_can LABELS unit fault SOURCES hal/test_can.cpp LIBS aware_hal_can)
+aware_add_test(test_can_messages LABELS unit fault SOURCES models/test_can_messages.cpp LIBS aware_models)
+target_compile_definitions(test_can_messages PRIVATE AWARE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_executable(fuzz_udp_frame fuzz/fuzz_udp_frame.cpp)
 target_link_libraries(fuzz_udp_frame PRIVATE aware_hal_can)
 set_target_properties(fuzz_udp_frame PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)

@@ -12,6 +12,8 @@
 #include <vector>
 
 #include "hal/can/open_bus.hpp"
+#include "models/can/bus_load.hpp"
+#include "models/can/messages.hpp"
 #include "tools/aware/cli.hpp"
 #include "tools/aware/commands.hpp"
 
@@ -21,11 +23,85 @@ namespace {
 const char* kUsage =
     "usage: aware can dump --can SPEC [--count N] [--timeout SECONDS] [--json]\n"
     "       aware can send --can SPEC FRAME [FRAME ...]\n"
+    "       aware can load [--lidar-points N] [--nominal-bitrate B] [--json]\n"
     "  SPEC: udp (python-can's udp_multicast default group 239.74.163.2:43113), udp:GROUP[:PORT[:TTL]],\n"
     "        or socketcan:IFACE. FRAME in cansend syntax: 123#DEADBEEF, 1F334455#11 (29-bit),\n"
     "        123##1AABBCC (CAN FD, flags nibble: 1 = BRS, 2 = ESI), 123#R (remote).\n"
     "  dump prints one line per frame (candump style, or one JSON object per line with --json) and\n"
-    "  stops after N frames or when no frame came for SECONDS (default: run until interrupted).\n";
+    "  stops after N frames or when no frame came for SECONDS (default: run until interrupted).\n"
+    "  load prints the bus load of the default schedule (models/can/aware.dbc cycle times, LiDAR\n"
+    "  sectors of N points per scan at 10 Hz, default 3500) at data bit rates of 2 and 5 Mbit/s\n"
+    "  (arbitration 1 Mbit/s by default), worst-case bit stuffing.\n";
+
+int can_load(const std::vector<std::string>& args) {
+  double lidar_points = 3500, nominal = 1e6;
+  bool json = false;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    const bool v = i + 1 < args.size();
+    if (a == "--json") {
+      json = true;
+    } else if (v && a == "--lidar-points") {
+      if (!parse_number("aware can load", a, args[++i], 0, 1e6, &lidar_points)) return 2;
+    } else if (v && a == "--nominal-bitrate") {
+      if (!parse_number("aware can load", a, args[++i], 1e4, 1e6, &nominal)) return 2;
+    } else if (a == "--help" || a == "-h") {
+      std::printf("%s", kUsage);
+      return 0;
+    } else {
+      std::fprintf(stderr, "aware can load: unknown or incomplete option '%s'\n", a.c_str());
+      return 2;
+    }
+  }
+  namespace mc = models::can;
+  struct Row {
+    const char* name;
+    double per_s;
+    mc::FrameTime t;
+  };
+  std::vector<Row> rows;
+  for (const mc::MessageDef* m : mc::kMessages) {
+    if (m->period_s <= 0) continue;
+    const bool classic = m->id == mc::kHeartbeat.id;  // the heartbeat is a classic frame
+    double per_s = 1.0 / m->period_s;
+    if (m->id == mc::kHeartbeat.id) per_s *= 2;  // both nodes
+    rows.push_back({m->name, per_s, mc::frame_time(m->len, !classic, !classic, false)});
+  }
+  // LiDAR: full sectors of kMaxSectorPoints, the remainder in one more, 10 scans per second.
+  const int n = static_cast<int>(lidar_points);
+  const int full = n / mc::kMaxSectorPoints, rest = n % mc::kMaxSectorPoints;
+  const double frames_per_scan = full * mc::frames_for(mc::kMaxSectorPoints) + (rest > 0 ? mc::frames_for(rest) : 0);
+  rows.push_back({"LIDAR_BLOCK", 10.0 * frames_per_scan, mc::frame_time(64, true, true, false)});
+  const double rates[2] = {2e6, 5e6};
+  double total[2] = {0, 0};
+  if (!json) {
+    std::printf("bus load, arbitration %.0f kbit/s, LiDAR %d points per scan at 10 Hz (%.1f bytes per point on the wire)\n",
+                nominal / 1e3, n, n > 0 ? frames_per_scan * 64.0 / n : 0.0);
+    std::printf("%-12s %10s %14s %14s\n", "message", "frames/s", "load @2Mbit/s", "load @5Mbit/s");
+  } else {
+    std::printf("{\"nominal_bitrate\": %.0f, \"lidar_points_per_scan\": %d, \"messages\": {", nominal, n);
+  }
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const auto& r = rows[i];
+    double load[2];
+    for (int k = 0; k < 2; ++k) {
+      load[k] = r.per_s * r.t.seconds(nominal, rates[k]);
+      total[k] += load[k];
+    }
+    if (json) {
+      std::printf("%s\"%s\": {\"frames_per_s\": %.1f, \"load_2mbit\": %.4f, \"load_5mbit\": %.4f}", i ? ", " : "",
+                  r.name, r.per_s, load[0], load[1]);
+    } else {
+      std::printf("%-12s %10.1f %13.2f%% %13.2f%%\n", r.name, r.per_s, 100 * load[0], 100 * load[1]);
+    }
+  }
+  if (json) {
+    std::printf("}, \"total_2mbit\": %.4f, \"total_5mbit\": %.4f}\n", total[0], total[1]);
+  } else {
+    std::printf("%-12s %10s %13.2f%% %13.2f%%\n", "total", "", 100 * total[0], 100 * total[1]);
+  }
+  return 0;
+}
 
 int hexval(char c) {
   if (c >= '0' && c <= '9') return c - '0';
@@ -110,6 +186,7 @@ int cmd_can(const std::vector<std::string>& args) {
     return args.empty() ? 2 : 0;
   }
   const std::string verb = args[0];
+  if (verb == "load") return can_load(std::vector<std::string>(args.begin() + 1, args.end()));
   std::string spec;
   double count = 0, timeout = 0;
   bool json = false;
