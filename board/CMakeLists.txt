@@ -6,3 +6,9 @@ add_library(aware_board_sil STATIC sil/sil.cpp)
 target_link_libraries(aware_board_sil PUBLIC aware_board_common aware_sim aware_eval aware_quantize)
 add_executable(aware-sil sil/main.cpp)
 target_link_libraries(aware-sil PRIVATE aware_board_sil)
+
+# HIL: the executive alone, every input and output over CAN (udp multicast or SocketCAN).
+add_library(aware_board_hil STATIC hil/hil.cpp)
+target_link_libraries(aware_board_hil PUBLIC aware_board_common aware_hal_can)
+add_executable(aware-hil hil/main.cpp)
+target_link_libraries(aware-hil PRIVATE aware_board_hil)

@@ -100,3 +100,13 @@ add_test(NAME "interop: python3-can udp_multicast <-> aware can"
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/interop/test_python_can.py $<TARGET_FILE:aware>)
 set_tests_properties("interop: python3-can udp_multicast <-> aware can" PROPERTIES LABELS "interop" SKIP_RETURN_CODE 77
                      RUN_SERIAL TRUE)
+
+# HIL: aware-hil and aware hil-bridge as two processes over the UDP CAN backend (real time).
+foreach(mode clean faults)
+  add_test(NAME "hil: two processes over udp multicast (${mode})"
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/hil/test_hil.py ${CMAKE_BINARY_DIR}/bin ${mode})
+  set_tests_properties("hil: two processes over udp multicast (${mode})" PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE
+                       TIMEOUT 300)
+endforeach()
+set_tests_properties("hil: two processes over udp multicast (clean)" PROPERTIES LABELS "hil")
+set_tests_properties("hil: two processes over udp multicast (faults)" PROPERTIES LABELS "hil;fault")

@@ -14,6 +14,10 @@ add_library(aware_sim STATIC sim/map_io.cpp sim/scenes.cpp sim/lidar.cpp sim/veh
             sim/planner.cpp sim/world.cpp)
 target_link_libraries(aware_sim PUBLIC aware_tasks liblzf::liblzf)
 
+# The HIL rig side (aware hil-bridge): the simulator paced in real time, over CAN.
+add_library(aware_hil STATIC hil/bridge.cpp)
+target_link_libraries(aware_hil PUBLIC aware_sim aware_eval aware_hal_can)
+
 # Evaluation: APE with Umeyama alignment, drift rate, relative error (evo's definitions).
 add_library(aware_eval STATIC eval/trajectory_eval.cpp eval/lio_flight.cpp)
 target_link_libraries(aware_eval PUBLIC aware_sim aware_board_common)
@@ -21,9 +25,9 @@ target_link_libraries(aware_eval PUBLIC aware_sim aware_board_common)
 add_executable(aware aware/main.cpp aware/footprint.cpp bench/bench.cpp bench/bench_mpc.cpp
                bench/bench_perception.cpp
                bench/bench_sim.cpp bench/bench_lio.cpp bench/bench_accuracy.cpp bench/bench_policy.cpp bench/bench_timing.cpp aware/scenes.cpp aware/sim.cpp
-               aware/plot.cpp aware/quantize.cpp aware/can.cpp)
+               aware/plot.cpp aware/quantize.cpp aware/can.cpp aware/hil_bridge.cpp)
 target_link_libraries(aware PRIVATE aware_board_common aware_board_sil aware_tools_bench aware_sim aware_eval
-                      aware_quantize aware_hal_can)
+                      aware_quantize aware_hal_can aware_hil)
 get_filename_component(AWARE_SHARED_ABS "${PROJECT_SOURCE_DIR}/../shared" ABSOLUTE)
 target_compile_definitions(aware PRIVATE AWARE_SHARED_DIR="${AWARE_SHARED_ABS}" AWARE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 if(NOT AWARE_SANITIZE)

@@ -81,12 +81,13 @@ bool known_fault(const std::string& f) {
 const char* sil_usage() {
   return "usage: aware sim --scene NAME|map:PATH --method METHOD --seed K --duration SECONDS --out DIR\n"
          "                 [--sensor avia|mid70|mid360] [--pilot expert|wall-push] [--fault NAME]\n"
-         "                 [--policy FILE] [--path FILE] [--record-states FILE] [--progress]\n"
+         "                 [--policy FILE] [--path FILE] [--record-states FILE] [--lidar-points N] [--progress]\n"
          "  Flies the onboard stack (LIO, perception, observability, corridor, MPC, output) in lockstep\n"
          "  with the simulator and writes DIR/metrics.json, gt.tum, est.tum, trace.csv, timing.json.\n"
          "  METHOD: fixed-slow (1 rad/s), fixed-fast (8 rad/s), static:LAMBDA (lambda_obs fixed, e.g.\n"
          "  static:500), aware (the trained int8 policy; --policy FILE for another one).\n"
          "  --record-states FILE: the policy's encoded state every frame (any method), for aware quantize.\n"
+         "  --lidar-points N: keep about N returns per scan (every k-th), as aware hil-bridge sends them.\n"
          "  --fault: lidar-dropout, imu-gap, nan-points, clock-jump, overrun, pilot-loss (at mid-flight).\n"
          "  Scenes: aware scenes. The flight starts with 1.5 s of hover for the LIO's static initialisation.\n";
 }
@@ -153,6 +154,14 @@ bool parse_sil_args(const std::vector<std::string>& args, SilConfig* cfg, std::s
       cfg->fault = v;
     } else if (a == "--policy") {
       cfg->policy_file = v;
+    } else if (a == "--lidar-points") {
+      char* stop = nullptr;
+      const long n = std::strtol(v.c_str(), &stop, 10);
+      if (v.empty() || *stop != '\0' || n < 100 || n > 1000000) {
+        *error = "--lidar-points must be an integer in [100, 1000000], got '" + v + "'";
+        return false;
+      }
+      cfg->lidar_points = static_cast<int>(n);
     } else if (a == "--record-states") {
       cfg->record_states = v;
     } else if (a == "--path") {
@@ -379,7 +388,11 @@ int run_sil(const SilConfig& cfg, std::string* error) {
       raw.points.clear();
       const bool nan = in_fault("nan-points", frame.t0_s, 2.0);
       std::uniform_real_distribution<float> u(0.0f, 1.0f);
-      for (const auto& p : frame.scan) {
+      // --lidar-points: keep every k-th return, as aware hil-bridge does to fit the CAN bus.
+      const std::size_t stride =
+          cfg.lidar_points > 0 ? std::max<std::size_t>(1, (frame.scan.size() + cfg.lidar_points - 1) / cfg.lidar_points) : 1;
+      for (std::size_t i = 0; i < frame.scan.size(); i += stride) {
+        const auto& p = frame.scan[i];
         tasks::TimedPoint q{p.x_m, p.y_m, p.z_m, p.dt_s};
         if (nan && u(nan_rng) < 0.1f) q.x_m = std::nanf("");
         if (raw.points.push_back(q) != Status::kOk) break;

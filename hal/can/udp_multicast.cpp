@@ -255,6 +255,11 @@ Status UdpMulticastBus::open(const char* group, std::uint16_t port, int ttl, cha
     close();
     return Status::kIoError;
   }
+  // A LiDAR scan arrives as a burst of a few hundred datagrams: a deep receive buffer (forced
+  // where we may, else as large as the system allows).
+  const int rcvbuf = 8 << 20;
+  if (setsockopt(fd_, SOL_SOCKET, SO_RCVBUFFORCE, &rcvbuf, sizeof(rcvbuf)) != 0)
+    (void)setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof(rcvbuf));
   // Our own datagrams come back through the loopback (other processes on this host must see
   // them); they are recognised by the sending socket's port.
   sockaddr_in local{};
@@ -268,6 +273,9 @@ Status UdpMulticastBus::open(const char* group, std::uint16_t port, int ttl, cha
     return Status::kIoError;
   }
   tx_port_ = ntohs(local.sin_port);
+  const int sndbuf = 4 << 20;
+  if (setsockopt(tx_fd_, SOL_SOCKET, SO_SNDBUFFORCE, &sndbuf, sizeof(sndbuf)) != 0)
+    (void)setsockopt(tx_fd_, SOL_SOCKET, SO_SNDBUF, &sndbuf, sizeof(sndbuf));
   return Status::kOk;
 }
 

@@ -5,6 +5,7 @@
 // Bytes in, bytes out (no hal types): boards put them into CAN frames.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstddef>
@@ -142,7 +143,7 @@ inline Status decode(const MessageDef& m, const std::uint8_t* d, std::size_t len
 // bytes, little-endian), then n_points x 5-byte points, then CRC-16/CCITT-FALSE (2 bytes, over
 // every payload byte before it). Unused bytes of the last frame are zero.
 //
-// A point (40 bits, little-endian): dt (6 bits, 16 us units after the sector start), range (14
+// A point (40 bits, little-endian): dt (6 bits, in the header's dt_unit_us after the sector start), range (14
 // bits, 1 cm, 0.01 to 163.83 m), azimuth and elevation (10 bits each, the sector's own
 // [min, max] box from the header in 1024 steps). Direction is azimuth = atan2(y, x), elevation =
 // atan2(z, hypot(x, y)) in the body frame.
@@ -153,8 +154,7 @@ inline Status decode(const MessageDef& m, const std::uint8_t* d, std::size_t len
 inline constexpr int kLidarFramePayload = 62;
 inline constexpr int kSectorHeaderBytes = 28;
 inline constexpr int kPointBytes = 5;
-inline constexpr double kPointDtUnitS = 16e-6;
-inline constexpr int kPointDtMax = 63;             // so a sector spans at most 1.008 ms
+inline constexpr int kPointDtMax = 63;             // dt steps; a sector spans at most 63 x 255 us = 16 ms
 inline constexpr double kPointRangeUnitM = 0.01;
 inline constexpr int kPointRangeMax = (1 << 14) - 1;
 inline constexpr int kAngleSteps = 1023;
@@ -168,7 +168,7 @@ struct SectorHeader {
   std::uint8_t flags = 0;            // bit0: the last sector of the scan
   std::uint16_t n_points = 0;
   std::uint8_t n_frames = 0;         // frames in this transfer
-  std::uint8_t reserved = 0;
+  std::uint8_t dt_unit_us = 1;       // point time step: the sector's span / 63, rounded up
   std::uint64_t scan_start_us = 0;   // 48 bits on the wire
   std::uint32_t sector_offset_us = 0;  // sector start after the scan start
   std::uint16_t scan_duration_10us = 0;  // the whole scan (10 us units)
@@ -195,7 +195,7 @@ inline void write_header(const SectorHeader& h, std::uint8_t* d) {
   d[3] = h.flags;
   put_le(d + 4, h.n_points, 2);
   d[6] = h.n_frames;
-  d[7] = h.reserved;
+  d[7] = h.dt_unit_us;
   put_le(d + 8, h.scan_start_us, 6);
   put_le(d + 14, h.sector_offset_us, 4);
   put_le(d + 18, h.scan_duration_10us, 2);
@@ -211,7 +211,7 @@ inline SectorHeader read_header(const std::uint8_t* d) {
   h.flags = d[3];
   h.n_points = static_cast<std::uint16_t>(get_le(d + 4, 2));
   h.n_frames = d[6];
-  h.reserved = d[7];
+  h.dt_unit_us = d[7];
   h.scan_start_us = get_le(d + 8, 6);
   h.sector_offset_us = static_cast<std::uint32_t>(get_le(d + 14, 4));
   h.scan_duration_10us = static_cast<std::uint16_t>(get_le(d + 18, 2));
@@ -227,8 +227,8 @@ inline constexpr int frames_for(int n_points) {
   return (payload_bytes(n_points) + kLidarFramePayload - 1) / kLidarFramePayload;
 }
 
-// Builds the frames of one sector (points in time order, t_s within [0, 1.008 ms]). Fills the
-// header's n_points, n_frames and angle box. Points beyond kMaxSectorPoints, with a non-finite
+// Builds the frames of one sector (point times t_s after the sector start, within 16 ms). Fills
+// the header's n_points, n_frames, dt_unit_us and angle box. Points beyond kMaxSectorPoints, with a non-finite
 // coordinate, or out of range are skipped and counted in *skipped. Returns the frame count.
 inline int encode_sector(SectorHeader h, const SectorPoint* pts, int n, std::uint8_t transfer_id,
                          std::array<std::uint8_t, 64>* frames, int max_frames, int* skipped) {
@@ -240,8 +240,13 @@ inline int encode_sector(SectorHeader h, const SectorPoint* pts, int n, std::uin
   const auto usable = [&](const SectorPoint& p) {
     const double r = std::sqrt(double(p.x) * p.x + double(p.y) * p.y + double(p.z) * p.z);
     return std::isfinite(r) && std::isfinite(p.t_s) && r >= kPointRangeUnitM &&
-           r <= kPointRangeMax * kPointRangeUnitM && p.t_s >= 0.0f && p.t_s <= kPointDtMax * kPointDtUnitS + 8e-6;
+           r <= kPointRangeMax * kPointRangeUnitM && p.t_s >= 0.0f && p.t_s <= kPointDtMax * 255e-6;
   };
+  double t_max = 0.0;
+  for (int i = 0; i < n; ++i)
+    if (usable(pts[i])) t_max = std::fmax(t_max, pts[i].t_s);
+  h.dt_unit_us = static_cast<std::uint8_t>(std::clamp(std::ceil(t_max * 1e6 / kPointDtMax), 1.0, 255.0));
+  const double dt_unit_s = h.dt_unit_us * 1e-6;
   for (int i = 0; i < n; ++i) {
     if (!usable(pts[i]) || used >= kMaxSectorPoints) continue;
     ++used;
@@ -275,7 +280,7 @@ inline int encode_sector(SectorHeader h, const SectorPoint* pts, int n, std::uin
     const double r = std::sqrt(double(p.x) * p.x + double(p.y) * p.y + double(p.z) * p.z);
     const double az = std::atan2(p.y, p.x) * kDeg, el = std::atan2(p.z, std::hypot(p.x, p.y)) * kDeg;
     const auto clampi = [](double v, int hi) { return static_cast<std::uint64_t>(v < 0 ? 0 : (v > hi ? hi : v)); };
-    const std::uint64_t dt = clampi(std::round(p.t_s / kPointDtUnitS), kPointDtMax);
+    const std::uint64_t dt = clampi(std::round(p.t_s / dt_unit_s), kPointDtMax);
     const std::uint64_t rr = clampi(std::round(r / kPointRangeUnitM), kPointRangeMax);
     const std::uint64_t qa = clampi(std::round((az - az0) / az_step), kAngleSteps);
     const std::uint64_t qe = clampi(std::round((el - el0) / el_step), kAngleSteps);
@@ -302,7 +307,7 @@ inline void decode_points(const SectorHeader& h, const std::uint8_t* payload, Se
   const double el_step = (h.el_max_cdeg - h.el_min_cdeg) / 100.0 / kAngleSteps;
   for (int k = 0; k < h.n_points; ++k) {
     const std::uint64_t v = get_le(payload + kSectorHeaderBytes + k * kPointBytes, kPointBytes);
-    const double t = static_cast<double>(v & 0x3F) * kPointDtUnitS;
+    const double t = static_cast<double>(v & 0x3F) * h.dt_unit_us * 1e-6;
     const double r = static_cast<double>((v >> 6) & 0x3FFF) * kPointRangeUnitM;
     const double az = (az0 + static_cast<double>((v >> 20) & 0x3FF) * az_step) * kRad;
     const double el = (el0 + static_cast<double>((v >> 30) & 0x3FF) * el_step) * kRad;
@@ -393,16 +398,17 @@ class SectorReassembler {
     for (auto& s : slots_) {
       if (s.used && s.tid == tid) return &s;
     }
-    // A free slot, else the oldest finished one, else the oldest unfinished one (abandoned).
+    // A free slot, else the oldest one: transfers arrive roughly in order, so an unfinished
+    // transfer that Slots newer ones have overtaken has lost frames (abandoned, counted).
     Slot* pick = nullptr;
     for (auto& s : slots_)
       if (!s.used) {
         pick = &s;
         break;
       }
-    for (int pass = 0; pass < 2 && pick == nullptr; ++pass)
+    if (pick == nullptr)
       for (auto& s : slots_)
-        if (s.done == (pass == 0) && (pick == nullptr || s.order < pick->order)) pick = &s;
+        if (pick == nullptr || s.order < pick->order) pick = &s;
     Slot* oldest = pick;
     if (oldest->used && !oldest->done) ++stats_.abandoned;
     oldest->used = true;

@@ -117,7 +117,7 @@ std::vector<SectorPoint> sector_points(std::mt19937* rng, int n) {
   for (int i = 0; i < n; ++i) {
     const float az = 0.3f * U(*rng), el = 0.4f * U(*rng), r = 2.0f + 40.0f * (0.5f + 0.5f * U(*rng));
     p[static_cast<std::size_t>(i)] = {r * std::cos(el) * std::cos(az), r * std::cos(el) * std::sin(az), r * std::sin(el),
-                                      1e-3f * static_cast<float>(i) / static_cast<float>(n)};
+                                      5e-3f * static_cast<float>(i) / static_cast<float>(n)};
   }
   return p;
 }
@@ -158,7 +158,8 @@ TEST_CASE("a LiDAR sector round-trips through frames within the stated precision
   }
   INFO("worst error / bound " << worst);
   CHECK(worst <= 1.0);
-  CHECK(worst_t <= 8.1e-6);
+  CHECK(got.dt_unit_us == 80);  // 5 ms / 63, rounded up
+  CHECK(worst_t <= 40.1e-6);
   // Bad points are skipped and counted, not sent.
   pts[5].x = std::nanf("");
   pts[6] = {0.001f, 0, 0, 0};  // closer than 1 cm

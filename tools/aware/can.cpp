@@ -30,7 +30,7 @@ const char* kUsage =
     "  dump prints one line per frame (candump style, or one JSON object per line with --json) and\n"
     "  stops after N frames or when no frame came for SECONDS (default: run until interrupted).\n"
     "  load prints the bus load of the default schedule (models/can/aware.dbc cycle times, LiDAR\n"
-    "  sectors of N points per scan at 10 Hz, default 3500) at data bit rates of 2 and 5 Mbit/s\n"
+    "  scans of N points at 10 Hz in 5 ms sectors, default 3500) at data bit rates of 2 and 5 Mbit/s\n"
     "  (arbitration 1 Mbit/s by default), worst-case bit stuffing.\n";
 
 int can_load(const std::vector<std::string>& args) {
@@ -67,10 +67,11 @@ int can_load(const std::vector<std::string>& args) {
     if (m->id == mc::kHeartbeat.id) per_s *= 2;  // both nodes
     rows.push_back({m->name, per_s, mc::frame_time(m->len, !classic, !classic, false)});
   }
-  // LiDAR: full sectors of kMaxSectorPoints, the remainder in one more, 10 scans per second.
+  // LiDAR: 10 scans per second, each in 5 ms sectors (20 per scan, as aware hil-bridge sends them).
   const int n = static_cast<int>(lidar_points);
-  const int full = n / mc::kMaxSectorPoints, rest = n % mc::kMaxSectorPoints;
-  const double frames_per_scan = full * mc::frames_for(mc::kMaxSectorPoints) + (rest > 0 ? mc::frames_for(rest) : 0);
+  constexpr int kSectors = 20;
+  const int per = (n + kSectors - 1) / kSectors;
+  const double frames_per_scan = n > 0 ? kSectors * mc::frames_for(std::min(per, mc::kMaxSectorPoints)) : 0.0;
   rows.push_back({"LIDAR_BLOCK", 10.0 * frames_per_scan, mc::frame_time(64, true, true, false)});
   const double rates[2] = {2e6, 5e6};
   double total[2] = {0, 0};

@@ -19,6 +19,7 @@ int cmd_sim(const std::vector<std::string>& args);
 int cmd_plot(const std::vector<std::string>& args);
 int cmd_quantize(const std::vector<std::string>& args);
 int cmd_can(const std::vector<std::string>& args);
+int cmd_hil_bridge(const std::vector<std::string>& args);
 int bench_policy(const std::vector<std::string>& args);
 int bench_timing(const std::vector<std::string>& args);
 

@@ -29,6 +29,8 @@ const Command kCommands[] = {
      &aware::tools::cmd_quantize, nullptr},
     {"can", "watch or poke a CAN bus (udp multicast as python-can, or socketcan): dump, send",
      &aware::tools::cmd_can, nullptr},
+    {"hil-bridge", "the simulated rig for aware-hil over CAN (sensors out, setpoints in, evaluation)",
+     &aware::tools::cmd_hil_bridge, nullptr},
     {"plot", "plot flight results (PNG, python3-matplotlib)", &aware::tools::cmd_plot, nullptr},
 };
 

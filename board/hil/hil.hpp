@@ -1,0 +1,37 @@
+// The HIL board: the onboard stack and its executive on the real monotonic clock, every input
+// and output over CAN (models/can/aware.dbc). Inputs: IMU, pilot, LiDAR sectors. Outputs:
+// setpoints every minor frame; status, estimate and timing after every major frame; a 10 Hz
+// heartbeat. `aware-hil` runs it; `aware hil-bridge` is the rig on the other end.
+//
+// CAN I/O is polled between the executive's frames (never inside a cycle). Staleness is the
+// health task's: a lost pilot, IMU or LiDAR stream leads to its safe action, reported in STATUS.
+#pragma once
+
+#include <cstdint>
+
+#include "core/status.hpp"
+#include "models/sensor.hpp"
+
+namespace aware::board {
+
+struct HilConfig {
+  const char* can = "udp";            // udp[:GROUP[:PORT[:TTL]]] or socketcan:IFACE
+  const char* method = "static:500";  // static:LAMBDA, fixed-slow, fixed-fast, aware
+  const char* policy_file = nullptr;  // for method aware (default models/policy/aware.int8)
+  models::LidarModel sensor = models::kAvia;
+  double duration_s = 0.0;            // 0: until the rig's heartbeat stops (or SIGINT/SIGTERM)
+  double rig_timeout_s = 3.0;         // the rig is gone after this long without its heartbeat
+  bool quiet = false;
+};
+
+struct HilReport {
+  std::uint64_t major_frames = 0, minor_frames = 0, deadline_misses = 0;
+  std::uint64_t imu_rx = 0, pilot_rx = 0, sectors_rx = 0, scans = 0, setpoints_tx = 0;
+  std::uint64_t frames_malformed = 0, sector_crc_failures = 0, sectors_abandoned = 0, duplicates = 0;
+  std::uint64_t points_dropped = 0;  // beyond the scan capacity
+};
+
+// 0 on a clean end, 2 on bad configuration (*why says why), 1 on an I/O failure.
+int run_hil(const HilConfig& cfg, HilReport* report, char* why, std::size_t why_len);
+
+}  // namespace aware::board

@@ -1,0 +1,74 @@
+// aware-hil: the executive with all I/O over CAN (see board/hil/hil.hpp).
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+
+#include "board/hil/hil.hpp"
+
+namespace {
+const char* kUsage =
+    "usage: aware-hil [--can udp[:GROUP[:PORT[:TTL]]]|socketcan:IFACE] [--method METHOD] [--policy FILE]\n"
+    "                 [--sensor avia|mid70|mid360] [--duration SECONDS] [--rig-timeout SECONDS] [--quiet]\n"
+    "  Runs the AWARE-RT executive on the monotonic clock with every input and output over CAN\n"
+    "  (models/can/aware.dbc): IMU, pilot and LiDAR sectors in; setpoints, status, estimate, timing\n"
+    "  and a heartbeat out. Pair it with `aware hil-bridge` (the simulated rig) or real hardware.\n"
+    "  Ends after --duration, when the rig's heartbeat stops for --rig-timeout (default 3 s), or on\n"
+    "  SIGINT/SIGTERM, and prints a summary. METHOD as in aware sim (default static:500).\n";
+}
+
+int main(int argc, char** argv) {
+  aware::board::HilConfig cfg;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    const bool v = i + 1 < argc;
+    char* end = nullptr;
+    if (a == "--help" || a == "-h") {
+      std::printf("%s", kUsage);
+      return 0;
+    } else if (a == "--quiet") {
+      cfg.quiet = true;
+    } else if (v && a == "--can") {
+      cfg.can = argv[++i];
+    } else if (v && a == "--method") {
+      cfg.method = argv[++i];
+    } else if (v && a == "--policy") {
+      cfg.policy_file = argv[++i];
+    } else if (v && a == "--sensor") {
+      const std::string s = argv[++i];
+      if (s == "avia") cfg.sensor = aware::models::kAvia;
+      else if (s == "mid70") cfg.sensor = aware::models::kMid70;
+      else if (s == "mid360") cfg.sensor = aware::models::kMid360;
+      else {
+        std::fprintf(stderr, "aware-hil: unknown sensor '%s' (avia, mid70, mid360)\n", s.c_str());
+        return 2;
+      }
+    } else if (v && (a == "--duration" || a == "--rig-timeout")) {
+      const double x = std::strtod(argv[++i], &end);
+      if (*end != '\0' || !(x >= 0 && x < 1e7)) {
+        std::fprintf(stderr, "aware-hil: %s must be a number of seconds, got '%s'\n", a.c_str(), argv[i]);
+        return 2;
+      }
+      (a == "--duration" ? cfg.duration_s : cfg.rig_timeout_s) = x;
+    } else {
+      std::fprintf(stderr, "aware-hil: unknown or incomplete option '%s' (see --help)\n", a.c_str());
+      return 2;
+    }
+  }
+  aware::board::HilReport r;
+  char why[256] = "";
+  const int rc = aware::board::run_hil(cfg, &r, why, sizeof(why));
+  if (rc != 0) {
+    std::fprintf(stderr, "aware-hil: %s\n", why);
+    return rc;
+  }
+  std::printf("{\"major_frames\": %llu, \"deadline_misses\": %llu, \"scans\": %llu, \"imu_rx\": %llu, \"pilot_rx\": %llu, "
+              "\"sectors_rx\": %llu, \"setpoints_tx\": %llu, \"frames_malformed\": %llu, \"sector_crc_failures\": %llu, "
+              "\"sectors_abandoned\": %llu, \"duplicates\": %llu, \"points_dropped\": %llu}\n",
+              (unsigned long long)r.major_frames, (unsigned long long)r.deadline_misses, (unsigned long long)r.scans,
+              (unsigned long long)r.imu_rx, (unsigned long long)r.pilot_rx, (unsigned long long)r.sectors_rx,
+              (unsigned long long)r.setpoints_tx, (unsigned long long)r.frames_malformed,
+              (unsigned long long)r.sector_crc_failures, (unsigned long long)r.sectors_abandoned,
+              (unsigned long long)r.duplicates, (unsigned long long)r.points_dropped);
+  return 0;
+}

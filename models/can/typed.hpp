@@ -1,0 +1,161 @@
+// Typed views of the message set (models/can/messages.hpp): SI units in, frames' bytes out.
+// Each encode returns false (nothing written) for a non-finite value; each decode returns
+// kCorrupt for a wrong length.
+#pragma once
+
+#include <cstdint>
+
+#include "models/can/messages.hpp"
+
+namespace aware::models::can {
+
+struct HeartbeatMsg {
+  std::uint8_t node_id = 0, state = 0, seq = 0;
+  std::uint32_t uptime_ms = 0;
+};
+struct SetpointMsg {
+  double p[3]{}, v[3]{}, a[3]{};
+  double yaw_rad = 0, yaw_rate_rad_s = 0;
+  bool valid = false, hold = false;
+  std::uint8_t seq = 0;
+};
+struct ImuMsg {
+  std::uint64_t stamp_us = 0;
+  double gyro_rad_s[3]{}, accel_m_s2[3]{};
+  std::uint8_t seq = 0;
+};
+struct PilotMsg {
+  double v_m_s[3]{};
+  double yaw_rate_rad_s = 0;
+  std::uint8_t mode = 0, seq = 0;
+};
+struct StatusMsg {
+  std::uint8_t exec_mode = 0, safe_action = 0, lio_phase = 0, flags = 0;
+  std::uint32_t deadline_misses = 0, frames = 0, inputs_rejected = 0;
+};
+inline constexpr std::uint8_t kStatusOdometryValid = 1, kStatusPolicyLoaded = 2, kStatusPilotStale = 4,
+                              kStatusImuStale = 8, kStatusLidarStale = 16;
+struct EstimateMsg {
+  std::uint64_t stamp_us = 0;
+  double p[3]{};
+  double q_xyzw[4]{0, 0, 0, 1};
+  std::uint8_t seq = 0;
+};
+struct TimingMsg {
+  std::uint32_t frame_us = 0, decision_us = 0, lio_us = 0;
+  std::uint16_t overruns = 0, seq = 0;
+};
+
+inline bool encode(const HeartbeatMsg& m, std::uint8_t* d) {
+  const double v[] = {double(m.node_id), double(m.state), double(m.seq), double(m.uptime_ms)};
+  return encode(kHeartbeat, v, d);
+}
+inline Status decode(const std::uint8_t* d, std::size_t n, HeartbeatMsg* m) {
+  double v[4];
+  const Status st = decode(kHeartbeat, d, n, v);
+  if (st != Status::kOk) return st;
+  *m = {static_cast<std::uint8_t>(v[0]), static_cast<std::uint8_t>(v[1]), static_cast<std::uint8_t>(v[2]),
+        static_cast<std::uint32_t>(v[3])};
+  return Status::kOk;
+}
+
+inline bool encode(const SetpointMsg& m, std::uint8_t* d) {
+  const double v[] = {m.p[0], m.p[1], m.p[2], m.v[0], m.v[1], m.v[2], m.a[0], m.a[1], m.a[2],
+                      m.yaw_rad, m.yaw_rate_rad_s, m.valid ? 1.0 : 0.0, m.hold ? 1.0 : 0.0, double(m.seq)};
+  return encode(kSetpoint, v, d);
+}
+inline Status decode(const std::uint8_t* d, std::size_t n, SetpointMsg* m) {
+  double v[14];
+  const Status st = decode(kSetpoint, d, n, v);
+  if (st != Status::kOk) return st;
+  for (int i = 0; i < 3; ++i) {
+    m->p[i] = v[i];
+    m->v[i] = v[3 + i];
+    m->a[i] = v[6 + i];
+  }
+  m->yaw_rad = v[9];
+  m->yaw_rate_rad_s = v[10];
+  m->valid = v[11] != 0;
+  m->hold = v[12] != 0;
+  m->seq = static_cast<std::uint8_t>(v[13]);
+  return Status::kOk;
+}
+
+inline bool encode(const ImuMsg& m, std::uint8_t* d) {
+  const double v[] = {double(m.stamp_us), m.gyro_rad_s[0], m.gyro_rad_s[1], m.gyro_rad_s[2],
+                      m.accel_m_s2[0], m.accel_m_s2[1], m.accel_m_s2[2], double(m.seq)};
+  return encode(kImu, v, d);
+}
+inline Status decode(const std::uint8_t* d, std::size_t n, ImuMsg* m) {
+  double v[8];
+  const Status st = decode(kImu, d, n, v);
+  if (st != Status::kOk) return st;
+  m->stamp_us = static_cast<std::uint64_t>(v[0]);
+  for (int i = 0; i < 3; ++i) {
+    m->gyro_rad_s[i] = v[1 + i];
+    m->accel_m_s2[i] = v[4 + i];
+  }
+  m->seq = static_cast<std::uint8_t>(v[7]);
+  return Status::kOk;
+}
+
+inline bool encode(const PilotMsg& m, std::uint8_t* d) {
+  const double v[] = {m.v_m_s[0], m.v_m_s[1], m.v_m_s[2], m.yaw_rate_rad_s, double(m.mode), double(m.seq)};
+  return encode(kPilot, v, d);
+}
+inline Status decode(const std::uint8_t* d, std::size_t n, PilotMsg* m) {
+  double v[6];
+  const Status st = decode(kPilot, d, n, v);
+  if (st != Status::kOk) return st;
+  for (int i = 0; i < 3; ++i) m->v_m_s[i] = v[i];
+  m->yaw_rate_rad_s = v[3];
+  m->mode = static_cast<std::uint8_t>(v[4]);
+  m->seq = static_cast<std::uint8_t>(v[5]);
+  return Status::kOk;
+}
+
+inline bool encode(const StatusMsg& m, std::uint8_t* d) {
+  const double v[] = {double(m.exec_mode), double(m.safe_action), double(m.lio_phase), double(m.flags),
+                      double(m.deadline_misses), double(m.frames), double(m.inputs_rejected)};
+  return encode(kStatus, v, d);
+}
+inline Status decode(const std::uint8_t* d, std::size_t n, StatusMsg* m) {
+  double v[7];
+  const Status st = decode(kStatus, d, n, v);
+  if (st != Status::kOk) return st;
+  *m = {static_cast<std::uint8_t>(v[0]), static_cast<std::uint8_t>(v[1]), static_cast<std::uint8_t>(v[2]),
+        static_cast<std::uint8_t>(v[3]), static_cast<std::uint32_t>(v[4]), static_cast<std::uint32_t>(v[5]),
+        static_cast<std::uint32_t>(v[6])};
+  return Status::kOk;
+}
+
+inline bool encode(const EstimateMsg& m, std::uint8_t* d) {
+  const double v[] = {double(m.stamp_us), m.p[0], m.p[1], m.p[2], m.q_xyzw[0], m.q_xyzw[1], m.q_xyzw[2], m.q_xyzw[3],
+                      double(m.seq)};
+  return encode(kEstimate, v, d);
+}
+inline Status decode(const std::uint8_t* d, std::size_t n, EstimateMsg* m) {
+  double v[9];
+  const Status st = decode(kEstimate, d, n, v);
+  if (st != Status::kOk) return st;
+  m->stamp_us = static_cast<std::uint64_t>(v[0]);
+  for (int i = 0; i < 3; ++i) m->p[i] = v[1 + i];
+  for (int i = 0; i < 4; ++i) m->q_xyzw[i] = v[4 + i];
+  m->seq = static_cast<std::uint8_t>(v[8]);
+  return Status::kOk;
+}
+
+inline bool encode(const TimingMsg& m, std::uint8_t* d) {
+  const double v[] = {double(m.frame_us), double(m.decision_us), double(m.lio_us), double(m.overruns), double(m.seq)};
+  return encode(kTiming, v, d);
+}
+inline Status decode(const std::uint8_t* d, std::size_t n, TimingMsg* m) {
+  double v[5];
+  const Status st = decode(kTiming, d, n, v);
+  if (st != Status::kOk) return st;
+  *m = {static_cast<std::uint32_t>(v[0]), static_cast<std::uint32_t>(v[1]), static_cast<std::uint32_t>(v[2]),
+        static_cast<std::uint16_t>(v[3]), static_cast<std::uint16_t>(v[4])};
+  return Status::kOk;
+}
+
+}  // namespace aware::models::can

@@ -1,0 +1,98 @@
+#!/usr/bin/python3
+"""HIL over the UDP CAN backend: aware-hil (the executive) and aware hil-bridge (the simulated rig)
+as two processes on one multicast group.
+
+clean  the same short flight as `aware sim` with the same LiDAR decimation: the metrics agree
+       within the stated tolerance (APE RMSE within 5 cm of each other and both under 10 cm in the
+       feature-rich building scene; path length within 15 %), no frame lost or refused.
+faults the rig drops, duplicates and corrupts a few per cent of its frames and withholds the pilot
+       for 2 s: the executive survives, counts what it refused, and the flight ends without a
+       collision or a divergence.
+Exit 77 (skipped) where this host cannot loop IPv4 multicast back to itself.
+"""
+import json
+import os
+import socket
+import struct
+import subprocess
+import sys
+import tempfile
+
+BIN = sys.argv[1]       # build/bin
+MODE = sys.argv[2]      # clean | faults
+SCALE = float(os.environ.get("AWARE_HIL_SCALE", "1"))
+GROUP, PORT = "239.74.163.31", 43231 if MODE == "clean" else 43232
+SPEC = f"udp:{GROUP}:{PORT}"
+DURATION = 10.0 * SCALE
+
+
+def multicast_loops():
+    rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    rx.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    rx.bind(("", PORT))
+    rx.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP, socket.inet_aton(GROUP) + struct.pack("@I", 0))
+    rx.settimeout(1.0)
+    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    tx.sendto(b"probe", (GROUP, PORT))
+    try:
+        return rx.recv(64) == b"probe"
+    except OSError:
+        return False
+    finally:
+        rx.close()
+        tx.close()
+
+
+def hil_flight(out, extra):
+    exe = subprocess.Popen([f"{BIN}/aware-hil", "--can", SPEC, "--rig-timeout", "2", "--quiet"],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    bridge = subprocess.run([f"{BIN}/aware", "hil-bridge", "--can", SPEC, "--scene", "building", "--duration",
+                             str(DURATION), "--out", out] + extra, capture_output=True, text=True, timeout=120)
+    try:
+        ex_out, ex_err = exe.communicate(timeout=20)
+    except subprocess.TimeoutExpired:
+        exe.kill()
+        raise AssertionError("aware-hil did not end after the rig stopped")
+    assert exe.returncode == 0, f"aware-hil failed: {ex_err}"
+    assert bridge.returncode == 0, f"hil-bridge failed: {bridge.stderr}"
+    return json.load(open(f"{out}/metrics.json")), json.loads(ex_out.strip().splitlines()[-1])
+
+
+def main():
+    if not multicast_loops():
+        print("SKIP: this host does not loop IPv4 multicast back")
+        return 77
+    tmp = tempfile.mkdtemp(prefix="aware_hil_")
+    if MODE == "clean":
+        hil, ex = hil_flight(f"{tmp}/hil", [])
+        sil_dir = f"{tmp}/sil"
+        subprocess.run([f"{BIN}/aware", "sim", "--scene", "building", "--method", "static:500", "--duration",
+                        str(DURATION), "--lidar-points", "3500", "--out", sil_dir], check=True, capture_output=True)
+        sil = json.load(open(f"{sil_dir}/metrics.json"))
+        print(f"SIL: APE RMSE {sil['ape_rmse_m']:.4f} m, path {sil['path_length_m']:.2f} m")
+        print(f"HIL: APE RMSE {hil['ape_rmse_m']:.4f} m, path {hil['path_length_m']:.2f} m, frame p99 "
+              f"{hil['frame_ms_p99']} ms, decision p99 {hil['decision_ms_p99']} ms, {hil['lidar_frames_tx']} LiDAR frames")
+        print(f"executive: {json.dumps(ex)}")
+        assert not hil["diverged"] and hil["collisions"] == 0
+        assert hil["ape_rmse_m"] < 0.10 and sil["ape_rmse_m"] < 0.10, (hil["ape_rmse_m"], sil["ape_rmse_m"])
+        assert abs(hil["ape_rmse_m"] - sil["ape_rmse_m"]) < 0.05
+        assert abs(hil["path_length_m"] - sil["path_length_m"]) < 0.15 * sil["path_length_m"]
+        assert ex["sector_crc_failures"] == 0 and ex["frames_malformed"] == 0 and ex["sectors_abandoned"] == 0
+        assert ex["sectors_rx"] == hil["sectors_tx"], "sectors lost on a clean loopback bus"
+        assert hil["deadline_misses"] == 0
+    else:
+        hil, ex = hil_flight(f"{tmp}/hil", ["--drop", "0.01", "--duplicate", "0.02", "--corrupt", "0.01",
+                                            "--pilot-loss"])
+        print(f"HIL with faults: APE RMSE {hil['ape_rmse_m']:.4f} m, injected drop {hil['frames_dropped']} "
+              f"dup {hil['frames_duplicated']} corrupt {hil['frames_corrupted']}")
+        print(f"executive: {json.dumps(ex)}")
+        assert hil["frames_dropped"] > 0 and hil["frames_duplicated"] > 0 and hil["frames_corrupted"] > 0
+        assert ex["duplicates"] > 0, "duplicated LiDAR frames were not recognised"
+        assert ex["sector_crc_failures"] + ex["sectors_abandoned"] > 0, "damaged sectors were not refused"
+        assert not hil["diverged"] and hil["collisions"] == 0
+        assert hil["ape_rmse_m"] < 0.5
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
