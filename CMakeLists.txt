@@ -47,6 +47,11 @@ endif()
 # Flags of the embedded code (core, hal, tasks, models): no exceptions, no RTTI.
 add_library(aware_embedded_flags INTERFACE)
 target_compile_options(aware_embedded_flags INTERFACE -fno-exceptions -fno-rtti)
+# tools/stack-usage: per-function stack frames of the cycle path (GCC's .su files).
+option(AWARE_STACK_USAGE "Write GCC stack-usage (.su) files for the embedded code" OFF)
+if(AWARE_STACK_USAGE)
+  target_compile_options(aware_embedded_flags INTERFACE -fstack-usage)
+endif()
 target_include_directories(aware_embedded_flags INTERFACE ${PROJECT_SOURCE_DIR})
 target_link_libraries(aware_embedded_flags INTERFACE Eigen3::Eigen)
 

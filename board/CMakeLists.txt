@@ -12,3 +12,7 @@ add_library(aware_board_hil STATIC hil/hil.cpp)
 target_link_libraries(aware_board_hil PUBLIC aware_board_common aware_hal_can)
 add_executable(aware-hil hil/main.cpp)
 target_link_libraries(aware-hil PRIVATE aware_board_hil)
+
+# Flight computer (Intel N305 class; build with the n305 preset for x86-64-v3 + AVX-VNNI).
+add_executable(aware-fc fc-n305/main.cpp fc-n305/rt_setup.cpp)
+target_link_libraries(aware-fc PRIVATE aware_board_hil)

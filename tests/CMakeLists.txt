@@ -110,3 +110,10 @@ foreach(mode clean faults)
 endforeach()
 set_tests_properties("hil: two processes over udp multicast (clean)" PROPERTIES LABELS "hil")
 set_tests_properties("hil: two processes over udp multicast (faults)" PROPERTIES LABELS "hil;fault")
+
+# The flight board's configuration: bad keys, values and files are refused with one line (exit 2);
+# the printed defaults parse back; the jitter measurement runs (its figures are reported, not
+# asserted).
+add_test(NAME "aware-fc: configuration errors exit with status 2"
+         COMMAND sh -c "b=$<TARGET_FILE:aware-fc>; for c in 'bogus=1' 'cpu=abc' 'priority=200' 'lock_memory=maybe' 'sensor=velodyne' '--config /nonexistent.conf' 'noequals'; do $b $c >/dev/null 2>&1; test $? -eq 2 || exit 1; done; $b --print-config > /tmp/aware_fc_test.conf && $b --config /tmp/aware_fc_test.conf --jitter 0.2 cpu=-1 priority=0 lock_memory=false | grep -q latency_us_p99")
+set_tests_properties("aware-fc: configuration errors exit with status 2" PROPERTIES LABELS "unit;fault")

@@ -37,13 +37,23 @@ struct HilState {
 };
 HilState g_state;
 
-// The rig stamps IMU samples and scans on its own clock. Its time is mapped onto ours with an
-// offset fixed at the first IMU sample (one-way sync: our clock minus the stamp, so it includes
-// that one transfer's latency); both clocks are monotonic and drift by ppm, far below what the
-// staleness limits or the LIO notice over a flight.
+// The rig stamps IMU samples and scans on its own clock. Its time is mapped onto ours by an
+// offset: the smallest (our clock - stamp) seen over the IMU samples so far, i.e. the stamp plus
+// the quickest transfer (one-way sync, a minimum filter: a sample that waited in the socket
+// while a major frame ran cannot make the rig's time look late). Both clocks are monotonic and
+// drift by ppm, far below what the staleness limits or the LIO notice over a flight.
 struct RigClock {
   bool synced = false;
   std::int64_t offset_ns = 0;
+  std::uint64_t corrections = 0;  // the minimum moved after the first sample
+  void observe(TimeNs now, std::uint64_t rig_us) {
+    const std::int64_t o = now.ns - static_cast<std::int64_t>(rig_us) * 1000;
+    if (!synced || o < offset_ns) {
+      if (synced) ++corrections;
+      offset_ns = o;
+      synced = true;
+    }
+  }
   TimeNs to_local(std::uint64_t rig_us) const { return TimeNs(static_cast<std::int64_t>(rig_us) * 1000 + offset_ns); }
 };
 RigClock g_rig;
@@ -143,10 +153,7 @@ int run_hil(const HilConfig& cfg, HilReport* rep, char* why, std::size_t why_len
           ++inputs_rejected;
           continue;
         }
-        if (!g_rig.synced) {
-          g_rig.offset_ns = now.ns - static_cast<std::int64_t>(m.stamp_us) * 1000;
-          g_rig.synced = true;
-        }
+        g_rig.observe(now, m.stamp_us);
         tasks::ImuSample x{g_rig.to_local(m.stamp_us), Vec3(m.gyro_rad_s[0], m.gyro_rad_s[1], m.gyro_rad_s[2]),
                            Vec3(m.accel_m_s2[0], m.accel_m_s2[1], m.accel_m_s2[2])};
         if (s.stack.imu_in.push(x) != Status::kOk) ++s.stack.imu_overflows;
@@ -269,10 +276,20 @@ int run_hil(const HilConfig& cfg, HilReport* rep, char* why, std::size_t why_len
       if (!cfg.quiet) std::fprintf(stderr, "aware-hil: the rig's heartbeat stopped; ending\n");
       break;
     }
-    // 5. Sleep until the next minor frame or input, whichever comes first.
-    pollfd p{bus->fd(), POLLIN, 0};
-    const std::int64_t wait_ms = std::max<std::int64_t>(0, (next_minor - clock.now()).ns / 1000000);
-    (void)::poll(&p, 1, static_cast<int>(std::min<std::int64_t>(wait_ms, 5)));
+    // 5. Sleep: on the flight board an absolute-time periodic loop (clock_nanosleep to the next
+    // minor frame; inputs wait in the kernel's buffer), else until the next frame or input.
+    if (cfg.periodic) {
+      const TimeNs wake = next_minor;
+      (void)clock.sleep_until(wake);
+      const std::int64_t late_ns = (clock.now() - wake).ns;
+      if (late_ns > rep->wakeup_late_max_ns) rep->wakeup_late_max_ns = late_ns;
+      rep->wakeup_late_sum_ns += late_ns;
+      ++rep->wakeups;
+    } else {
+      pollfd p{bus->fd(), POLLIN, 0};
+      const std::int64_t wait_ms = std::max<std::int64_t>(0, (next_minor - clock.now()).ns / 1000000);
+      (void)::poll(&p, 1, static_cast<int>(std::min<std::int64_t>(wait_ms, 5)));
+    }
   }
   rep->major_frames = exec.status().major_frames;
   rep->deadline_misses = exec.status().deadline_misses;

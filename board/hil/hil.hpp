@@ -22,6 +22,7 @@ struct HilConfig {
   double duration_s = 0.0;            // 0: until the rig's heartbeat stops (or SIGINT/SIGTERM)
   double rig_timeout_s = 3.0;         // the rig is gone after this long without its heartbeat
   bool quiet = false;
+  bool periodic = false;              // flight board: clock_nanosleep to each minor frame, no poll()
 };
 
 struct HilReport {
@@ -29,6 +30,8 @@ struct HilReport {
   std::uint64_t imu_rx = 0, pilot_rx = 0, sectors_rx = 0, scans = 0, setpoints_tx = 0;
   std::uint64_t frames_malformed = 0, sector_crc_failures = 0, sectors_abandoned = 0, duplicates = 0;
   std::uint64_t points_dropped = 0;  // beyond the scan capacity
+  std::uint64_t wakeups = 0;         // periodic mode: how late the loop woke after each sleep
+  std::int64_t wakeup_late_max_ns = 0, wakeup_late_sum_ns = 0;
 };
 
 // 0 on a clean end, 2 on bad configuration (*why says why), 1 on an I/O failure.

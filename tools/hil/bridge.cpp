@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <random>
 #include <thread>
@@ -185,13 +186,31 @@ int run_bridge(const BridgeConfig& cfg, std::string* error) {
       }
     }
   };
-  // The truth at every scan end, and the estimate the executive sent for it.
+  // The truth at every scan end, and the estimate the executive sent for it. The executive maps
+  // our stamps through its clock sync and back, so a stamp may come back a little off: the
+  // nearest scan end within 5 ms is the one.
   std::map<std::uint64_t, sim::StampedPose> truth_by_stamp;
+  auto truth_near = [&](std::uint64_t us) {
+    auto hi = truth_by_stamp.lower_bound(us);
+    auto best = truth_by_stamp.end();
+    std::uint64_t best_d = 5000;
+    const auto consider = [&](std::map<std::uint64_t, sim::StampedPose>::iterator it) {
+      if (it == truth_by_stamp.end()) return;
+      const std::uint64_t d = it->first > us ? it->first - us : us - it->first;
+      if (d <= best_d) {
+        best_d = d;
+        best = it;
+      }
+    };
+    consider(hi);
+    if (hi != truth_by_stamp.begin()) consider(std::prev(hi));
+    return best;
+  };
   auto apply_estimate = [&]() {
     // Fly the estimate: the newest estimate maps setpoints through its error (as aware sim).
     if (est_by_stamp.empty()) return;
     const auto& [stamp, T_L_est] = *est_by_stamp.rbegin();
-    const auto it = truth_by_stamp.find(stamp);
+    const auto it = truth_near(stamp);
     if (it == truth_by_stamp.end()) return;
     const Eigen::Isometry3d T_W_est = T_WL * T_L_est;
     const Eigen::Isometry3d T_W_true = iso(it->second.q_world_body.toRotationMatrix(), it->second.p_world_m);
@@ -316,11 +335,11 @@ int run_bridge(const BridgeConfig& cfg, std::string* error) {
   }
   // Evaluation: the estimates the executive reported, against the truth at the same scan ends.
   for (const auto& [stamp, T_L] : est_by_stamp) {
-    const auto it = truth_by_stamp.find(stamp);
+    const auto it = truth_near(stamp);
     if (it == truth_by_stamp.end()) continue;
     const Eigen::Isometry3d T_W = T_WL * T_L;
     gt.push_back(it->second);
-    est.push_back({t_of(stamp), T_W.translation(), Eigen::Quaterniond(T_W.linear())});
+    est.push_back({t_of(it->first), T_W.translation(), Eigen::Quaterniond(T_W.linear())});
   }
   eval::ApeStats a;
   std::string ape_error;

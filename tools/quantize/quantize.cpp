@@ -50,8 +50,13 @@ MatrixXd round_gptq(MatrixXd w, const MatrixXd& x, const VectorXd& scale, double
   for (int i = 0; i < n_in; ++i)
     if (h(i, i) <= 1e-15) h(i, i) = mean_diag;  // an input that never varies: nothing to compensate
   h.diagonal().array() += damp * mean_diag;
-  const MatrixXd h_inv = h.llt().solve(MatrixXd::Identity(n_in, n_in));
-  const MatrixXd u = h_inv.llt().matrixU();  // H^-1 = U' U
+  // The upper Cholesky factor of H^-1 (H^-1 = U' U) from one factorisation: with J the reversal,
+  // J H J = L L' gives U = J L^-1 J (upper, since L^-1 is lower).
+  const MatrixXd hr = h.reverse();
+  const Eigen::LLT<MatrixXd> llt(hr);
+  MatrixXd l_inv = MatrixXd::Identity(n_in, n_in);
+  llt.matrixL().solveInPlace(l_inv);
+  const MatrixXd u = l_inv.reverse();
   MatrixXd q(w.rows(), w.cols());
   for (int j = 0; j < n_in; ++j) {
     VectorXd err(w.rows());

@@ -45,8 +45,13 @@ TEST_CASE("scalar, AVX2 and AVX-VNNI inference give identical actions", "[policy
 }
 
 TEST_CASE("int8 actions stay within 0.02 of the float network on held-out states", "[policy]") {
-  // Two random networks, calibrated on one set of states and checked on another.
+  // Two random networks (one under sanitizers, where GPTQ's 3200 x 3200 Hessian is slow),
+  // calibrated on one set of states and checked on another.
+#ifdef AWARE_SANITIZE
+  for (unsigned seed : {8u}) {
+#else
   for (unsigned seed : {8u, 9u}) {
+#endif
     auto fp = std::make_unique<FloatPolicy>();
     q::random_policy(seed, fp.get());
     const auto calib = q::synthetic_states(seed, 160), held_out = q::synthetic_states(seed + 100, 300);

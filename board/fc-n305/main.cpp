@@ -1,0 +1,181 @@
+// aware-fc: the flight-computer board (Intel N305 class). The AWARE-RT executive with every input
+// and output over CAN, in an absolute-time periodic loop (clock_nanosleep to each 5 ms minor
+// frame), memory locked and prefaulted, pinned to a core, on SCHED_FIFO. Where the system does not
+// permit a step it warns and flies on without it.
+//
+//   aware-fc [--config FILE] [key=value ...]     run the executive (keys as in the file)
+//   aware-fc --jitter SECONDS [key=value ...]    cyclictest-style wake-up latency of the loop
+//   aware-fc --print-config                      the defaults, as a configuration file
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+
+#include "board/fc-n305/rt_setup.hpp"
+#include "board/hil/hil.hpp"
+
+namespace {
+
+const char* kDefaults =
+    "# aware-fc configuration (key = value; '#' starts a comment). Defaults shown.\n"
+    "can = socketcan:can0      # or udp[:GROUP[:PORT[:TTL]]] for a bench without SocketCAN\n"
+    "method = static:500       # static:LAMBDA, fixed-slow, fixed-fast, aware\n"
+    "policy = models/policy/aware.int8   # for method = aware\n"
+    "sensor = avia             # avia, mid70, mid360\n"
+    "cpu = 1                   # pin the executive to this core (-1: no pinning)\n"
+    "priority = 80             # SCHED_FIFO priority (0: normal scheduler)\n"
+    "lock_memory = true        # mlockall\n"
+    "duration = 0              # seconds; 0 = until the rig/FC heartbeat stops or SIGTERM\n"
+    "rig_timeout = 3           # seconds without the other node's heartbeat before ending (0: never)\n";
+
+bool parse_kv(const std::string& line, std::map<std::string, std::string>* kv, std::string* error) {
+  std::string s = line.substr(0, line.find('#'));
+  const auto eq = s.find('=');
+  const auto trim = [](std::string t) {
+    const auto a = t.find_first_not_of(" \t\r"), b = t.find_last_not_of(" \t\r");
+    return a == std::string::npos ? std::string() : t.substr(a, b - a + 1);
+  };
+  if (trim(s).empty()) return true;
+  if (eq == std::string::npos) {
+    *error = "expected key = value, got '" + trim(s) + "'";
+    return false;
+  }
+  const std::string k = trim(s.substr(0, eq)), v = trim(s.substr(eq + 1));
+  static const char* kKeys[] = {"can", "method", "policy", "sensor", "cpu", "priority", "lock_memory", "duration",
+                                "rig_timeout"};
+  bool known = false;
+  for (const char* kk : kKeys) known = known || k == kk;
+  if (!known) {
+    *error = "unknown key '" + k + "'";
+    return false;
+  }
+  (*kv)[k] = v;
+  return true;
+}
+
+bool number(const std::map<std::string, std::string>& kv, const char* key, double lo, double hi, double* out,
+            std::string* error) {
+  const auto it = kv.find(key);
+  if (it == kv.end()) return true;
+  char* end = nullptr;
+  const double v = std::strtod(it->second.c_str(), &end);
+  if (it->second.empty() || *end != '\0' || !(v >= lo && v <= hi)) {
+    *error = std::string(key) + " must be a number in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
+    return false;
+  }
+  *out = v;
+  return true;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::map<std::string, std::string> kv;
+  std::string error;
+  {
+    std::istringstream d(kDefaults);
+    std::string line;
+    while (std::getline(d, line)) (void)parse_kv(line, &kv, &error);
+  }
+  double jitter_s = 0;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--help" || a == "-h") {
+      std::printf("usage: aware-fc [--config FILE] [--jitter SECONDS] [--print-config] [key=value ...]\n"
+                  "  The flight-computer board: the executive over CAN in an absolute-time periodic loop,\n"
+                  "  memory locked, pinned, SCHED_FIFO (warns and continues where not permitted).\n"
+                  "  --jitter S: measure the periodic loop's wake-up latency for S seconds (5 ms period) and exit.\n"
+                  "  Configuration keys (file or command line):\n%s", kDefaults);
+      return 0;
+    } else if (a == "--print-config") {
+      std::printf("%s", kDefaults);
+      return 0;
+    } else if (a == "--config" && i + 1 < argc) {
+      std::ifstream f(argv[++i]);
+      if (!f) {
+        std::fprintf(stderr, "aware-fc: %s: cannot open the configuration file\n", argv[i]);
+        return 2;
+      }
+      std::string line;
+      int n = 0;
+      while (std::getline(f, line)) {
+        ++n;
+        if (!parse_kv(line, &kv, &error)) {
+          std::fprintf(stderr, "aware-fc: %s:%d: %s\n", argv[i], n, error.c_str());
+          return 2;
+        }
+      }
+    } else if (a == "--jitter" && i + 1 < argc) {
+      char* end = nullptr;
+      jitter_s = std::strtod(argv[++i], &end);
+      if (*end != '\0' || !(jitter_s > 0 && jitter_s <= 3600)) {
+        std::fprintf(stderr, "aware-fc: --jitter needs seconds in (0, 3600]\n");
+        return 2;
+      }
+    } else if (a.find('=') != std::string::npos) {
+      if (!parse_kv(a, &kv, &error)) {
+        std::fprintf(stderr, "aware-fc: %s\n", error.c_str());
+        return 2;
+      }
+    } else {
+      std::fprintf(stderr, "aware-fc: unknown option '%s' (see --help)\n", a.c_str());
+      return 2;
+    }
+  }
+  double cpu = 1, priority = 80, duration = 0, rig_timeout = 3;
+  if (!number(kv, "cpu", -1, 1023, &cpu, &error) || !number(kv, "priority", 0, 99, &priority, &error) ||
+      !number(kv, "duration", 0, 1e7, &duration, &error) || !number(kv, "rig_timeout", 0, 1e6, &rig_timeout, &error)) {
+    std::fprintf(stderr, "aware-fc: %s\n", error.c_str());
+    return 2;
+  }
+  if (kv["lock_memory"] != "true" && kv["lock_memory"] != "false") {
+    std::fprintf(stderr, "aware-fc: lock_memory must be true or false\n");
+    return 2;
+  }
+  aware::board::fc::RtConfig rt;
+  rt.cpu = static_cast<int>(cpu);
+  rt.priority = static_cast<int>(priority);
+  rt.lock_memory = kv["lock_memory"] == "true";
+  const auto r = aware::board::fc::setup_realtime(rt);
+  std::fprintf(stderr, "aware-fc: memory locked %s, pinned %s, SCHED_FIFO %s\n", r.memory_locked ? "yes" : "no",
+               r.pinned ? "yes" : "no", r.realtime ? "yes" : "no");
+  if (jitter_s > 0) {
+    const auto j = aware::board::fc::measure_jitter(jitter_s, 5000);
+    std::printf("{\"period_us\": 5000, \"samples\": %ld, \"latency_us_min\": %.1f, \"latency_us_mean\": %.1f, "
+                "\"latency_us_p99\": %.1f, \"latency_us_max\": %.1f, \"realtime\": %s, \"pinned\": %s}\n",
+                j.samples, j.min_us, j.mean_us, j.p99_us, j.max_us, r.realtime ? "true" : "false",
+                r.pinned ? "true" : "false");
+    return 0;
+  }
+  aware::board::HilConfig cfg;
+  cfg.can = kv["can"].c_str();
+  cfg.method = kv["method"].c_str();
+  cfg.policy_file = kv["policy"].c_str();
+  const std::string s = kv["sensor"];
+  if (s == "avia") cfg.sensor = aware::models::kAvia;
+  else if (s == "mid70") cfg.sensor = aware::models::kMid70;
+  else if (s == "mid360") cfg.sensor = aware::models::kMid360;
+  else {
+    std::fprintf(stderr, "aware-fc: unknown sensor '%s' (avia, mid70, mid360)\n", s.c_str());
+    return 2;
+  }
+  cfg.duration_s = duration;
+  cfg.rig_timeout_s = rig_timeout > 0 ? rig_timeout : 1e9;
+  cfg.periodic = true;
+  aware::board::HilReport rep;
+  char why[256] = "";
+  const int rc = aware::board::run_hil(cfg, &rep, why, sizeof(why));
+  if (rc != 0) {
+    std::fprintf(stderr, "aware-fc: %s\n", why);
+    return rc;
+  }
+  std::printf("{\"major_frames\": %llu, \"deadline_misses\": %llu, \"scans\": %llu, \"setpoints_tx\": %llu, "
+              "\"wakeups\": %llu, \"wakeup_late_us_mean\": %.1f, \"wakeup_late_us_max\": %.1f}\n",
+              (unsigned long long)rep.major_frames, (unsigned long long)rep.deadline_misses,
+              (unsigned long long)rep.scans, (unsigned long long)rep.setpoints_tx, (unsigned long long)rep.wakeups,
+              rep.wakeups ? rep.wakeup_late_sum_ns * 1e-3 / rep.wakeups : 0.0, rep.wakeup_late_max_ns * 1e-3);
+  return 0;
+}
