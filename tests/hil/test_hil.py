@@ -11,7 +11,6 @@ faults the rig drops, duplicates and corrupts a few per cent of its frames and w
 Exit 77 (skipped) where this host cannot loop IPv4 multicast back to itself.
 """
 import json
-import os
 import socket
 import struct
 import subprocess
@@ -20,10 +19,10 @@ import tempfile
 
 BIN = sys.argv[1]       # build/bin
 MODE = sys.argv[2]      # clean | faults
-SCALE = float(os.environ.get("AWARE_HIL_SCALE", "1"))
 GROUP, PORT = "239.74.163.31", 43231 if MODE == "clean" else 43232
 SPEC = f"udp:{GROUP}:{PORT}"
-DURATION = 10.0 * SCALE
+DURATION = 10.0
+MAX_RIG_LAG_MS = 50.0  # beyond this the rig did not keep real time (e.g. a sanitizer build)
 
 
 def multicast_loops():
@@ -73,13 +72,19 @@ def main():
         print(f"HIL: APE RMSE {hil['ape_rmse_m']:.4f} m, path {hil['path_length_m']:.2f} m, frame p99 "
               f"{hil['frame_ms_p99']} ms, decision p99 {hil['decision_ms_p99']} ms, {hil['lidar_frames_tx']} LiDAR frames")
         print(f"executive: {json.dumps(ex)}")
-        assert not hil["diverged"] and hil["collisions"] == 0
-        assert hil["ape_rmse_m"] < 0.10 and sil["ape_rmse_m"] < 0.10, (hil["ape_rmse_m"], sil["ape_rmse_m"])
-        assert abs(hil["ape_rmse_m"] - sil["ape_rmse_m"]) < 0.05
-        assert abs(hil["path_length_m"] - sil["path_length_m"]) < 0.15 * sil["path_length_m"]
+        # The transport: nothing lost or refused on a clean loopback bus.
         assert ex["sector_crc_failures"] == 0 and ex["frames_malformed"] == 0 and ex["sectors_abandoned"] == 0
         assert ex["sectors_rx"] == hil["sectors_tx"], "sectors lost on a clean loopback bus"
         assert hil["deadline_misses"] == 0
+        assert not hil["diverged"] and hil["collisions"] == 0
+        if hil["rig_lag_max_ms"] > MAX_RIG_LAG_MS:
+            print(f"NOTE: the rig fell {hil['rig_lag_max_ms']:.0f} ms behind real time (a sanitizer build?): "
+                  "the flight is not comparable with SIL, so only the transport was checked")
+            return 0
+        # The flight: the same as in-process SIL within the tolerance.
+        assert hil["ape_rmse_m"] < 0.10 and sil["ape_rmse_m"] < 0.10, (hil["ape_rmse_m"], sil["ape_rmse_m"])
+        assert abs(hil["ape_rmse_m"] - sil["ape_rmse_m"]) < 0.05
+        assert abs(hil["path_length_m"] - sil["path_length_m"]) < 0.15 * sil["path_length_m"]
     else:
         hil, ex = hil_flight(f"{tmp}/hil", ["--drop", "0.01", "--duplicate", "0.02", "--corrupt", "0.01",
                                             "--pilot-loss"])
@@ -91,6 +96,7 @@ def main():
         assert ex["sector_crc_failures"] + ex["sectors_abandoned"] > 0, "damaged sectors were not refused"
         assert not hil["diverged"] and hil["collisions"] == 0
         assert hil["ape_rmse_m"] < 0.5
+        assert hil["status_not_nominal"] > 0, "the 2 s pilot loss did not show as a safe action in STATUS"
     return 0
 
 

@@ -144,11 +144,12 @@ int run_bridge(const BridgeConfig& cfg, std::string* error) {
   bool have_sp = false;
   mc::SetpointMsg last_sp;
   std::map<std::uint64_t, Eigen::Isometry3d> est_by_stamp;  // executive estimates (L frame)
-  std::uint64_t setpoints_rx = 0, estimates_rx = 0, status_rx = 0, malformed = 0;
+  std::uint64_t setpoints_rx = 0, setpoints_hold = 0, estimates_rx = 0, status_rx = 0, malformed = 0, status_unsafe = 0;
   std::vector<double> frame_ms, decision_ms;
   mc::StatusMsg last_status;
   std::uint8_t imu_seq = 0, pilot_seq = 0;
   double next_stick = 0.0, next_hb = 0.0, fc_last_seen = 0.0;
+  double lag_max_s = 0.0;  // how far the simulation fell behind the wall clock (real time kept?)
   const double fault_t = kHover_s + cfg.duration_s / 2;
   auto poll_bus = [&](double t_sim) {
     hal::CanFrame f;
@@ -160,6 +161,7 @@ int run_bridge(const BridgeConfig& cfg, std::string* error) {
           continue;
         }
         ++setpoints_rx;
+        if (m.hold) ++setpoints_hold;
         if (m.valid) {
           last_sp = m;
           have_sp = true;
@@ -174,7 +176,10 @@ int run_bridge(const BridgeConfig& cfg, std::string* error) {
         Eigen::Quaterniond q(m.q_xyzw[3], m.q_xyzw[0], m.q_xyzw[1], m.q_xyzw[2]);
         est_by_stamp[m.stamp_us] = iso(q.normalized().toRotationMatrix(), Eigen::Vector3d(m.p[0], m.p[1], m.p[2]));
       } else if (f.id == mc::kStatus.id) {
-        if (mc::decode(f.data.data(), f.len, &last_status) == Status::kOk) ++status_rx;
+        if (mc::decode(f.data.data(), f.len, &last_status) == Status::kOk) {
+          ++status_rx;
+          if (last_status.safe_action != 0 || last_status.exec_mode != 0) ++status_unsafe;
+        }
       } else if (f.id == mc::kTiming.id) {
         mc::TimingMsg m;
         if (mc::decode(f.data.data(), f.len, &m) == Status::kOk && m.frame_us > 0) {
@@ -219,7 +224,12 @@ int run_bridge(const BridgeConfig& cfg, std::string* error) {
   auto on_step = [&](const sim::QuadState& s) -> sim::Setpoint {
     // Real time: wait for the wall clock to reach the simulated time.
     const auto due = t_wall0 + std::chrono::duration_cast<clk::duration>(std::chrono::duration<double>(s.t_s));
-    if (clk::now() < due) std::this_thread::sleep_until(due);
+    const auto now_wall = clk::now();
+    if (now_wall < due) {
+      std::this_thread::sleep_until(due);
+    } else {
+      lag_max_s = std::max(lag_max_s, std::chrono::duration<double>(now_wall - due).count());
+    }
     poll_bus(s.t_s);
     if (s.t_s + 1e-9 >= next_stick) {
       next_stick += 0.02;
@@ -362,12 +372,13 @@ int run_bridge(const BridgeConfig& cfg, std::string* error) {
     << ", \"frame_ms_max\": " << jnum(pct(frame_ms, 1.0)) << ", \"decision_ms_p99\": " << jnum(pct(decision_ms, 0.99))
     << ", \"yaw_rate_abs_mean\": " << jnum(frames ? yaw_rate_abs / frames : 0.0)
     << ", \"diverged\": " << (!ape_ok || last_status.lio_phase == 2 ? "true" : "false")
-    << ", \"estimates_rx\": " << estimates_rx << ", \"setpoints_rx\": " << setpoints_rx << ", \"status_rx\": " << status_rx
+    << ", \"estimates_rx\": " << estimates_rx << ", \"setpoints_rx\": " << setpoints_rx
+    << ", \"setpoints_hold\": " << setpoints_hold << ", \"status_not_nominal\": " << status_unsafe << ", \"status_rx\": " << status_rx
     << ", \"malformed_rx\": " << malformed + bs.rx_malformed << ", \"sectors_tx\": " << sectors_tx
     << ", \"lidar_frames_tx\": " << lidar_frames_tx << ", \"lidar_points_tx\": " << points_tx
     << ", \"frames_dropped\": " << bus.dropped << ", \"frames_duplicated\": " << bus.duplicated
     << ", \"frames_corrupted\": " << bus.corrupted << ", \"tx_dropped\": " << bs.tx_dropped
-    << ", \"executive_lost\": " << (fc_lost ? "true" : "false") << ", \"last_safe_action\": "
+    << ", \"rig_lag_max_ms\": " << jnum(lag_max_s * 1e3) << ", \"executive_lost\": " << (fc_lost ? "true" : "false") << ", \"last_safe_action\": "
     << static_cast<int>(last_status.safe_action) << "}\n";
   if (!ape_ok) {
     *error = "no usable estimates from the executive: " + ape_error;
