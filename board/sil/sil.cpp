@@ -55,14 +55,8 @@ constexpr double kVehicleRadius_m = 0.25;
 
 TimeNs to_ns(double t_s) { return TimeNs(static_cast<std::int64_t>(std::llround(t_s * 1e9))); }
 
-Eigen::Isometry3d iso(const Eigen::Matrix3d& R, const Eigen::Vector3d& p) {
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = R;
-  T.translation() = p;
-  return T;
-}
-
-double yaw_of(const Eigen::Matrix3d& R) { return std::atan2(R(1, 0), R(0, 0)); }
+using sim::iso;
+using sim::yaw_of;
 
 std::string jnum(double v) {  // JSON has no NaN or Inf
   if (!std::isfinite(v)) return "null";

@@ -1,4 +1,5 @@
 #include "hal/can/socketcan.hpp"
+#include "hal/can/rx_time.hpp"
 
 #include <errno.h>
 #include <linux/can.h>
@@ -123,19 +124,7 @@ Status SocketCanBus::receive(CanFrame* f) {
   f->brs = (fr.flags & CANFD_BRS) != 0;
   f->esi = (fr.flags & CANFD_ESI) != 0;
   std::memcpy(f->data.data(), fr.data, f->len);
-  timespec mono{};
-  clock_gettime(CLOCK_MONOTONIC, &mono);
-  std::int64_t rx_ns = static_cast<std::int64_t>(mono.tv_sec) * 1000000000 + mono.tv_nsec;
-  for (cmsghdr* c = CMSG_FIRSTHDR(&msg); c != nullptr; c = CMSG_NXTHDR(&msg, c)) {
-    if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SO_TIMESTAMPNS) {
-      timespec k{}, real{};
-      std::memcpy(&k, CMSG_DATA(c), sizeof(k));
-      clock_gettime(CLOCK_REALTIME, &real);
-      const std::int64_t age = (static_cast<std::int64_t>(real.tv_sec) - k.tv_sec) * 1000000000 + (real.tv_nsec - k.tv_nsec);
-      if (age >= 0 && age < 1000000000) rx_ns -= age;
-    }
-  }
-  f->rx_time = TimeNs(rx_ns);
+  f->rx_time = rx_time_monotonic(&msg);
   if (f->error) ++stats_.rx_error_frames;
   ++stats_.rx;
   return Status::kOk;

@@ -1,4 +1,5 @@
 #include "hal/can/udp_multicast.hpp"
+#include "hal/can/rx_time.hpp"
 
 #define MSGPACK_NO_BOOST 1
 #include <arpa/inet.h>
@@ -328,25 +329,13 @@ Status UdpMulticastBus::receive(CanFrame* f) {
       ++stats_.rx_own;
       continue;
     }
-    timespec mono{};
-    clock_gettime(CLOCK_MONOTONIC, &mono);
-    std::int64_t rx_ns = static_cast<std::int64_t>(mono.tv_sec) * 1000000000 + mono.tv_nsec;
-    for (cmsghdr* c = CMSG_FIRSTHDR(&msg); c != nullptr; c = CMSG_NXTHDR(&msg, c)) {
-      if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SO_TIMESTAMPNS) {
-        // Kernel receive time (realtime clock), moved onto the monotonic clock.
-        timespec k{}, real{};
-        std::memcpy(&k, CMSG_DATA(c), sizeof(k));
-        clock_gettime(CLOCK_REALTIME, &real);
-        const std::int64_t age = (static_cast<std::int64_t>(real.tv_sec) - k.tv_sec) * 1000000000 + (real.tv_nsec - k.tv_nsec);
-        if (age >= 0 && age < 1000000000) rx_ns -= age;
-      }
-    }
+    const TimeNs rx_time = rx_time_monotonic(&msg);
     if (static_cast<std::size_t>(n) > kUdpMaxDatagram || (msg.msg_flags & MSG_TRUNC) != 0 ||
         udp_decode_frame(rx_buf_, static_cast<std::size_t>(n), f, nullptr) != Status::kOk) {
       ++stats_.rx_malformed;
       continue;
     }
-    f->rx_time = TimeNs(rx_ns);
+    f->rx_time = rx_time;
     if (f->error) ++stats_.rx_error_frames;
     if (!pass(f->id)) {
       ++stats_.rx_filtered;

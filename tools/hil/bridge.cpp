@@ -29,13 +29,8 @@ constexpr double kHover_s = 1.5;
 constexpr double kVehicleRadius_m = 0.25;
 constexpr std::uint64_t kEpochUs = 1000000;  // sensor time starts at 1 s, so no stamp is zero
 
-Eigen::Isometry3d iso(const Eigen::Matrix3d& R, const Eigen::Vector3d& p) {
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = R;
-  T.translation() = p;
-  return T;
-}
-double yaw_of(const Eigen::Matrix3d& R) { return std::atan2(R(1, 0), R(0, 0)); }
+using sim::iso;
+using sim::yaw_of;
 std::uint64_t us_of(double t_s) { return kEpochUs + static_cast<std::uint64_t>(std::llround(t_s * 1e6)); }
 double t_of(std::uint64_t us) { return (static_cast<double>(us) - kEpochUs) * 1e-6; }
 std::string jnum(double v) {

@@ -3,6 +3,8 @@
 // simple tracker in tests and benchmarks).
 #pragma once
 
+#include <Eigen/Geometry>
+#include <cmath>
 #include <functional>
 #include <memory>
 #include <string>
@@ -13,6 +15,15 @@
 #include "tools/sim/vehicle.hpp"
 
 namespace aware::sim {
+
+// Small pose helpers shared by the boards that fly the simulator (sil, the HIL rig).
+inline Eigen::Isometry3d iso(const Eigen::Matrix3d& R, const Eigen::Vector3d& p) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = R;
+  T.translation() = p;
+  return T;
+}
+inline double yaw_of(const Eigen::Matrix3d& R) { return std::atan2(R(1, 0), R(0, 0)); }
 
 struct WorldConfig {
   models::LidarModel sensor = models::kAvia;
