@@ -17,13 +17,16 @@
 namespace aware::board {
 namespace {
 
-// Lockstep time with real compute inside frames: the simulator sets the time at every tick; while
-// the executive runs, now() moves on with the wall clock, so task timings and deadlines are real.
-// Faults shift it (a clock jump) or stall it once (an overrun).
+// Lockstep time. The simulator sets the time at every tick; with the wall clock (default), now()
+// moves on with real time while the executive runs, so task timings and deadlines are real. With
+// the simulated clock compute takes no time: the flight is the same on any machine and under a
+// sanitizer (which runs the stack 10x slower and would miss every deadline). Faults shift the
+// time (a clock jump) or stall it once (an overrun) in both.
 class SilClock final : public Clock {
  public:
+  explicit SilClock(bool real_compute) : real_compute_(real_compute) {}
   TimeNs now() const override {
-    const auto real = std::chrono::steady_clock::now() - mark_;
+    const auto real = real_compute_ ? std::chrono::steady_clock::now() - mark_ : std::chrono::nanoseconds(0);
     TimeNs t = sim_ + DurationNs(std::chrono::duration_cast<std::chrono::nanoseconds>(real).count()) + offset_;
     if (stall_armed_) {
       stall_armed_ = false;
@@ -44,6 +47,7 @@ class SilClock final : public Clock {
   }
 
  private:
+  bool real_compute_;
   TimeNs sim_{};
   std::chrono::steady_clock::time_point mark_ = std::chrono::steady_clock::now();
   mutable DurationNs offset_{};
@@ -75,13 +79,16 @@ bool known_fault(const std::string& f) {
 const char* sil_usage() {
   return "usage: aware sim --scene NAME|map:PATH --method METHOD --seed K --duration SECONDS --out DIR\n"
          "                 [--sensor avia|mid70|mid360] [--pilot expert|wall-push] [--fault NAME]\n"
-         "                 [--policy FILE] [--path FILE] [--record-states FILE] [--lidar-points N] [--progress]\n"
+         "                 [--policy FILE] [--path FILE] [--record-states FILE] [--lidar-points N]\n"
+         "                 [--clock wall|sim] [--progress]\n"
          "  Flies the onboard stack (LIO, perception, observability, corridor, MPC, output) in lockstep\n"
          "  with the simulator and writes DIR/metrics.json, gt.tum, est.tum, trace.csv, timing.json.\n"
          "  METHOD: fixed-slow (1 rad/s), fixed-fast (8 rad/s), static:LAMBDA (lambda_obs fixed, e.g.\n"
          "  static:500), aware (the trained int8 policy; --policy FILE for another one).\n"
          "  --record-states FILE: the policy's encoded state every frame (any method), for aware quantize.\n"
          "  --lidar-points N: keep about N returns per scan (every k-th), as aware hil-bridge sends them.\n"
+         "  --clock: wall (default): compute takes real time, deadlines are real; sim: compute takes no\n"
+         "  simulated time, so the flight is identical on any machine (task timings then read zero).\n"
          "  --fault: lidar-dropout, imu-gap, nan-points, clock-jump, overrun, pilot-loss (at mid-flight).\n"
          "  Scenes: aware scenes. The flight starts with 1.5 s of hover for the LIO's static initialisation.\n";
 }
@@ -158,6 +165,12 @@ bool parse_sil_args(const std::vector<std::string>& args, SilConfig* cfg, std::s
       cfg->lidar_points = static_cast<int>(n);
     } else if (a == "--record-states") {
       cfg->record_states = v;
+    } else if (a == "--clock") {
+      if (v != "wall" && v != "sim") {
+        *error = "unknown clock '" + v + "' (wall, sim)";
+        return false;
+      }
+      cfg->clock = v == "wall" ? SilClockKind::kWall : SilClockKind::kSim;
     } else if (a == "--path") {
       cfg->path_file = v;
     } else {
@@ -237,7 +250,7 @@ int run_sil(const SilConfig& cfg, std::string* error) {
   }
   tools::quantize::StatesWriter states;
   if (!cfg.record_states.empty() && !states.open(cfg.record_states, error)) return 2;
-  SilClock clock;
+  SilClock clock(cfg.clock == SilClockKind::kWall);
   auto exec = std::make_unique<StackExecutive>(kTaskTable, kExecConfig, clock);
   stack->exec_status = &exec->status();
   stack->start = clock.now();
@@ -451,7 +464,8 @@ int run_sil(const SilConfig& cfg, std::string* error) {
     t << "{\"frames\": " << frame_ms.size() << ", \"frame_ms_p50\": " << jnum(pct(frame_ms, 0.5))
       << ", \"frame_ms_p99\": " << jnum(pct(frame_ms, 0.99)) << ", \"frame_ms_max\": " << jnum(pct(frame_ms, 1.0))
       << ", \"decision_ms_p99\": " << jnum(pct(decision_ms, 0.99)) << ", \"deadline_misses\": " << es.deadline_misses
-      << ", \"frame_slips\": " << es.frame_slips << ", \"tasks\": {";
+      << ", \"frame_slips\": " << es.frame_slips << ", \"clock\": \""
+      << (cfg.clock == SilClockKind::kWall ? "wall" : "sim") << "\", \"tasks\": {";
     for (std::size_t i = 0; i < kTaskTable.size(); ++i) {
       const auto& p = exec->task_perf(i);
       t << (i ? ", " : "") << "\"" << kTaskTable[i].name << "\": {\"budget_us\": " << kTaskTable[i].budget_us

@@ -11,6 +11,9 @@
 
 namespace aware::board {
 
+// How the executive's clock advances inside a frame (see SilClock in sil.cpp).
+enum class SilClockKind { kWall, kSim };
+
 struct SilConfig {
   std::string scene = "tunnel";   // scene name or map:PATH
   std::string method = "static:500";
@@ -24,6 +27,7 @@ struct SilConfig {
   int lidar_points = 0;           // 0: every return; else about this many per scan (every k-th)
   std::string record_states;      // write the policy's encoded state every major frame (tools/quantize)
   std::string path_file;          // expert path for a map (x y z per line) instead of planning one
+  SilClockKind clock = SilClockKind::kWall;  // kSim: compute takes no simulated time (deterministic)
   bool progress = false;          // a progress line on stderr
 };
 

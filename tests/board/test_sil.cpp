@@ -35,6 +35,7 @@ board::SilConfig flight(const std::string& method, const std::string& fault, dou
   c.method = method;
   c.fault = fault;
   c.duration_s = seconds;
+  c.clock = board::SilClockKind::kSim;  // the same flight on any machine, sanitizers included
   c.out_dir = "/tmp/aware_test_sil_" + method.substr(0, method.find(':')) + (fault.empty() ? "" : "_" + fault);
   return c;
 }
@@ -82,6 +83,20 @@ TEST_CASE("a short closed-loop flight per method completes with finite metrics",
   }
 }
 
+TEST_CASE("with the simulated clock a flight is reproducible to the last digit", "[sim][sil]") {
+  board::SilConfig a = flight("static:500", "", 3.0);
+  board::SilConfig b = a;
+  b.out_dir += "_again";
+  std::string error;
+  REQUIRE(board::run_sil(a, &error) == 0);
+  REQUIRE(board::run_sil(b, &error) == 0);
+  const std::string est = slurp(a.out_dir + "/est.tum");
+  CHECK(est.size() > 100);
+  CHECK(est == slurp(b.out_dir + "/est.tum"));
+  CHECK(slurp(a.out_dir + "/trace.csv") == slurp(b.out_dir + "/trace.csv"));
+  CHECK(slurp(a.out_dir + "/timing.json").find("\"clock\": \"sim\"") != std::string::npos);
+}
+
 TEST_CASE("every fault is survived with a status and finite outputs", "[sim][sil][fault]") {
   for (const char* fault : {"lidar-dropout", "imu-gap", "nan-points", "clock-jump", "overrun", "pilot-loss"}) {
     const board::SilConfig c = flight("static:500", fault, 10.0 * kScale);
@@ -105,6 +120,11 @@ TEST_CASE("bad flags, scenes, files and methods are refused with one line", "[si
   CHECK_FALSE(board::parse_sil_args({"--sensor", "velodyne", "--out", "/tmp/x"}, &c, &error, &help));
   CHECK_FALSE(board::parse_sil_args({"--fault", "meteor", "--out", "/tmp/x"}, &c, &error, &help));
   CHECK_FALSE(board::parse_sil_args({"--wat"}, &c, &error, &help));
+  CHECK_FALSE(board::parse_sil_args({"--clock", "sundial", "--out", "/tmp/x"}, &c, &error, &help));
+  CHECK(error == "unknown clock 'sundial' (wall, sim)");
+  REQUIRE(board::parse_sil_args({"--clock", "sim", "--out", "/tmp/x"}, &c, &error, &help));
+  CHECK(c.clock == board::SilClockKind::kSim);
+  c = board::SilConfig{};
   REQUIRE(board::parse_sil_args({"--out", "/tmp/aware_test_sil_bad"}, &c, &error, &help));
   c.duration_s = 2.0;
   for (const auto& [scene, method] : std::vector<std::pair<std::string, std::string>>{
