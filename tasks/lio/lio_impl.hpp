@@ -38,6 +38,45 @@ inline std::int64_t voxel_key(const Vec3f& p, float inv) {
   return (ix & 0x1FFFFF) | ((iy & 0x1FFFFF) << 21) | ((iz & 0x1FFFFF) << 42);
 }
 
+// A^-1 from its factorisation, one unit column at a time: vector solves, where a matrix
+// right-hand side would go through Eigen's blocked triangular solver and its alloca'd blocks.
+template <typename Factor, int N>
+void inverse_by_columns(const Factor& f, Mat<N, N>* inv) {
+  for (int c = 0; c < N; ++c) inv->col(c) = f.solve(Vec<N>::Unit(c));
+}
+
+// Eigenvalues of a symmetric matrix, ascending, by cyclic Jacobi rotations (fixed size, no
+// temporaries; Eigen's tridiagonalisation uses alloca'd work vectors).
+template <int N>
+Vec<N> symmetric_eigenvalues(Mat<N, N> a) {
+  for (int sweep = 0; sweep < 30; ++sweep) {
+    double off = 0.0;
+    for (int p = 0; p < N; ++p)
+      for (int q = p + 1; q < N; ++q) off += a(p, q) * a(p, q);
+    if (off <= 1e-30 * (a.diagonal().squaredNorm() + 1e-300)) break;
+    for (int p = 0; p < N; ++p)
+      for (int q = p + 1; q < N; ++q) {
+        if (a(p, q) == 0.0) continue;
+        const double theta = (a(q, q) - a(p, p)) / (2.0 * a(p, q));
+        const double t = (theta >= 0 ? 1.0 : -1.0) / (std::fabs(theta) + std::sqrt(theta * theta + 1.0));
+        const double cs = 1.0 / std::sqrt(t * t + 1.0), sn = t * cs;
+        for (int k = 0; k < N; ++k) {  // A <- J' A J, rows then columns p and q
+          const double akp = a(k, p), akq = a(k, q);
+          a(k, p) = cs * akp - sn * akq;
+          a(k, q) = sn * akp + cs * akq;
+        }
+        for (int k = 0; k < N; ++k) {
+          const double apk = a(p, k), aqk = a(q, k);
+          a(p, k) = cs * apk - sn * aqk;
+          a(q, k) = sn * apk + cs * aqk;
+        }
+      }
+  }
+  Vec<N> ev = a.diagonal();
+  std::sort(ev.data(), ev.data() + N);
+  return ev;
+}
+
 }  // namespace lio_detail
 
 template <std::size_t S, std::size_t V, int K, std::size_t I>
@@ -145,7 +184,10 @@ void LioTask<S, V, K, I>::predict(const Vec3& gyro, const Vec3& accel, double dt
   x_.p_world_m += x_.v_world_m_s * dt + 0.5 * a_world * dt * dt;
   x_.v_world_m_s += a_world * dt;
   x_.R_world_body = R * lio_detail::so3_exp(w * dt);
-  P_ = F * P_ * F.transpose();
+  // Coefficient-based products: Eigen's blocked GEMM for 18 x 18 would take its blocks with
+  // alloca, a dynamically sized frame in the cycle path (tools/stack-usage).
+  const Mat<18, 18> FP = F.lazyProduct(P_);
+  P_ = FP.lazyProduct(F.transpose());
   const double qg = cfg_.gyro_noise_rad_s * dt, qa = cfg_.accel_noise_m_s2 * dt;
   P_.diagonal().template segment<3>(0).array() += qg * qg;
   P_.diagonal().template segment<3>(6).array() += qa * qa;
@@ -200,7 +242,7 @@ Status LioTask<S, V, K, I>::update() {
   Mat<18, 18> P_inv;
   {
     const Eigen::LDLT<Mat<18, 18>> ldlt(P_);
-    P_inv = ldlt.solve(Mat<18, 18>::Identity());
+    lio_detail::inverse_by_columns(ldlt, &P_inv);
   }
   if (!P_inv.allFinite()) return Status::kNumericalFailure;
   const double w = 1.0 / (cfg_.point_sigma_m * cfg_.point_sigma_m);
@@ -295,12 +337,11 @@ Status LioTask<S, V, K, I>::update() {
     }
   }
   status_.iterations = it;
-  Mat<18, 18> P_new = hess.ldlt().solve(Mat<18, 18>::Identity());
+  Mat<18, 18> P_new;
+  lio_detail::inverse_by_columns(hess.ldlt(), &P_new);
   P_ = 0.5 * (P_new + P_new.transpose());
-  const Eigen::SelfAdjointEigenSolver<Mat6> es(HTH / w, Eigen::EigenvaluesOnly);
-  status_.info_eigenvalues = es.eigenvalues();
-  const Eigen::SelfAdjointEigenSolver<Mat3> ep(HTH.template bottomRightCorner<3, 3>() / w, Eigen::EigenvaluesOnly);
-  status_.position_info_eigenvalues = ep.eigenvalues();
+  status_.info_eigenvalues = lio_detail::symmetric_eigenvalues<6>(HTH / w);
+  status_.position_info_eigenvalues = lio_detail::symmetric_eigenvalues<3>(HTH.template bottomRightCorner<3, 3>() / w);
   return Status::kOk;
 }
 
