@@ -40,9 +40,14 @@ inline std::int64_t voxel_key(const Vec3f& p, float inv) {
 
 // A^-1 from its factorisation, one unit column at a time: vector solves, where a matrix
 // right-hand side would go through Eigen's blocked triangular solver and its alloca'd blocks.
+// The solve goes into a plain vector: with a column block as the destination Eigen's vector
+// solver keeps an alloca for strided right-hand sides.
 template <typename Factor, int N>
 void inverse_by_columns(const Factor& f, Mat<N, N>* inv) {
-  for (int c = 0; c < N; ++c) inv->col(c) = f.solve(Vec<N>::Unit(c));
+  for (int c = 0; c < N; ++c) {
+    const Vec<N> x = f.solve(Vec<N>::Unit(c));
+    inv->col(c) = x;
+  }
 }
 
 // Eigenvalues of a symmetric matrix, ascending, by cyclic Jacobi rotations (fixed size, no
