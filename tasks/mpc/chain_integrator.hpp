@@ -2,19 +2,22 @@
 // paper's LTI model: x = [p, v, a, u_prev] per axis with jerk input (D = 3, K = 3), or
 // [yaw, yaw_rate_prev] with yaw-rate input (D = 1, K = 1). Keeping u_prev in the state makes the
 // input-increment cost lambda_Rcon ||u_k - u_{k-1}||^2 an ordinary stage cost (exact, no
-// approximation). Products with A and B are written block by block: A is block upper triangular
-// with scalar blocks dt^(j-i)/(j-i)!, so P*A costs O(nx^2 K) instead of O(nx^3).
+// approximation). Without an increment cost the augmentation is dead weight (Augmented = false:
+// x = [p, v, a], a quarter fewer states and about half the Riccati work). Products with A and B
+// are written block by block: A is block upper triangular with scalar blocks dt^(j-i)/(j-i)!, so
+// P*A costs O(nx^2 K) instead of O(nx^3).
 #pragma once
 
 #include "core/math.hpp"
 
 namespace aware::tasks::mpc {
 
-template <int D, int K>
+template <int D, int K, bool Augmented = true>
 struct ChainIntegrator {
   static constexpr int kDim = D;     // axes per block
   static constexpr int kOrder = K;   // integrator order (3: jerk to position)
-  static constexpr int kNx = D * (K + 1);
+  static constexpr int kBlocks = Augmented ? K + 1 : K;  // state blocks of D entries
+  static constexpr int kNx = D * kBlocks;
   static constexpr int kNu = D;
   using VecX = Vec<kNx>;
   using VecU = Vec<kNu>;
@@ -42,7 +45,7 @@ struct ChainIntegrator {
   }
   VecX B_mul(const VecU& u) const {
     VecX y;
-    for (int i = 0; i <= K; ++i) y.template segment<D>(i * D) = b(i) * u;
+    for (int i = 0; i < kBlocks; ++i) y.template segment<D>(i * D) = b(i) * u;
     return y;
   }
   // A' M for M with any number of columns (row blocks: (A'M)_j = sum_i A(i,j) M_i).
@@ -55,7 +58,9 @@ struct ChainIntegrator {
   }
   template <int C>
   Mat<kNu, C> Bt_mul(const Mat<kNx, C>& m) const {
-    Mat<kNu, C> y = m.template middleRows<D>(K * D);
+    Mat<kNu, C> y;
+    if constexpr (Augmented) y = m.template middleRows<D>(K * D);
+    else y.setZero();
     for (int i = 0; i < K; ++i) y += b(i) * m.template middleRows<D>(i * D);
     return y;
   }
@@ -67,7 +72,9 @@ struct ChainIntegrator {
     return y;
   }
   MatXU mul_B(const MatXX& p) const {
-    MatXU y = p.template middleCols<D>(K * D);
+    MatXU y;
+    if constexpr (Augmented) y = p.template middleCols<D>(K * D);
+    else y.setZero();
     for (int i = 0; i < K; ++i) y += b(i) * p.template middleCols<D>(i * D);
     return y;
   }
@@ -80,7 +87,7 @@ struct ChainIntegrator {
   }
   MatXU B_dense() const {
     MatXU m;
-    for (int i = 0; i <= K; ++i) m.template middleRows<D>(i * D) = b(i) * Mat<D, D>::Identity();
+    for (int i = 0; i < kBlocks; ++i) m.template middleRows<D>(i * D) = b(i) * Mat<D, D>::Identity();
     return m;
   }
 
@@ -90,5 +97,7 @@ struct ChainIntegrator {
 
 using TranslationModel = ChainIntegrator<3, 3>;  // [p, v, a, jerk_prev], input jerk
 using YawModel = ChainIntegrator<1, 1>;          // [yaw, yaw_rate_prev], input yaw rate
+using PlainTranslationModel = ChainIntegrator<3, 3, false>;  // [p, v, a]: no increment cost
+using PlainYawModel = ChainIntegrator<1, 1, false>;          // [yaw]
 
 }  // namespace aware::tasks::mpc

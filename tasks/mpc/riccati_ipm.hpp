@@ -97,7 +97,9 @@ class RiccatiIpm {
 
   static constexpr double kInf = std::numeric_limits<double>::infinity();
 
-  QpStatus solve(const Problem& pb, const QpSettings& st) {
+  // flatten: every small fixed-size Eigen kernel inlined into one body (measured: the calls cost
+  // more than the arithmetic at these sizes).
+  __attribute__((flatten)) QpStatus solve(const Problem& pb, const QpSettings& st) {
     stats_ = QpStats{};
     if (!setup(pb)) return QpStatus::kInvalidInput;
     initialise(pb, st);

@@ -24,9 +24,9 @@ struct RunFigures {
   int not_converged = 0;
 };
 
-template <int N>
+template <int N, bool Augmented>
 RunFigures run(const MpcReference& ref, bool corridor, int repeats, const tasks::mpc::QpSettings& st) {
-  static MpcReferenceSolver<N> solver(ref.qf);  // static: large, and lives for the whole run
+  static MpcReferenceSolver<N, Augmented> solver(ref.qf);  // static: large, and lives for the whole run
   RunFigures f;
   f.corridor = corridor;
   std::vector<double> samples(static_cast<std::size_t>(repeats));
@@ -63,12 +63,13 @@ RunFigures run(const MpcReference& ref, bool corridor, int repeats, const tasks:
   return f;
 }
 
+template <bool Augmented>
 RunFigures dispatch(const MpcReference& ref, bool corridor, int repeats, const tasks::mpc::QpSettings& st) {
   switch (ref.horizon) {
-    case 10: return run<10>(ref, corridor, repeats, st);
-    case 20: return run<20>(ref, corridor, repeats, st);
-    case 30: return run<30>(ref, corridor, repeats, st);
-    case 40: return run<40>(ref, corridor, repeats, st);
+    case 10: return run<10, Augmented>(ref, corridor, repeats, st);
+    case 20: return run<20, Augmented>(ref, corridor, repeats, st);
+    case 30: return run<30, Augmented>(ref, corridor, repeats, st);
+    case 40: return run<40, Augmented>(ref, corridor, repeats, st);
     default: return RunFigures{};
   }
 }
@@ -110,7 +111,9 @@ int bench_mpc(const std::vector<std::string>& args) {
           "  Solves the reference MPC problem (../shared/bench/README.md) at every step of CSV with the\n"
           "  Riccati interior-point solver and compares u0 with the CSV's u0*. Time per step is the\n"
           "  median of R repeats (default 5); mean_us and max_us are over the steps. The first object\n"
-          "  fields are the corridor-on run; \"corridor_off\" holds the other.\n");
+          "  fields are the corridor-on run; \"corridor_off\" holds the other. The problem is posed as\n"
+          "  it is (x = [p, v, a], [yaw]); \"flight_model\" repeats the corridor-on run with the flight\n"
+          "  MPC's models, which carry the previous input in the state for the increment cost (zero here).\n");
       return 0;
     } else if (a == "--data") {
       const auto* v = value("--data");
@@ -173,19 +176,22 @@ int bench_mpc(const std::vector<std::string>& args) {
                  ref.horizon);
     return 2;
   }
-  const RunFigures on = dispatch(ref, true, repeats, st);
-  const RunFigures off = dispatch(ref, false, repeats, st);
+  const RunFigures on = dispatch<false>(ref, true, repeats, st);
+  const RunFigures off = dispatch<false>(ref, false, repeats, st);
+  const RunFigures flight = dispatch<true>(ref, true, repeats, st);
   if (json) {
     std::printf("{\"n\": %d, ", ref.horizon);
     print_json_fields(on);
     std::printf(", \"repeats\": %d, \"corridor_off\": {", repeats);
     print_json_fields(off);
+    std::printf("}, \"flight_model\": {");
+    print_json_fields(flight);
     std::printf("}}\n");
   } else {
-    for (const auto* f : {&on, &off}) {
-      std::printf("N=%d corridor %-3s  steps %d  mean %.1f us  max %.1f us  iters %.2f/%d  max|u0-u0*| %.3g  "
+    for (const auto* f : {&on, &off, &flight}) {
+      std::printf("%sN=%d corridor %-3s  steps %d  mean %.1f us  max %.1f us  iters %.2f/%d  max|u0-u0*| %.3g  "
                   "mallocs/solve %s  not converged %d\n",
-                  ref.horizon, f->corridor ? "on" : "off", f->steps, f->mean_us, f->max_us, f->iters_mean,
+                  f == &flight ? "flight model " : "", ref.horizon, f->corridor ? "on" : "off", f->steps, f->mean_us, f->max_us, f->iters_mean,
                   f->iters_max, f->max_u0_err, mallocs(*f).c_str(), f->not_converged);
     }
   }

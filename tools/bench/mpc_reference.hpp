@@ -33,32 +33,40 @@ struct MpcReferenceSpec {
   static constexpr double kCorridorRadius = 0.6;
 };
 
-template <int N>
+// Augmented = false (default) poses the problem as it is (x = [p, v, a] and [yaw]); true uses the
+// flight MPC's models with the previous input in the state (zero increment cost here), the same
+// optimum with a third more states.
+template <int N, bool Augmented = false>
 class MpcReferenceSolver {
  public:
-  using TransQp = tasks::mpc::RiccatiIpm<tasks::mpc::TranslationModel, N, MpcReferenceSpec::kCorridorFaces>;
-  using YawQp = tasks::mpc::RiccatiIpm<tasks::mpc::YawModel, N, 0>;
+  using TransModel = tasks::mpc::ChainIntegrator<3, 3, Augmented>;
+  using YawModel = tasks::mpc::ChainIntegrator<1, 1, Augmented>;
+  using TransQp = tasks::mpc::RiccatiIpm<TransModel, N, MpcReferenceSpec::kCorridorFaces>;
+  using YawQp = tasks::mpc::RiccatiIpm<YawModel, N, 0>;
+  static constexpr int kTx = TransModel::kNx;
+  static constexpr int kYx = YawModel::kNx;
 
   explicit MpcReferenceSolver(const Mat<10, 10>& qf) {
-    const tasks::mpc::TranslationModel tm(MpcReferenceSpec::kDt);
-    const tasks::mpc::YawModel ym(MpcReferenceSpec::kDt);
+    const TransModel tm(MpcReferenceSpec::kDt);
+    const YawModel ym(MpcReferenceSpec::kDt);
     trans_.model = tm;
     yaw_.model = ym;
     // Cost (x - g)'Q(x - g) + u'Ru: Hessian 2Q, gradient -2Qg (the factor 2 does not move the optimum).
-    Vec<12> qdiag;
-    qdiag << 20, 20, 20, 1, 1, 1, 0.1, 0.1, 0.1, 0, 0, 0;
-    Vec<12> goal;
-    goal << 4.0, 1.2, 0.8, 0, 0, 0, 0, 0, 0, 0, 0, 0;
-    Mat<12, 12> qf_t = Mat<12, 12>::Zero();
-    qf_t.topLeftCorner<9, 9>() = qf.topLeftCorner<9, 9>();
+    Vec<kTx> qdiag = Vec<kTx>::Zero();
+    qdiag.template head<9>() << 20, 20, 20, 1, 1, 1, 0.1, 0.1, 0.1;
+    Vec<kTx> goal = Vec<kTx>::Zero();
+    goal.template head<3>() << 4.0, 1.2, 0.8;
+    Mat<kTx, kTx> qf_t = Mat<kTx, kTx>::Zero();
+    qf_t.template topLeftCorner<9, 9>() = qf.topLeftCorner<9, 9>();
     for (int k = 0; k <= N; ++k) {
-      const Mat<12, 12> H = k < N ? Mat<12, 12>(2.0 * qdiag.asDiagonal()) : Mat<12, 12>(2.0 * qf_t);
+      const Mat<kTx, kTx> H = k < N ? Mat<kTx, kTx>(2.0 * qdiag.asDiagonal()) : Mat<kTx, kTx>(2.0 * qf_t);
       trans_.Q[k] = H;
       trans_.q[k] = -H * goal;
-      Mat<2, 2> Hy = Mat<2, 2>::Zero();
+      Mat<kYx, kYx> Hy = Mat<kYx, kYx>::Zero();
       Hy(0, 0) = 2.0 * (k < N ? 5.0 : qf(9, 9));
       yaw_.Q[k] = Hy;
-      yaw_.q[k] = Vec2(-Hy(0, 0) * 0.5, 0.0);
+      yaw_.q[k].setZero();
+      yaw_.q[k](0) = -Hy(0, 0) * 0.5;
       if (k < N) {
         trans_.R[k] = Mat3::Identity() * 2.0 * 0.05;
         trans_.S[k].setZero();
@@ -87,8 +95,10 @@ class MpcReferenceSolver {
   // Solves from x0 ([p, v, a, yaw]); returns u0 = [jerk, yaw rate].
   Vec4 solve(const Vec<10>& x0, bool corridor, const tasks::mpc::QpSettings& st, int* iters,
              tasks::mpc::QpStatus* status) {
-    trans_.x0 << x0.head<9>(), Vec3::Zero();
-    yaw_.x0 << x0(9), 0.0;
+    trans_.x0.setZero();
+    trans_.x0.template head<9>() = x0.head<9>();
+    yaw_.x0.setZero();
+    yaw_.x0(0) = x0(9);
     for (int k = 0; k <= N; ++k) trans_.ng[k] = corridor ? MpcReferenceSpec::kCorridorFaces : 0;
     const auto s1 = tqp_.solve(trans_, st);
     const auto s2 = yqp_.solve(yaw_, st);

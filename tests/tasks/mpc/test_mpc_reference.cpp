@@ -7,13 +7,13 @@ using namespace aware;
 using namespace aware::tasks::mpc;
 
 namespace {
-template <int N>
+template <int N, bool Augmented = false>
 void check_reference(const char* file) {
   tools::MpcReference ref;
   std::string err;
   REQUIRE(tools::load_mpc_reference(std::string(AWARE_SHARED_DIR) + "/bench/" + file, &ref, &err));
   REQUIRE(ref.horizon == N);
-  static tools::MpcReferenceSolver<N> solver(ref.qf);
+  static tools::MpcReferenceSolver<N, Augmented> solver(ref.qf);
   double max_err_on = 0.0, max_err_off = 0.0;
   int rows_on = 0, rows_off = 0;
   for (const auto& row : ref.rows) {
@@ -35,6 +35,10 @@ void check_reference(const char* file) {
 
 TEST_CASE("u0 matches the reference solutions, N = 30, corridor on and off", "[mpc]") {
   check_reference<30>("mpc-reference-n30.csv");
+}
+
+TEST_CASE("the flight MPC's augmented models (previous input in the state) give the same u0", "[mpc]") {
+  check_reference<30, true>("mpc-reference-n30.csv");
 }
 
 TEST_CASE("u0 matches the reference solutions, N = 20, corridor on and off", "[mpc]") {
