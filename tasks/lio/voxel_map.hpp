@@ -4,6 +4,7 @@
 // backward-shift deletion: no allocation, no tombstones.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
@@ -37,23 +38,45 @@ class VoxelMap {
     used_ = 0;
     head_ = tail_ = kNone;
     evictions_ = 0;
+    replacements_ = 0;
     points_ = 0;
   }
 
-  // Adds a world point unless its voxel already has one within the minimum distance or is full.
-  // Returns true if stored.
+  // Adds a world point unless its voxel already has one within the minimum distance. A full
+  // voxel keeps its points spread out: the new point replaces the most crowded stored point when
+  // it lies farther from all stored points than that one lies from its nearest neighbour. (First
+  // come, first kept filled a voxel from the side seen first: a thin trunk seen from one side never
+  // got its other side, and the corridor let the vehicle into it.) Returns true if stored.
   bool insert(const Vec3f& p) {
     const std::int64_t key = key_of(p);
     std::uint32_t v = find(key);
     if (v == kNone) v = create(key);
     touch(v);
     Voxel& vox = voxels_[v];
+    float new_d2 = 1e30f;
     for (int i = 0; i < vox.n; ++i) {
-      if ((vox.pts[static_cast<std::size_t>(i)] - p).squaredNorm() < min_d2_) return false;
+      const float d2 = (vox.pts[static_cast<std::size_t>(i)] - p).squaredNorm();
+      if (d2 < min_d2_) return false;
+      new_d2 = std::min(new_d2, d2);
     }
-    if (vox.n >= PerVoxel) return false;
-    vox.pts[static_cast<std::size_t>(vox.n++)] = p;
-    ++points_;
+    if (vox.n < PerVoxel) {
+      vox.pts[static_cast<std::size_t>(vox.n++)] = p;
+      ++points_;
+      return true;
+    }
+    float crowded_d2 = 1e30f;
+    int crowded = -1;
+    for (int i = 0; i < PerVoxel; ++i)
+      for (int j = i + 1; j < PerVoxel; ++j) {
+        const float d2 = (vox.pts[static_cast<std::size_t>(i)] - vox.pts[static_cast<std::size_t>(j)]).squaredNorm();
+        if (d2 < crowded_d2) {
+          crowded_d2 = d2;
+          crowded = j;
+        }
+      }
+    if (crowded < 0 || new_d2 <= crowded_d2) return false;
+    vox.pts[static_cast<std::size_t>(crowded)] = p;
+    ++replacements_;
     return true;
   }
 
@@ -105,6 +128,7 @@ class VoxelMap {
   std::size_t voxels() const { return used_; }
   std::size_t points() const { return points_; }
   std::uint64_t evictions() const { return evictions_; }
+  std::uint64_t replacements() const { return replacements_; }  // points given up for spread
   float voxel_m() const { return voxel_m_; }
 
  private:
@@ -198,6 +222,7 @@ class VoxelMap {
   std::size_t used_ = 0, points_ = 0;
   std::uint32_t head_ = kNone, tail_ = kNone;
   std::uint64_t evictions_ = 0;
+  std::uint64_t replacements_ = 0;
 };
 
 }  // namespace aware::tasks

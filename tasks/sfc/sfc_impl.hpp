@@ -57,9 +57,10 @@ Status SfcBuilder<MaxH, MaxPoints>::build(const float* x, const float* y, const 
   const double nearest_to_vehicle = std::sqrt(nearest2);
   stats_.points_considered = static_cast<int>(m);
   Status st = Status::kOk;
-  // Already within r of an obstacle: shrink r so the vehicle itself is inside (it can still fly out).
+  // Already within r of an obstacle: keep r, but no face may cut off the vehicle itself (below,
+  // offsets are clamped at the vehicle). Shrinking r instead let it creep in by the shrink factor
+  // every frame, down to the wall; a face through the vehicle lets it slide along or back off only.
   if (nearest_to_vehicle < r) {
-    r = 0.9 * nearest_to_vehicle;
     stats_.inside_margin = true;
     st = Status::kDegraded;
   }
@@ -99,7 +100,7 @@ Status SfcBuilder<MaxH, MaxPoints>::build(const float* x, const float* y, const 
     const Vec3 q(cx_[best], cy_[best], cz_[best]);
     const double s = std::clamp(u.dot(q), 0.0, len);
     const Vec3 off = q - s * u;
-    if (off.norm() < 1e-9) {  // on the seed itself (cannot happen after the shrinking above)
+    if (off.norm() < 1e-9) {  // on the seed itself (a point at the vehicle's own position)
       cd_[best] = 1e30f;
       --alive;
       std::swap(cx_[best], cx_[alive]);
@@ -110,7 +111,7 @@ Status SfcBuilder<MaxH, MaxPoints>::build(const float* x, const float* y, const 
     }
     const Vec3 nrm = off.normalized();
     const double nq = nrm.dot(q);
-    emit(nrm, nq - r);
+    emit(nrm, std::max(nq - r, 0.0));  // 0: the face through the vehicle (body origin)
     ++faces;
     std::size_t keep = 0;
     for (std::size_t i = 0; i < alive; ++i) {

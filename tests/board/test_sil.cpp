@@ -9,6 +9,7 @@
 #include "board/sil/sil.hpp"
 #include "tools/quantize/quantize.hpp"
 #include "tools/quantize/states_io.hpp"
+#include "tasks/sfc/sfc.hpp"
 #include "tools/sim/world.hpp"
 
 using namespace aware;
@@ -183,3 +184,32 @@ TEST_CASE("method aware flies a policy file calibrated on states recorded in fli
   CHECK(board::run_sil(c, &error) == 2);
   CHECK(error.find("checksum") != std::string::npos);
 }
+
+// The pilot keeps pushing toward the nearest wall; the corridor must hold in every scene: no
+// collision, and the vehicle's surface stays the corridor margin (0.3 m) away from the map.
+static void wall_push(const char* scene) {
+  board::SilConfig c = flight("static:500", "", 12.0 * kScale);
+  c.scene = scene;
+  c.pilot = "wall-push";
+  c.out_dir = std::string("/tmp/aware_test_sil_wallpush_") + scene;
+  std::string error;
+  INFO(scene << ": " << error);
+  REQUIRE(board::run_sil(c, &error) == 0);
+  const std::string m = slurp(c.out_dir + "/metrics.json");
+  INFO(m);
+  CHECK(field(m, "collisions") == 0);
+  const tasks::SfcConfig sfc;
+  CHECK(field(m, "min_clearance_m") - sfc.vehicle_radius_m >= sfc.margin_m - 0.02);
+  CHECK(field(m, "path_length_m") > 1.0);  // it did move (along or away from the walls)
+}
+
+#define AWARE_WALL_PUSH_TEST(scene) \
+  TEST_CASE("wall-push pilot: the corridor holds in " scene, "[sim][sil][sfc]") { wall_push(scene); }
+AWARE_WALL_PUSH_TEST("spine")
+AWARE_WALL_PUSH_TEST("subway")
+AWARE_WALL_PUSH_TEST("building")
+AWARE_WALL_PUSH_TEST("tunnel-long")
+AWARE_WALL_PUSH_TEST("tunnel")
+AWARE_WALL_PUSH_TEST("lava-tube")
+AWARE_WALL_PUSH_TEST("forest")
+AWARE_WALL_PUSH_TEST("karst-cave")

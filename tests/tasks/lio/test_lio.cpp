@@ -185,3 +185,20 @@ TEST_CASE("the voxel map keeps probing intact through LRU evictions", "[lio][uni
   }
   CHECK(found >= 60);  // the last 64 distinct voxels (repeats in the window make it fewer)
 }
+
+TEST_CASE("a full voxel keeps its points spread: a thin trunk seen from one side, then the other", "[lio][unit]") {
+  tasks::VoxelMap<16, 8> map(0.5f);
+  map.configure(0.5f, 0.05f);
+  // A trunk of radius 0.15 m inside one 0.5 m voxel: many returns from its -x side first.
+  const Vec3f c(0.25f, 0.25f, 0.25f);
+  auto on_trunk = [&](float th, float z) { return Vec3f(c.x() + 0.15f * std::cos(th), c.y() + 0.15f * std::sin(th), z); };
+  for (int i = 0; i < 40; ++i) map.insert(on_trunk(3.1416f + 0.6f * (i % 5 - 2) / 2.0f, 0.05f + 0.01f * i));
+  // Later the +x side comes into view.
+  for (int i = 0; i < 40; ++i) map.insert(on_trunk(0.6f * (i % 5 - 2) / 2.0f, 0.05f + 0.01f * i));
+  float near_far_side = 1e9f;
+  const Vec3f far_side = on_trunk(0.0f, 0.25f);
+  map.for_each_near(c, 0.1f, [&](const Vec3f& q) { near_far_side = std::min(near_far_side, (q - far_side).norm()); });
+  CHECK(map.points() == 8);
+  CHECK(map.replacements() > 0);
+  CHECK(near_far_side < 0.2f);  // first come, first kept would leave it 0.3 m (the diameter) away
+}

@@ -101,18 +101,32 @@ TEST_CASE("open space: only the box, which leaves the pilot's path alone", "[sfc
   CHECK(e_with == Approx(e_without).epsilon(0.05));
 }
 
-TEST_CASE("the vehicle already inside the margin: r shrinks so it stays inside", "[sfc][fault]") {
+TEST_CASE("the vehicle already inside the margin: it may slide along or back off, never approach", "[sfc][fault]") {
   static Builder sfc;
   static Corridor<kH> corridor;
   Cloud wall;
   for (double y = -3; y <= 3; y += 0.1)
     for (double z = -1; z <= 1; z += 0.1) wall.add(Vec3(0.4, y, z));  // a wall 0.4 m ahead
+  // The pilot pushes into the wall.
   CHECK(sfc.build(wall.x.data(), wall.y.data(), wall.z.data(), wall.size(), Mat3::Identity(), Vec3::Zero(),
-                  Vec3(-3, 0, 0), &corridor) == Status::kDegraded);
+                  Vec3(3, 0, 0), &corridor) == Status::kDegraded);
   CHECK(sfc.stats().inside_margin);
-  CHECK(sfc.stats().inflation_m < 0.4);
+  CHECK(sfc.stats().inflation_m == Approx(0.55));  // the margin is not given up
   CHECK(worst_inside(corridor, Vec3::Zero()) <= 1e-9);
-  CHECK(worst_inside(corridor, Vec3(-2.5, 0, 0)) <= 1e-9);  // and it can back away
+  CHECK(worst_inside(corridor, Vec3(0.05, 0, 0)) > 0.0);   // no closer to the wall
+  CHECK(worst_inside(corridor, Vec3(-0.3, 0, 0)) <= 1e-9);  // backing off is allowed
+  CHECK(worst_inside(corridor, Vec3(0, 0.3, 0)) <= 1e-9);   // and so is sliding along it
+  // Repeated frames while the pilot keeps pushing: the allowed region never reaches the wall
+  // (the old shrink-r rule let the vehicle creep in by 10 % of the gap per frame).
+  Vec3 p = Vec3::Zero();
+  for (int frame = 0; frame < 50; ++frame) {
+    REQUIRE(sfc.build(wall.x.data(), wall.y.data(), wall.z.data(), wall.size(), Mat3::Identity(), p, Vec3(3, 0, 0),
+                      &corridor) != Status::kInvalidArgument);
+    double step = 0.0;  // the farthest the corridor lets it go toward the wall
+    while (step < 0.4 && worst_inside(corridor, p + Vec3(step + 0.01, 0, 0)) <= 1e-9) step += 0.01;
+    p.x() += step;
+  }
+  CHECK(p.x() <= 1e-9);
 }
 
 TEST_CASE("a reference that leaves the map is clipped; bad input keeps the last corridor", "[sfc][fault]") {
