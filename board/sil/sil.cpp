@@ -376,23 +376,6 @@ int run_sil(const SilConfig& cfg, std::string* error) {
         viol_now = std::max(viol_now, h.n.dot(stack->state.p_world_m) - h.d);
         for (const auto& pp : stack->plan.p) viol_plan = std::max(viol_plan, h.n.dot(pp) - h.d);
       }
-      Eigen::Vector3d near_pt = Eigen::Vector3d::Zero();
-      (void)index.nearest(qs.p_world_m, 3.0, &near_pt);
-      const Eigen::Vector3d rel = near_pt - qs.p_world_m;
-      double blk = 1e9;
-      for (std::size_t i = 0; i < stack->block.size(); ++i)
-        blk = std::min(blk, std::sqrt(double(stack->block.x()[i]) * stack->block.x()[i] + double(stack->block.y()[i]) * stack->block.y()[i] + double(stack->block.z()[i]) * stack->block.z()[i]));
-      double map_to_near = 1e9, map_to_vehicle = 1e9;
-      if (stack->lio_out.valid) {
-        const Eigen::Vector3d near_L = T_WL.inverse() * near_pt;
-        const Eigen::Vector3d veh_L = T_WL.inverse() * qs.p_world_m;
-        stack->lio.map().for_each_near(near_L.cast<float>(), 1.5f, [&](const Vec3f& q) {
-          map_to_near = std::min(map_to_near, (q.cast<double>() - near_L).norm());
-          map_to_vehicle = std::min(map_to_vehicle, (q.cast<double>() - veh_L).norm());
-        });
-      }
-      std::fprintf(stderr, "map->near %.2f map->veh %.2f ", map_to_near, map_to_vehicle);
-      std::fprintf(stderr, "near %.2f %.2f %.2f blk %.2f n %zu mapdrop %llu ", rel.x(), rel.y(), rel.z(), blk, stack->block.size(), static_cast<unsigned long long>(stack->sfc_map_points_dropped));
       std::fprintf(stderr, "viol now %.2f plan %.2f  ", viol_now, viol_plan);
       std::fprintf(stderr, "t %.1f clr %.2f hs %d short %d inside %d infl %.2f src %d pilot %.2f %.2f sp %.2f %.2f est %.2f %.2f true %.2f %.2f mode %d\n",
                    frame.t0_s, clearance, ss.halfspaces, ss.seed_shortened, ss.inside_margin, ss.inflation_m,

@@ -43,7 +43,7 @@ class VoxelMap {
   }
 
   // Adds a world point unless its voxel already has one within the minimum distance. A full
-  // voxel keeps its points spread out: the new point replaces the most crowded stored point when
+  // voxel keeps its points spread out: an incoming point replaces the most crowded stored point when
   // it lies farther from all stored points than that one lies from its nearest neighbour. (First
   // come, first kept filled a voxel from the side seen first: a thin trunk seen from one side never
   // got its other side, and the corridor let the vehicle into it.) Returns true if stored.
@@ -53,11 +53,11 @@ class VoxelMap {
     if (v == kNone) v = create(key);
     touch(v);
     Voxel& vox = voxels_[v];
-    float new_d2 = 1e30f;
+    float incoming_d2 = 1e30f;
     for (int i = 0; i < vox.n; ++i) {
       const float d2 = (vox.pts[static_cast<std::size_t>(i)] - p).squaredNorm();
       if (d2 < min_d2_) return false;
-      new_d2 = std::min(new_d2, d2);
+      incoming_d2 = std::min(incoming_d2, d2);
     }
     if (vox.n < PerVoxel) {
       vox.pts[static_cast<std::size_t>(vox.n++)] = p;
@@ -74,7 +74,7 @@ class VoxelMap {
           crowded = j;
         }
       }
-    if (crowded < 0 || new_d2 <= crowded_d2) return false;
+    if (crowded < 0 || incoming_d2 <= crowded_d2) return false;
     vox.pts[static_cast<std::size_t>(crowded)] = p;
     ++replacements_;
     return true;
