@@ -6,7 +6,9 @@ function(aware_add_test name)
   target_link_libraries(${name} PRIVATE Catch2::Catch2WithMain ${T_LIBS})
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/tests)
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
-  catch_discover_tests(${name} TEST_PREFIX "${name}: " TEST_LIST ${name}_TESTS)
+  # --warn NoTests: a ctest entry whose name does not select its test case fails instead of
+  # passing with nothing run (a ';' or '[' in a test name used to do exactly that).
+  catch_discover_tests(${name} TEST_PREFIX "${name}: " TEST_LIST ${name}_TESTS EXTRA_ARGS --warn NoTests)
   # Catch2 2.13 passes PROPERTIES through a command line that splits lists, so a test with two
   # labels would lose the second; label the discovered tests in a ctest include file instead.
   set(label_file ${CMAKE_CURRENT_BINARY_DIR}/${name}_labels.cmake)

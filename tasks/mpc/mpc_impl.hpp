@@ -176,7 +176,10 @@ void MpcTask<N, NG>::build_yaw(const MpcInput<NG>& in) {
       Q(0, 0) += 2.0 * fc.yaw_track;
       q(0) += -2.0 * fc.yaw_track * rate_ref * (k * dt);
     }
-    Q(1, 1) = rcon;
+    // (u_k - u_{k-1})^2 = u_k^2 - 2 u_k u_{k-1} + u_{k-1}^2: the last term sits on the state
+    // u_prev of stage k, for k < N only (the terminal stage has no increment; a cost there pulled
+    // the last yaw rate toward zero).
+    Q(1, 1) = k < N ? rcon : 0.0;
     yaw_.Q[k] = Q;
     yaw_.q[k] = q;
     if (k < N) {

@@ -68,6 +68,7 @@ Status ScanBlock<Capacity>::update(const Mat3& R_curr_prev, const Vec3& t_curr_p
   std::size_t pending = 0;
   bool full = false;
   std::size_t dropped = 0;  // points that did not fit, counted once the block is full
+  std::size_t merged = 0;
   auto flush = [&]() {
     for (std::size_t j = 0; j < pending; ++j) {
       bkey[j] = voxel_key(bx[j], by[j], bz[j], inv_voxel);
@@ -76,18 +77,19 @@ Status ScanBlock<Capacity>::update(const Mat3& R_curr_prev, const Vec3& t_curr_p
     }
     for (std::size_t j = 0; j < pending; ++j) {
       if (full) {
-        ++dropped;
-        continue;
+        dropped += pending - j;
+        break;
       }
-      if (!insert_key(bkey[j], bslot[j])) {
-        ++stats_.merged_in_voxel;
-        continue;
-      }
+      // Written unconditionally and kept only if the voxel was new: whether a point merges is
+      // data-dependent, and a branch on it mispredicts about every other point.
       dst.x[out] = bx[j];
       dst.y[out] = by[j];
       dst.z[out] = bz[j];
       dst.age[out] = bage[j];
-      if (++out == Capacity) full = true;
+      const bool fresh = insert_key(bkey[j], bslot[j]);
+      out += fresh ? 1u : 0u;
+      merged += fresh ? 0u : 1u;
+      full = out == Capacity;
     }
     pending = 0;
   };
@@ -126,6 +128,7 @@ Status ScanBlock<Capacity>::update(const Mat3& R_curr_prev, const Vec3& t_curr_p
     push(x, y, z, static_cast<std::uint8_t>(src.age[i] + 1));
   }
   flush();
+  stats_.merged_in_voxel += merged;
   if (dropped > 0) {
     stats_.dropped_overflow += dropped;
     st = Status::kOverflow;
@@ -197,7 +200,8 @@ Status Panorama<H, W, HL, WL>::build(const float* x, const float* y, const float
 }
 
 // Normals from neighbouring pixels: n = (p_right - p_left) x (p_down - p_up) over neighbours on
-// the same surface (range continuity), kept only where the 8-neighbourhood is planar.
+// the same surface (range continuity), kept only where the 8-neighbourhood and the axial pixels
+// two away are planar.
 template <int H, int W, int HL, int WL>
 void Panorama<H, W, HL, WL>::compute_normals() {
   std::uint32_t valid = 0, with_normal = 0;
@@ -246,6 +250,14 @@ void Panorama<H, W, HL, WL>::compute_normals() {
             break;
           }
         }
+      }
+      // The axial pixels two away as well: next to a corner the central-difference plane bends
+      // across both walls and the 8-neighbourhood still fits it within the noise tolerance; two
+      // pixels out the corner is twice as far off the plane, while the noise stays the same.
+      static constexpr int kAxial2[4][2] = {{0, -2}, {0, 2}, {-2, 0}, {2, 0}};
+      for (int a = 0; a < 4 && planar; ++a) {
+        int j = -1;
+        if (same_surface(r + kAxial2[a][0], c + kAxial2[a][1], &j) && std::fabs(n.dot(at(j) - p)) > tol) planar = false;
       }
       if (!planar || consistent < cfg_.min_plane_neighbours) continue;
       nx_[k] = n.x();

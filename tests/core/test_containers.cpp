@@ -103,7 +103,7 @@ TEST_CASE("Time types keep instants and durations apart", "[unit]") {
   CHECK(t1 > t0);
 }
 
-TEST_CASE("wrap_angle_rad maps to [-pi, pi)", "[unit]") {
+TEST_CASE("wrap_angle_rad maps to -pi inclusive to pi exclusive", "[unit]") {
   CHECK(wrap_angle_rad(0.0) == 0.0);
   CHECK(wrap_angle_rad(kPi) == Approx(-kPi));
   CHECK(wrap_angle_rad(3.0 * kPi + 0.25) == Approx(-kPi + 0.25));

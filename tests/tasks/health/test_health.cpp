@@ -48,7 +48,7 @@ TEST_CASE("each lost stream has its defined safe behaviour", "[unit][fault]") {
   CHECK((out.flags & kImuStale) != 0);
 }
 
-TEST_CASE("executive safe mode holds position; degraded modes only flag", "[unit][fault]") {
+TEST_CASE("executive safe mode holds position, degraded modes only flag", "[unit][fault]") {
   const TimeNs now{10'000'000'000};
   HealthTopic out;
   health_step({}, all_fresh(now), Mode::kSafe, TimeNs{0}, now, &out);

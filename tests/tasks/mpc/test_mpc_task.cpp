@@ -85,7 +85,7 @@ TEST_CASE("observability term: yaw moves to the quadratic's minimum, the short w
   CHECK(std::abs(plan.yaw[kN]) < 1e-6);
 }
 
-TEST_CASE("fixed-yaw-rate mode turns at the commanded rate; manual mode follows the stick", "[mpc]") {
+TEST_CASE("fixed-yaw-rate mode turns at the commanded rate, manual mode follows the stick", "[mpc]") {
   static Task task;
   static MpcPlan<kN> plan;
   MpcInput<kNg> in;
@@ -94,7 +94,10 @@ TEST_CASE("fixed-yaw-rate mode turns at the commanded rate; manual mode follows 
     in.fixed_yaw_rate_rad_s = rate;
     in.state.yaw_rate_prev_rad_s = rate;
     REQUIRE(task.step(in, &plan) == Status::kOk);
-    for (int k = 0; k < kN; ++k) CHECK(plan.yaw_rate[k] == Approx(rate).margin(1e-3));
+    for (int k = 0; k < kN; ++k) {
+      INFO("stage " << k << ", yaw QP " << to_string(task.status().yaw));
+      CHECK(plan.yaw_rate[k] == Approx(rate).margin(1e-3));
+    }
     CHECK(wrap_angle_rad(plan.yaw[10] - rate * 1.0) == Approx(0.0).margin(1e-3));
   }
   in.fixed_yaw_rate_rad_s = 20.0;  // beyond the limit: clamped to it
@@ -170,7 +173,7 @@ TEST_CASE("weights and the observability term changing every frame", "[mpc]") {
   CHECK(task.status().failures == 0);
 }
 
-TEST_CASE("fallback: bad input shifts the previous plan, then brakes; never a NaN", "[mpc][fault]") {
+TEST_CASE("fallback: bad input shifts the previous plan, then brakes, never a NaN", "[mpc][fault]") {
   static Task task;
   static MpcPlan<kN> plan, first;
   MpcInput<kNg> in;

@@ -29,7 +29,7 @@ using Sweep = ObservabilitySweep<180, 360, 360>;
 int cand(double yaw_deg) { return static_cast<int>(std::lround(yaw_deg)) % 360; }
 }  // namespace
 
-TEST_CASE("straight tunnel: the weakest direction is the tunnel axis; a side feature scores better", "[perception]") {
+TEST_CASE("straight tunnel: the weakest direction is the tunnel axis, a side feature scores better", "[perception]") {
   static Pano pano;
   static Sweep sweep;
   Points pts;

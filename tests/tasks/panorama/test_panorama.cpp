@@ -55,7 +55,7 @@ TEST_CASE("projection round trip: a point at each pixel centre lands in that pix
   }
 }
 
-TEST_CASE("azimuth wraps at +-180 deg into one column; the minimum range wins", "[perception]") {
+TEST_CASE("azimuth wraps at +-180 deg into one column, the minimum range wins", "[perception]") {
   static Pano pano;
   // Straight behind: atan2(+0, -1) = +pi and atan2(-0, -1) = -pi are the same direction.
   const float x[4] = {-5.0f, -3.0f, -7.0f, 2.0f}, y[4] = {0.0f, -0.0f, 1e-7f, 0.0f}, z[4] = {0, 0, 0, 0};
@@ -72,7 +72,7 @@ TEST_CASE("azimuth wraps at +-180 deg into one column; the minimum range wins", 
   CHECK(pano.stats().valid_pixels == 2);
 }
 
-TEST_CASE("normals on a plane point at the sensor; edges and corners have none", "[perception]") {
+TEST_CASE("normals on a plane point at the sensor, edges and corners have none", "[perception]") {
   static Pano pano;
   Points pts;
   // A corner: walls x = 4 and y = 4 meeting at (4, 4).
@@ -180,7 +180,7 @@ TEST_CASE("ScanBlock at capacity drops the oldest points and counts them", "[per
   CHECK(newest == 60);  // all of the newest scan kept
 }
 
-TEST_CASE("ScanBlock rejects NaN, Inf, too close and too far; a bad pose restarts the block", "[perception][fault]") {
+TEST_CASE("ScanBlock rejects NaN, Inf, too close and too far, a bad pose restarts the block", "[perception][fault]") {
   static ScanBlock<1000> block;
   const float nan = std::nanf("");
   const PointXYZ pts[5] = {{nan, 0, 0}, {std::numeric_limits<float>::infinity(), 0, 0}, {0.0f, 0.0f, 0.0f},

@@ -129,7 +129,7 @@ TEST_CASE("the vehicle already inside the margin: it may slide along or back off
   CHECK(p.x() <= 1e-9);
 }
 
-TEST_CASE("a reference that leaves the map is clipped; bad input keeps the last corridor", "[sfc][fault]") {
+TEST_CASE("a reference that leaves the map is clipped, bad input keeps the last corridor", "[sfc][fault]") {
   static Builder sfc;
   static Corridor<kH> corridor;
   REQUIRE(sfc.build(nullptr, nullptr, nullptr, 0, Mat3::Identity(), Vec3::Zero(), Vec3(1e6, 0, 0), &corridor) ==
