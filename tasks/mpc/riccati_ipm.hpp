@@ -24,6 +24,12 @@
 #include "core/math.hpp"
 #include "core/small_linalg.hpp"
 
+#if defined(AWARE_SANITIZE)
+#define AWARE_MPC_FLATTEN
+#else
+#define AWARE_MPC_FLATTEN __attribute__((flatten))
+#endif
+
 namespace aware::tasks::mpc {
 
 enum class QpStatus : std::uint8_t { kConverged, kIterationCap, kNumericalFailure, kInvalidInput };
@@ -98,8 +104,9 @@ class RiccatiIpm {
   static constexpr double kInf = std::numeric_limits<double>::infinity();
 
   // flatten: every small fixed-size Eigen kernel inlined into one body (measured: the calls cost
-  // more than the arithmetic at these sizes).
-  __attribute__((flatten)) QpStatus solve(const Problem& pb, const QpSettings& st) {
+  // more than the arithmetic at these sizes). Not in sanitizer builds, where the instrumented
+  // flattened body takes many minutes to compile per instantiation.
+  AWARE_MPC_FLATTEN QpStatus solve(const Problem& pb, const QpSettings& st) {
     stats_ = QpStats{};
     if (!setup(pb)) return QpStatus::kInvalidInput;
     initialise(pb, st);
