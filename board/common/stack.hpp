@@ -23,7 +23,7 @@
 
 namespace aware::board {
 
-using Block = tasks::ScanBlock<Capacity::kScanBlockPoints>;
+using Block = tasks::ScanBlock<Capacity::kScanBlockPoints, Capacity::kScanPoints>;
 using Pano = tasks::Panorama<Capacity::kPanoRows, Capacity::kPanoCols, Capacity::kPolicyRows, Capacity::kPolicyCols>;
 using Sweep = tasks::ObservabilitySweep<Capacity::kPanoRows, Capacity::kPanoCols, Capacity::kYawCandidates>;
 using Mpc = tasks::MpcTask<Capacity::kMpcHorizon, Capacity::kCorridorHalfspaces>;

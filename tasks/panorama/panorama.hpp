@@ -5,6 +5,12 @@
 // increment T_curr_prev, the new (deskewed) scan is added, and everything is voxel-downsampled
 // into fixed capacity. Scans older than max_scans drop out; when the capacity is reached the
 // oldest points are dropped first (counted).
+//
+// The voxel grid is fixed in the odometry frame (the increments composed since the block
+// started), not in the moving body frame. A carried point then keeps its voxel, so only the new
+// scan needs hashing: old points are unique already and leave only when a newer point takes their
+// voxel or they age out. (A body-fixed grid re-voxelised everything each frame, and a turning
+// vehicle lost points to grid aliasing alone: 50 of 1,000 wall points over eight 0.3 rad turns.)
 #pragma once
 
 #include <array>
@@ -34,13 +40,19 @@ struct ScanBlockStats {
   std::uint64_t merged_in_voxel = 0;    // removed by the voxel filter
 };
 
-template <std::size_t Capacity>
+// Capacity: points kept; MaxScan: points of one scan (more in one frame are dropped, counted).
+template <std::size_t Capacity, std::size_t MaxScan = Capacity>
 class ScanBlock {
  public:
   static constexpr std::size_t kCapacity = Capacity;
+  static constexpr std::size_t kMaxScan = MaxScan;
 
   explicit ScanBlock(const ScanBlockConfig& cfg = {}) : cfg_(cfg) {}
-  void configure(const ScanBlockConfig& cfg) { cfg_ = cfg; }
+  // Stored voxel keys depend on the voxel size, so a new configuration starts an empty block.
+  void configure(const ScanBlockConfig& cfg) {
+    cfg_ = cfg;
+    clear();
+  }
   void clear();
 
   // T_curr_prev maps points of the previous body frame into the current one; `scan` is in the
@@ -59,29 +71,40 @@ class ScanBlock {
  private:
   struct Buffer {
     std::array<float, Capacity> x{}, y{}, z{};
+    std::array<std::uint64_t, Capacity> key{};  // voxel in the odometry frame, fixed at entry
     std::array<std::uint8_t, Capacity> age{};
   };
-  // Voxel set: open addressing, twice the capacity, rebuilt every frame; a slot is live when its
-  // generation matches the frame's (no clearing pass).
-  static constexpr std::size_t kSlots = [] {
-    std::size_t s = 1;
-    while (s < 2 * Capacity) s <<= 1;
-    return s;
+  // Voxels of this frame's scan: open addressing over 64-bit keys (0 = empty; 21 bits per axis,
+  // +-1M voxels, and a set top bit). Four slots per scan point keep probe chains short, and at
+  // 1 MiB (32k-point scans) the table stays in cache for the carried block's lookups. Emptied
+  // after each frame through the list of slots it used.
+  static constexpr int kSlotBits = [] {
+    int b = 0;
+    while ((std::size_t{1} << b) < 4 * MaxScan) ++b;
+    return b;
   }();
-  // A slot packs the frame generation (high 16 bits) and the voxel key (3 x 16 bits: +-32k voxels
-  // per axis, far beyond max_range), so a probe is one memory access.
-  static std::uint64_t voxel_key(float x, float y, float z, float inv_voxel);
+  static constexpr std::size_t kSlots = std::size_t{1} << kSlotBits;
+  static constexpr int kBatch = 64;  // points keyed, prefetched and looked up together
+  using Batch = Eigen::Array<float, kBatch, 1>;
+  // Keys of a batch of body-frame points: voxel of T_odom_body * p.
+  static void voxel_keys(const Mat3f& R, const Vec3f& t, const Batch& x, const Batch& y, const Batch& z,
+                         float inv_voxel, std::uint64_t* key);
+  // Fibonacci hashing: the top bits of the product spread neighbouring voxels evenly.
   static std::size_t slot_of(std::uint64_t key) {
-    return static_cast<std::size_t>((key * 0x9E3779B97F4A7C15ull) >> 40) & (kSlots - 1);
+    return static_cast<std::size_t>((key * 0x9E3779B97F4A7C15ull) >> (64 - kSlotBits));
   }
-  bool insert_key(std::uint64_t key, std::size_t slot);
+  bool insert_key(std::uint64_t key, std::size_t slot);  // true if the voxel is new in this scan
+  bool contains(std::uint64_t key, std::size_t slot) const;
 
   ScanBlockConfig cfg_{};
   std::array<Buffer, 2> buf_{};
   int cur_ = 0;
   std::size_t size_ = 0;
+  Mat3 R_odom_body_ = Mat3::Identity();  // pose of the current body in the grid's frame
+  Vec3 t_odom_body_ = Vec3::Zero();
   std::array<std::uint64_t, kSlots> slots_{};
-  std::uint64_t frame_gen_ = 0;
+  std::array<std::uint32_t, MaxScan> used_{};  // slots written this frame
+  std::size_t used_count_ = 0;
   ScanBlockStats stats_{};
 };
 

@@ -7,101 +7,110 @@
 
 namespace aware::tasks {
 
-template <std::size_t Capacity>
-void ScanBlock<Capacity>::clear() {
+template <std::size_t Capacity, std::size_t MaxScan>
+void ScanBlock<Capacity, MaxScan>::clear() {
   size_ = 0;
+  R_odom_body_.setIdentity();
+  t_odom_body_.setZero();
 }
 
-template <std::size_t Capacity>
-std::uint64_t ScanBlock<Capacity>::voxel_key(float x, float y, float z, float inv_voxel) {
-  const auto q = [&](float v) {
-    const int i = static_cast<int>(std::floor(v * inv_voxel)) + 32768;
-    return static_cast<std::uint64_t>(std::clamp(i, 0, 65535));
+template <std::size_t Capacity, std::size_t MaxScan>
+void ScanBlock<Capacity, MaxScan>::voxel_keys(const Mat3f& R, const Vec3f& t, const Batch& x, const Batch& y,
+                                              const Batch& z, float inv_voxel, std::uint64_t* key) {
+  // Whole-batch packets (Eigen's floor vectorises; GCC leaves std::floor scalar under its default
+  // trapping math). 21 bits per axis: +-1M voxels, 100 km at 0.1 m.
+  using BatchI = Eigen::Array<std::int32_t, kBatch, 1>;
+  const auto q = [inv_voxel](const Batch& v) -> BatchI {
+    return (v * inv_voxel).floor().max(-1048576.0f).min(1048575.0f).template cast<std::int32_t>() + 1048576;
   };
-  return (q(x) << 32) | (q(y) << 16) | q(z);
+  const BatchI ix = q(R(0, 0) * x + R(0, 1) * y + R(0, 2) * z + t(0));
+  const BatchI iy = q(R(1, 0) * x + R(1, 1) * y + R(1, 2) * z + t(1));
+  const BatchI iz = q(R(2, 0) * x + R(2, 1) * y + R(2, 2) * z + t(2));
+  for (int i = 0; i < kBatch; ++i) {
+    key[i] = (1ull << 63) | (static_cast<std::uint64_t>(ix(i)) << 42) | (static_cast<std::uint64_t>(iy(i)) << 21) |
+             static_cast<std::uint64_t>(iz(i));
+  }
 }
 
-template <std::size_t Capacity>
-bool ScanBlock<Capacity>::insert_key(std::uint64_t key, std::size_t slot) {
-  const std::uint64_t tagged = frame_gen_ | key;
+template <std::size_t Capacity, std::size_t MaxScan>
+bool ScanBlock<Capacity, MaxScan>::insert_key(std::uint64_t key, std::size_t slot) {
   for (;;) {
     const std::uint64_t v = slots_[slot];
-    if ((v & 0xFFFF000000000000ull) != frame_gen_) {  // free in this frame
-      slots_[slot] = tagged;
+    if (v == 0) {
+      slots_[slot] = key;
+      used_[used_count_++] = static_cast<std::uint32_t>(slot);
       return true;
     }
-    if (v == tagged) return false;
+    if (v == key) return false;
     slot = (slot + 1) & (kSlots - 1);
   }
 }
 
-template <std::size_t Capacity>
-Status ScanBlock<Capacity>::update(const Mat3& R_curr_prev, const Vec3& t_curr_prev, const PointXYZ* scan,
-                                   std::size_t n) {
+template <std::size_t Capacity, std::size_t MaxScan>
+bool ScanBlock<Capacity, MaxScan>::contains(std::uint64_t key, std::size_t slot) const {
+  for (;;) {
+    const std::uint64_t v = slots_[slot];
+    if (v == key) return true;
+    if (v == 0) return false;
+    slot = (slot + 1) & (kSlots - 1);
+  }
+}
+
+template <std::size_t Capacity, std::size_t MaxScan>
+Status ScanBlock<Capacity, MaxScan>::update(const Mat3& R_curr_prev, const Vec3& t_curr_prev, const PointXYZ* scan,
+                                            std::size_t n) {
   ++stats_.frames;
   Status st = Status::kOk;
-  const bool pose_ok = R_curr_prev.allFinite() && t_curr_prev.allFinite();
-  if (!pose_ok) {
-    size_ = 0;  // the old block cannot be moved into this frame
+  if (R_curr_prev.allFinite() && t_curr_prev.allFinite()) {
+    // T_odom_curr = T_odom_prev * T_curr_prev^-1.
+    const Mat3 R_prev_curr = R_curr_prev.transpose();
+    t_odom_body_ -= R_odom_body_ * (R_prev_curr * t_curr_prev);
+    R_odom_body_ = R_odom_body_ * R_prev_curr;
+  } else {
+    clear();  // the old block cannot be moved into this frame: a new grid starts here
     st = Status::kNotFinite;
-  }
-  // A fresh generation makes every voxel slot free; wrap-around clears the table once.
-  frame_gen_ += 1ull << 48;
-  if (frame_gen_ == 0) {
-    slots_.fill(0);
-    frame_gen_ = 1ull << 48;
   }
   const float inv_voxel = 1.0f / cfg_.voxel_m;
   const Buffer& src = buf_[cur_];
   Buffer& dst = buf_[1 - cur_];
-  std::size_t out = 0;
   const float rmin2 = cfg_.min_range_m * cfg_.min_range_m;
   const float rmax2 = cfg_.max_range_m * cfg_.max_range_m;
-
-  // Points go through in batches: hash a batch, prefetch its slots, then insert, so that the
-  // table's cache misses overlap instead of serialising.
-  constexpr std::size_t kB = 64;
-  float bx[kB], by[kB], bz[kB];
-  std::uint8_t bage[kB];
-  std::size_t bslot[kB];
-  std::uint64_t bkey[kB];
-  std::size_t pending = 0;
-  bool full = false;
-  std::size_t dropped = 0;  // points that did not fit, counted once the block is full
+  std::size_t out = 0;
+  std::size_t dropped = 0;  // points that did not fit
   std::size_t merged = 0;
-  auto flush = [&]() {
-    for (std::size_t j = 0; j < pending; ++j) {
-      bkey[j] = voxel_key(bx[j], by[j], bz[j], inv_voxel);
+
+  // The new scan, newest first: its first point in a voxel claims it. Batches are keyed (one
+  // vectorised pass) and their slots prefetched before the inserts.
+  const Mat3f R = R_odom_body_.cast<float>();
+  const Vec3f t = t_odom_body_.cast<float>();
+  Batch bx = Batch::Zero(), by = Batch::Zero(), bz = Batch::Zero();  // a short batch's tail is keyed, unused
+  std::uint64_t bkey[kBatch];
+  std::size_t bslot[kBatch];
+  int pending = 0;
+  const auto flush_new = [&]() {
+    voxel_keys(R, t, bx, by, bz, inv_voxel, bkey);
+    for (int j = 0; j < pending; ++j) {
       bslot[j] = slot_of(bkey[j]);
       __builtin_prefetch(&slots_[bslot[j]], 1);
     }
-    for (std::size_t j = 0; j < pending; ++j) {
-      if (full) {
-        dropped += pending - j;
+    for (int j = 0; j < pending; ++j) {
+      if (out == Capacity || used_count_ == MaxScan) {
+        dropped += static_cast<std::size_t>(pending - j);
         break;
       }
-      // Written unconditionally and kept only if the voxel was new: whether a point merges is
-      // data-dependent, and a branch on it mispredicts about every other point.
-      dst.x[out] = bx[j];
-      dst.y[out] = by[j];
-      dst.z[out] = bz[j];
-      dst.age[out] = bage[j];
+      // Written unconditionally and kept only if the voxel is new: whether a point merges is
+      // data-dependent, and a branch on it mispredicts often.
+      dst.x[out] = bx(j);
+      dst.y[out] = by(j);
+      dst.z[out] = bz(j);
+      dst.key[out] = bkey[j];
+      dst.age[out] = 0;
       const bool fresh = insert_key(bkey[j], bslot[j]);
       out += fresh ? 1u : 0u;
       merged += fresh ? 0u : 1u;
-      full = out == Capacity;
     }
     pending = 0;
   };
-  auto push = [&](float x, float y, float z, std::uint8_t age) {
-    bx[pending] = x;
-    by[pending] = y;
-    bz[pending] = z;
-    bage[pending] = age;
-    if (++pending == kB) flush();
-  };
-
-  // Newest first: a voxel keeps its newest point, and at capacity the oldest are what is left out.
   for (std::size_t i = 0; i < n && scan != nullptr; ++i) {
     const PointXYZ& p = scan[i];
     const float r2 = p.x * p.x + p.y * p.y + p.z * p.z;
@@ -109,25 +118,44 @@ Status ScanBlock<Capacity>::update(const Mat3& R_curr_prev, const Vec3& t_curr_p
       ++stats_.rejected_invalid;
       continue;
     }
-    push(p.x, p.y, p.z, 0);
+    bx(pending) = p.x;
+    by(pending) = p.y;
+    bz(pending) = p.z;
+    if (++pending == kBatch) flush_new();
   }
-  // The carried block, in age order, moved into the current frame.
-  const Mat3f R = R_curr_prev.cast<float>();
-  const Vec3f t = t_curr_prev.cast<float>();
+  if (pending > 0) flush_new();
+
+  // The carried block, in age order, moved into the current frame. Its points are unique in
+  // their voxels already; one goes only if the new scan took its voxel.
+  const Mat3f Ri = R_curr_prev.cast<float>();
+  const Vec3f ti = t_curr_prev.cast<float>();
+  constexpr std::size_t kAhead = 24;  // lookups prefetched this many points ahead (measured)
   for (std::size_t i = 0; i < size_; ++i) {
+    if (i + kAhead < size_) __builtin_prefetch(&slots_[slot_of(src.key[i + kAhead])]);
     if (src.age[i] + 1 >= cfg_.max_scans) continue;  // leaves the window of the last N scans
-    if (full) {
+    const float x = Ri(0, 0) * src.x[i] + Ri(0, 1) * src.y[i] + Ri(0, 2) * src.z[i] + ti(0);
+    const float y = Ri(1, 0) * src.x[i] + Ri(1, 1) * src.y[i] + Ri(1, 2) * src.z[i] + ti(1);
+    const float z = Ri(2, 0) * src.x[i] + Ri(2, 1) * src.y[i] + Ri(2, 2) * src.z[i] + ti(2);
+    const float r2 = x * x + y * y + z * z;
+    if (!(r2 >= rmin2 && r2 <= rmax2)) continue;  // moved out of range
+    if (out == Capacity) {
       ++dropped;
       continue;
     }
-    const float x = R(0, 0) * src.x[i] + R(0, 1) * src.y[i] + R(0, 2) * src.z[i] + t(0);
-    const float y = R(1, 0) * src.x[i] + R(1, 1) * src.y[i] + R(1, 2) * src.z[i] + t(1);
-    const float z = R(2, 0) * src.x[i] + R(2, 1) * src.y[i] + R(2, 2) * src.z[i] + t(2);
-    const float r2 = x * x + y * y + z * z;
-    if (!(r2 >= rmin2 && r2 <= rmax2)) continue;  // moved out of range
-    push(x, y, z, static_cast<std::uint8_t>(src.age[i] + 1));
+    const std::uint64_t key = src.key[i];
+    dst.x[out] = x;
+    dst.y[out] = y;
+    dst.z[out] = z;
+    dst.key[out] = key;
+    dst.age[out] = static_cast<std::uint8_t>(src.age[i] + 1);
+    const bool taken = used_count_ > 0 && contains(key, slot_of(key));
+    out += taken ? 0u : 1u;
+    merged += taken ? 1u : 0u;
   }
-  flush();
+  // Empty the scan's voxel set for the next frame.
+  for (std::size_t i = 0; i < used_count_; ++i) slots_[used_[i]] = 0;
+  used_count_ = 0;
+
   stats_.merged_in_voxel += merged;
   if (dropped > 0) {
     stats_.dropped_overflow += dropped;

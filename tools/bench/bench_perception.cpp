@@ -26,7 +26,7 @@ namespace aware::tools {
 namespace {
 
 using Cap = board::Capacity;
-using Block = tasks::ScanBlock<Cap::kScanBlockPoints>;
+using Block = tasks::ScanBlock<Cap::kScanBlockPoints, Cap::kScanPoints>;
 using Pano = tasks::Panorama<Cap::kPanoRows, Cap::kPanoCols, Cap::kPolicyRows, Cap::kPolicyCols>;
 using Sweep = tasks::ObservabilitySweep<Cap::kPanoRows, Cap::kPanoCols, Cap::kYawCandidates>;
 using Sfc = tasks::SfcBuilder<Cap::kCorridorHalfspaces, Cap::kScanBlockPoints>;

@@ -180,6 +180,50 @@ TEST_CASE("ScanBlock at capacity drops the oldest points and counts them", "[per
   CHECK(newest == 60);  // all of the newest scan kept
 }
 
+TEST_CASE("ScanBlock grid is fixed in the odometry frame: a turning vehicle keeps its carried points", "[perception]") {
+  // Points 0.12 m apart with a 0.1 m voxel: one per voxel where they were seen. A grid that turned
+  // with the body would put pairs of them into one voxel and lose points every frame.
+  static ScanBlock<8192> block(ScanBlockConfig{.voxel_m = 0.1f, .max_scans = 10});
+  std::vector<PointXYZ> wall;
+  for (int i = 0; i < 40; ++i)
+    for (int j = 0; j < 25; ++j) wall.push_back({5.0f, -2.4f + 0.12f * i + 0.001f, -1.5f + 0.12f * j + 0.001f});
+  REQUIRE(block.update(Mat3::Identity(), Vec3::Zero(), wall.data(), wall.size()) == Status::kOk);
+  REQUIRE(block.size() == wall.size());
+  const Mat3 turn = Eigen::AngleAxisd(0.3, Vec3::UnitZ()).toRotationMatrix();
+  for (int f = 1; f < 9; ++f) {
+    REQUIRE(block.update(turn, Vec3(0.05, -0.03, 0.0), nullptr, 0) == Status::kOk);
+    CHECK(block.size() == wall.size());
+  }
+  CHECK(block.stats().merged_in_voxel == 0);
+}
+
+TEST_CASE("ScanBlock newest point wins its odometry-frame voxel after the vehicle moved and turned", "[perception]") {
+  static ScanBlock<1024> block(ScanBlockConfig{.voxel_m = 0.5f});
+  // Seen from the start pose: a point at (5.1, 0.1, 0.1).
+  const PointXYZ a{5.1f, 0.1f, 0.1f};
+  REQUIRE(block.update(Mat3::Identity(), Vec3::Zero(), &a, 1) == Status::kOk);
+  // The vehicle moves 1 m forward and turns 90 deg left: T_curr_prev maps p_prev to
+  // R^T (p_prev - (1, 0, 0)). The same spot is now at (0.1, -4.1, 0.1) in the body frame.
+  const Mat3 R_prev_curr = Eigen::AngleAxisd(kPi / 2, Vec3::UnitZ()).toRotationMatrix();
+  const Mat3 R_cp = R_prev_curr.transpose();
+  const Vec3 t_cp = -R_cp * Vec3(1.0, 0.0, 0.0);
+  const PointXYZ scan[2] = {{0.2f, -4.2f, 0.2f},   // same world voxel [5, 5.5) x [0, 0.5) x [0, 0.5)
+                            {0.2f, -4.7f, 0.2f}};  // one voxel further out along world x
+  REQUIRE(block.update(R_cp, t_cp, scan, 2) == Status::kOk);
+  REQUIRE(block.size() == 2);
+  CHECK(block.stats().merged_in_voxel == 1);
+  for (std::size_t i = 0; i < block.size(); ++i) CHECK(block.age()[i] == 0);  // the old point left
+}
+
+TEST_CASE("ScanBlock drops scan points beyond its per-scan capacity and says so", "[perception][fault]") {
+  static ScanBlock<100, 10> block(ScanBlockConfig{.voxel_m = 0.05f});
+  std::vector<PointXYZ> scan;
+  for (int i = 0; i < 20; ++i) scan.push_back({5.0f, 0.1f * i, 0.0f});
+  CHECK(block.update(Mat3::Identity(), Vec3::Zero(), scan.data(), scan.size()) == Status::kOverflow);
+  CHECK(block.size() == 10);
+  CHECK(block.stats().dropped_overflow == 10);
+}
+
 TEST_CASE("ScanBlock rejects NaN, Inf, too close and too far, a bad pose restarts the block", "[perception][fault]") {
   static ScanBlock<1000> block;
   const float nan = std::nanf("");
