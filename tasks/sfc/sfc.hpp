@@ -37,6 +37,8 @@ struct SfcStats {
   std::uint64_t builds = 0, rejected_inputs = 0;
 };
 
+constexpr int kSfcBatch = 256;  // points tested together in the candidate pass
+
 template <int MaxH, std::size_t MaxPoints>
 class SfcBuilder {
  public:
@@ -57,8 +59,7 @@ class SfcBuilder {
   SfcConfig cfg_{};
   SfcStats stats_{};
   // Candidate points (body frame) and their distance to the seed.
-  std::array<float, MaxPoints> cx_{}, cy_{}, cz_{}, cd_{};
-  std::array<std::uint8_t, MaxPoints> alive_{};
+  std::array<float, MaxPoints + 1> cx_{}, cy_{}, cz_{}, cd_{};  // +1: spare entry for branch-free writes
 };
 
 }  // namespace aware::tasks

@@ -35,25 +35,52 @@ Status SfcBuilder<MaxH, MaxPoints>::build(const float* x, const float* y, const 
     return std::sqrt(dx * dx + dy * dy + dz * dz);
   };
 
-  // Candidates: finite points near the seed (squared distances in float first; most points are
-  // far and never need a square root).
+  // Seed frame: u along the seed, v and w across it (the box's axes).
+  const Vec3 v = std::abs(u.z()) < 0.9 ? Vec3(u.cross(Vec3::UnitZ()).normalized()) : Vec3(u.cross(Vec3::UnitX()).normalized());
+  const Vec3 w = u.cross(v);
+
+  // Candidates: finite points within r of the box (farther ones cannot come within r of anything
+  // the corridor keeps, which lies inside the box), in float; most points are far.
   std::size_t m = 0;
   double nearest2 = 1e30;
   const float ux = static_cast<float>(u.x()), uy = static_cast<float>(u.y()), uz = static_cast<float>(u.z());
+  const float vx = static_cast<float>(v.x()), vy = static_cast<float>(v.y()), vz = static_cast<float>(v.z());
+  const float wx = static_cast<float>(w.x()), wy = static_cast<float>(w.y()), wz = static_cast<float>(w.z());
   const float flen = static_cast<float>(len), reach2 = static_cast<float>(reach * reach);
-  for (std::size_t i = 0; i < n && m < MaxPoints; ++i) {
-    const float px = x[i], py = y[i], pz = z[i];
-    const float s = std::clamp(ux * px + uy * py + uz * pz, 0.0f, flen);
-    const float dx = px - s * ux, dy = py - s * uy, dz = pz - s * uz;
-    const float d2 = dx * dx + dy * dy + dz * dz;
-    if (!(d2 <= reach2)) continue;  // far, or not finite
-    cx_[m] = px;
-    cy_[m] = py;
-    cz_[m] = pz;
-    cd_[m] = std::sqrt(d2);
-    ++m;
-    nearest2 = std::min<double>(nearest2, double(px) * px + double(py) * py + double(pz) * pz);
+  const float side = static_cast<float>(e + r);  // the box inflated by r (a superset of the r-neighbourhood)
+  // The test runs on whole batches (Eigen packets; a scalar pass with its data-dependent
+  // branches was most of the build's time), then the near points are compacted branch-free:
+  // every point is written and kept only if near, into arrays with a spare entry at the end.
+  using Batch = Eigen::Array<float, kSfcBatch, 1>;
+  float nearest2f = 1e30f;
+  for (std::size_t base = 0; base < n && m < MaxPoints; base += kSfcBatch) {
+    const int cnt = static_cast<int>(std::min<std::size_t>(kSfcBatch, n - base));
+    Batch px = Batch::Zero(), py = Batch::Zero(), pz = Batch::Zero();  // a short batch's tail: unused
+    px.head(cnt) = Eigen::Map<const Batch>(x + base, kSfcBatch).head(cnt);
+    py.head(cnt) = Eigen::Map<const Batch>(y + base, kSfcBatch).head(cnt);
+    pz.head(cnt) = Eigen::Map<const Batch>(z + base, kSfcBatch).head(cnt);
+    const Batch a = ux * px + uy * py + uz * pz;
+    const Batch sc = a.max(0.0f).min(flen);
+    const Batch d2 = (px - sc * ux).square() + (py - sc * uy).square() + (pz - sc * uz).square();
+    const Batch b = vx * px + vy * py + vz * pz, c = wx * px + wy * py + wz * pz;
+    // How far outside the reach and the inflated box, <= 0 when near: float packets only (Eigen
+    // does not vectorise boolean arrays). The last term is NaN for a non-finite point (p - p),
+    // so such a point is never near whatever max() does with NaN.
+    const Batch outside = (d2 - reach2).max(-side - a).max(a - (flen + side)).max(b.abs() - side).max(c.abs() - side) +
+                          ((px - px) + (py - py) + (pz - pz));
+    const Batch q2 = px.square() + py.square() + pz.square();
+    for (int j = 0; j < cnt && m < MaxPoints; ++j) {
+      const bool near = outside(j) <= 0.0f;
+      cx_[m] = px(j);
+      cy_[m] = py(j);
+      cz_[m] = pz(j);
+      cd_[m] = d2(j);
+      nearest2f = near && q2(j) < nearest2f ? q2(j) : nearest2f;
+      m += near ? 1u : 0u;
+    }
   }
+  for (std::size_t i = 0; i < m; ++i) cd_[i] = std::sqrt(cd_[i]);
+  nearest2 = nearest2f;
   const double nearest_to_vehicle = std::sqrt(nearest2);
   stats_.points_considered = static_cast<int>(m);
   Status st = Status::kOk;
@@ -93,39 +120,48 @@ Status SfcBuilder<MaxH, MaxPoints>::build(const float* x, const float* y, const 
   for (std::size_t i = 0; i < m; ++i) clearance = std::min<double>(clearance, cd_[i]);
   stats_.seed_clearance_m = m > 0 ? clearance : reach;
   int faces = 0;
+  std::size_t best = 0;  // nearest surviving point: found while filtering for the previous face
+  for (std::size_t i = 1; i < alive; ++i) best = cd_[i] < cd_[best] ? i : best;
   while (alive > 0 && faces < MaxH - 6) {
-    std::size_t best = 0;
-    for (std::size_t i = 1; i < alive; ++i)
-      if (cd_[i] < cd_[best]) best = i;
     const Vec3 q(cx_[best], cy_[best], cz_[best]);
     const double s = std::clamp(u.dot(q), 0.0, len);
     const Vec3 off = q - s * u;
     if (off.norm() < 1e-9) {  // on the seed itself (a point at the vehicle's own position)
-      cd_[best] = 1e30f;
       --alive;
       std::swap(cx_[best], cx_[alive]);
       std::swap(cy_[best], cy_[alive]);
       std::swap(cz_[best], cz_[alive]);
       std::swap(cd_[best], cd_[alive]);
+      best = 0;
+      for (std::size_t i = 1; i < alive; ++i) best = cd_[i] < cd_[best] ? i : best;
       continue;
     }
     const Vec3 nrm = off.normalized();
     const double nq = nrm.dot(q);
     emit(nrm, std::max(nq - r, 0.0));  // 0: the face through the vehicle (body origin)
     ++faces;
+    // One pass: drop what this face keeps r away, compact the rest (branch-free, as above) and
+    // find the nearest survivor for the next face.
+    // In double, as nq: in float the face's own point could round to "stays" and come back.
+    const double fx = nrm.x(), fy = nrm.y(), fz = nrm.z();
+    const double limit = nq - 1e-9;
     std::size_t keep = 0;
+    float best_d = 1e30f;
+    best = 0;
     for (std::size_t i = 0; i < alive; ++i) {
-      if (nrm.x() * cx_[i] + nrm.y() * cy_[i] + nrm.z() * cz_[i] >= nq - 1e-9) continue;
-      cx_[keep] = cx_[i];
-      cy_[keep] = cy_[i];
-      cz_[keep] = cz_[i];
-      cd_[keep] = cd_[i];
-      ++keep;
+      const float px = cx_[i], py = cy_[i], pz = cz_[i], d = cd_[i];
+      const bool stays = fx * px + fy * py + fz * pz < limit;
+      cx_[keep] = px;
+      cy_[keep] = py;
+      cz_[keep] = pz;
+      cd_[keep] = d;
+      const bool better = stays && d < best_d;
+      best = better ? keep : best;
+      best_d = better ? d : best_d;
+      keep += stays ? 1u : 0u;
     }
     alive = keep;
   }
-  const Vec3 v = std::abs(u.z()) < 0.9 ? Vec3(u.cross(Vec3::UnitZ()).normalized()) : Vec3(u.cross(Vec3::UnitX()).normalized());
-  const Vec3 w = u.cross(v);
   if (alive > 0) {
     // Out of faces: shrink the box until every remaining point is at least r outside one of its
     // faces (in the seed frame a point (a, b, c) needs e <= max(-a, a - L, |b|, |c|) - r).
