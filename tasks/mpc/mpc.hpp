@@ -101,6 +101,7 @@ struct MpcStatus {
   double corridor_violation_m = 0.0;  // largest soft slack: the corridor could not be kept by this much
   int shifts = 0;                     // consecutive frames served from the previous plan
   std::uint64_t solves = 0, failures = 0, shifted = 0, braking = 0, invalid_inputs = 0;
+  std::uint64_t bounds_widened = 0;  // solves whose v/a bounds were widened to admit the current state
 };
 
 // Maps the policy's actions in [-1, 1] to weights (paper's "Action Space" equation). Actions are

@@ -104,6 +104,26 @@ void MpcTask<N, NG>::build_translation(const MpcInput<NG>& in) {
   }
 
   trans_.x0 << s.p_world_m, s.v_world_m_s, s.a_world_m_s2, s.jerk_prev_m_s3;
+  // The velocity and acceleration bounds must admit a path from the current state: with a0 toward
+  // the bound, v keeps growing by up to a0^2 / (2 jerk_max) (+ a0 dt in discrete time) before the
+  // jerk limit can stop it, and a state already past a bound can only come back. Where the state
+  // cannot stay inside, the bound is widened to what it can reach (counted); a hard bound it
+  // cannot meet made the QP infeasible and the solver fail, frame after frame.
+  const auto& lim = cfg_.vehicle.limits;
+  bool widened = false;
+  for (int j = 0; j < 3; ++j) {
+    const double a0 = s.a_world_m_s2(j), v0 = s.v_world_m_s(j);
+    const double toward = a0 * v0 >= 0.0 ? std::fabs(a0) : 0.0;
+    const double v_reach = std::fabs(v0) + toward * toward / (2.0 * lim.jerk_max_m_s3) + toward * dt + 1e-3;
+    const double a_reach = std::fabs(a0) + 1e-3;
+    const double vb = std::max(lim.v_max_m_s, v_reach), ab = std::max(lim.a_max_m_s2, a_reach);
+    widened = widened || vb > lim.v_max_m_s || ab > lim.a_max_m_s2;
+    trans_.lbx(3 + j) = -vb;
+    trans_.ubx(3 + j) = vb;
+    trans_.lbx(6 + j) = -ab;
+    trans_.ubx(6 + j) = ab;
+  }
+  if (widened) ++status_.bounds_widened;
   // Costs of the paper's objective written as 1/2 x'Hx + q'x: H = 2 * weight.
   Vec<12> hdiag;
   hdiag << Vec3::Constant(w.lambda_p), Vec3::Constant(w.lambda_v), Vec3::Constant(w.lambda_a),

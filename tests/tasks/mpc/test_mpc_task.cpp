@@ -111,6 +111,31 @@ TEST_CASE("fixed-yaw-rate mode turns at the commanded rate, manual mode follows 
   for (int k = 0; k < kN; ++k) CHECK(plan.yaw_rate[k] == Approx(-0.7).margin(1e-3));
 }
 
+TEST_CASE("a state the velocity bound cannot hold (fast and still accelerating) is solved, not failed", "[mpc][fault]") {
+  static Task task;
+  static MpcPlan<kN> plan;
+  MpcInput<kNg> in;
+  in.pilot.vel_world_m_s = Vec3(0.5, 0, 0);
+  // Near the 3 m/s bound and accelerating at 5 m/s^2 toward it: the 20 m/s^3 jerk limit needs
+  // 0.25 s to stop the acceleration, by which time v is past 3.5 m/s whatever the plan does.
+  in.state.v_world_m_s = Vec3(2.9, -3.4, 0.0);  // y already past the bound
+  in.state.a_world_m_s2 = Vec3(5.0, -1.0, 0.0);
+  REQUIRE(task.step(in, &plan) == Status::kOk);
+  CHECK(plan.source == PlanSource::kSolved);
+  CHECK(finite_plan(plan));
+  CHECK(task.status().bounds_widened == 1);
+  double vx_peak = 0.0;
+  for (int k = 0; k <= kN; ++k) vx_peak = std::max(vx_peak, plan.v[k].x());
+  CHECK(vx_peak > 3.0);                          // the bound could not be kept ...
+  CHECK(plan.v[kN].x() == Approx(0.5).margin(0.2));  // ... and the plan comes back to the pilot's 0.5 m/s
+  CHECK(std::fabs(plan.v[kN].y()) < 0.2);
+  // Inside the bounds again: nothing widened.
+  in.state.v_world_m_s = Vec3(0.5, 0, 0);
+  in.state.a_world_m_s2.setZero();
+  REQUIRE(task.step(in, &plan) == Status::kOk);
+  CHECK(task.status().bounds_widened == 1);
+}
+
 TEST_CASE("a corridor that excludes the start: soft solution, violation reported, no NaN", "[mpc]") {
   static Task task;
   static MpcPlan<kN> plan;
