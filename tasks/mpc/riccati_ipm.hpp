@@ -176,7 +176,7 @@ class RiccatiIpm {
   template <int M>
   struct Rows {
     using A = Eigen::Array<double, M, 1>;
-    A s, l, r, rc, ds, dl, is, mask;
+    A s, l, r, rc, ds, dl, is, il, mask;  // is = 1/s, il = 1/l (0 on unused rows)
     void reset(int used) {
       s.setOnes();
       l.setZero();
@@ -185,14 +185,21 @@ class RiccatiIpm {
       ds.setZero();
       dl.setZero();
       is.setOnes();
+      il.setZero();
       mask.setZero();
       mask.head(used).setOnes();
+    }
+    // Reciprocals for this iteration's factorisation and step lengths; an unused row's l = 0
+    // gives il = 0 (through l + 1 - mask = 1).
+    void invert() {
+      is = s.inverse();
+      il = mask * (l + (1.0 - mask)).inverse();
     }
   };
   // Soft general rows: row slack (in Rows) plus sigma >= 0 with its multiplier.
   struct SoftRows : Rows<kNgStore> {
     using A = typename Rows<kNgStore>::A;
-    A sig, ls, rsig, rcs, dsig, dls, isig, d1, idsig;
+    A sig, ls, rsig, rcs, dsig, dls, isig, ils, d1, idsig;
     void reset(int used) {
       Rows<kNgStore>::reset(used);
       sig.setOnes();
@@ -202,6 +209,7 @@ class RiccatiIpm {
       dsig.setZero();
       dls.setZero();
       isig.setOnes();
+      ils.setZero();
       d1.setZero();
       idsig.setOnes();
     }
@@ -341,16 +349,17 @@ class RiccatiIpm {
   bool factorize(const Problem& pb) {
     ok_ = true;
     for (int k = N; k >= 0; --k) {
-      if (k < N) bus_[k].is = bus_[k].s.inverse();
+      if (k < N) bus_[k].invert();
       if (k == 0) break;
       auto& b = bxs_[k];
-      b.is = b.s.inverse();
+      b.invert();
       MatXX Qt = pb.Q[k];
       for (int i = 0; i < nbx_; ++i) Qt(bx_[i].idx, bx_[i].idx) += b.l(i) * b.is(i);
       if (ng_[k] > 0) {
         SoftRows& g = gs_[k];
-        g.is = g.s.inverse();
+        g.invert();
         g.isig = g.sig.inverse();
+        g.ils = g.mask * (g.ls + (1.0 - g.mask)).inverse();
         g.d1 = g.l * g.is;
         const typename SoftRows::A d2 = g.ls * g.isig;
         g.idsig = (pb.soft_quadratic + g.d1 + d2).inverse();
@@ -486,27 +495,30 @@ class RiccatiIpm {
     double primal = 1.0;
     double dual = 1.0;
   };
+  // With the reciprocals of the factorisation (v is unchanged since): the largest fractional
+  // decrease -dv/v by multiplications; the divisions of the plain ratio test were a sixth of the
+  // solve time.
   template <class A>
-  static double limit(const A& v, const A& dv, double tau, double alpha) {
-    const A ratio = (dv < 0.0).select(-tau * v / dv, A::Constant(1.0));
-    return std::min(alpha, ratio.minCoeff());
+  static double limit(const A& inv_v, const A& dv, double tau, double alpha) {
+    const double worst = (-dv * inv_v).maxCoeff();
+    return worst > 0.0 ? std::min(alpha, tau / worst) : alpha;
   }
   Steps max_step(double tau, bool separate) const {
     Steps a;
     for (int k = 0; k <= N; ++k) {
       if (k < N) {
-        a.primal = limit(bus_[k].s, bus_[k].ds, tau, a.primal);
-        a.dual = limit(bus_[k].l, bus_[k].dl, tau, a.dual);
+        a.primal = limit(bus_[k].is, bus_[k].ds, tau, a.primal);
+        a.dual = limit(bus_[k].il, bus_[k].dl, tau, a.dual);
       }
       if (k > 0) {
-        a.primal = limit(bxs_[k].s, bxs_[k].ds, tau, a.primal);
-        a.dual = limit(bxs_[k].l, bxs_[k].dl, tau, a.dual);
+        a.primal = limit(bxs_[k].is, bxs_[k].ds, tau, a.primal);
+        a.dual = limit(bxs_[k].il, bxs_[k].dl, tau, a.dual);
         if (ng_[k] > 0) {
           const SoftRows& g = gs_[k];
-          a.primal = limit(g.s, g.ds, tau, a.primal);
-          a.primal = limit(g.sig, g.dsig, tau, a.primal);
-          a.dual = limit(g.l, g.dl, tau, a.dual);
-          a.dual = limit(g.ls, g.dls, tau, a.dual);
+          a.primal = limit(g.is, g.ds, tau, a.primal);
+          a.primal = limit(g.isig, g.dsig, tau, a.primal);
+          a.dual = limit(g.il, g.dl, tau, a.dual);
+          a.dual = limit(g.ils, g.dls, tau, a.dual);
         }
       }
     }
