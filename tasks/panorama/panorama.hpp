@@ -2,12 +2,12 @@
 // panoramic depth map D_t in the current body frame, with per-pixel normals, at two resolutions.
 //
 // The ScanBlock is carried from frame to frame: the previous block is moved by the pose
-// increment T_curr_prev, the new (deskewed) scan is added, and everything is voxel-downsampled
+// increment T_curr_prev, the latest (deskewed) scan is added, and everything is voxel-downsampled
 // into fixed capacity. Scans older than max_scans drop out; when the capacity is reached the
 // oldest points are dropped first (counted).
 //
 // The voxel grid is fixed in the odometry frame (the increments composed since the block
-// started), not in the moving body frame. A carried point then keeps its voxel, so only the new
+// started), not in the moving body frame. A carried point then keeps its voxel, so only the latest
 // scan needs hashing: old points are unique already and leave only when a newer point takes their
 // voxel or they age out. (A body-fixed grid re-voxelised everything each frame, and a turning
 // vehicle lost points to grid aliasing alone: 50 of 1,000 wall points over eight 0.3 rad turns.)
@@ -48,7 +48,7 @@ class ScanBlock {
   static constexpr std::size_t kMaxScan = MaxScan;
 
   explicit ScanBlock(const ScanBlockConfig& cfg = {}) : cfg_(cfg) {}
-  // Stored voxel keys depend on the voxel size, so a new configuration starts an empty block.
+  // Stored voxel keys depend on the voxel size, so reconfiguring empties the block.
   void configure(const ScanBlockConfig& cfg) {
     cfg_ = cfg;
     clear();
@@ -93,7 +93,7 @@ class ScanBlock {
   static std::size_t slot_of(std::uint64_t key) {
     return static_cast<std::size_t>((key * 0x9E3779B97F4A7C15ull) >> (64 - kSlotBits));
   }
-  bool insert_key(std::uint64_t key, std::size_t slot);  // true if the voxel is new in this scan
+  bool insert_key(std::uint64_t key, std::size_t slot);  // true if this scan had not taken the voxel yet
   bool contains(std::uint64_t key, std::size_t slot) const;
 
   ScanBlockConfig cfg_{};

@@ -67,7 +67,7 @@ Status ScanBlock<Capacity, MaxScan>::update(const Mat3& R_curr_prev, const Vec3&
     t_odom_body_ -= R_odom_body_ * (R_prev_curr * t_curr_prev);
     R_odom_body_ = R_odom_body_ * R_prev_curr;
   } else {
-    clear();  // the old block cannot be moved into this frame: a new grid starts here
+    clear();  // the old block cannot be moved into this frame: the grid restarts here
     st = Status::kNotFinite;
   }
   const float inv_voxel = 1.0f / cfg_.voxel_m;
@@ -79,7 +79,7 @@ Status ScanBlock<Capacity, MaxScan>::update(const Mat3& R_curr_prev, const Vec3&
   std::size_t dropped = 0;  // points that did not fit
   std::size_t merged = 0;
 
-  // The new scan, newest first: its first point in a voxel claims it. Batches are keyed (one
+  // The latest scan, newest first: its first point in a voxel claims it. Batches are keyed (one
   // vectorised pass) and their slots prefetched before the inserts.
   const Mat3f R = R_odom_body_.cast<float>();
   const Vec3f t = t_odom_body_.cast<float>();
@@ -98,7 +98,7 @@ Status ScanBlock<Capacity, MaxScan>::update(const Mat3& R_curr_prev, const Vec3&
         dropped += static_cast<std::size_t>(pending - j);
         break;
       }
-      // Written unconditionally and kept only if the voxel is new: whether a point merges is
+      // Written unconditionally and kept only if the voxel was free: whether a point merges is
       // data-dependent, and a branch on it mispredicts often.
       dst.x[out] = bx(j);
       dst.y[out] = by(j);
@@ -126,7 +126,7 @@ Status ScanBlock<Capacity, MaxScan>::update(const Mat3& R_curr_prev, const Vec3&
   if (pending > 0) flush_new();
 
   // The carried block, in age order, moved into the current frame. Its points are unique in
-  // their voxels already; one goes only if the new scan took its voxel.
+  // their voxels already; one goes only if the latest scan took its voxel.
   const Mat3f Ri = R_curr_prev.cast<float>();
   const Vec3f ti = t_curr_prev.cast<float>();
   constexpr std::size_t kAhead = 24;  // lookups prefetched this many points ahead (measured)
