@@ -189,11 +189,12 @@ class RiccatiIpm {
       mask.setZero();
       mask.head(used).setOnes();
     }
-    // Reciprocals for this iteration's factorisation and step lengths; an unused row's l = 0
-    // gives il = 0 (through l + 1 - mask = 1).
+    // 1/v on used rows, 0 on unused ones (whose v may be 0: v + 1 - mask = 1 there).
+    static A masked_inverse(const A& v, const A& mask) { return mask * (v + (1.0 - mask)).inverse(); }
+    // Reciprocals for this iteration's factorisation and step lengths.
     void invert() {
       is = s.inverse();
-      il = mask * (l + (1.0 - mask)).inverse();
+      il = masked_inverse(l, mask);
     }
   };
   // Soft general rows: row slack (in Rows) plus sigma >= 0 with its multiplier.
@@ -359,7 +360,7 @@ class RiccatiIpm {
         SoftRows& g = gs_[k];
         g.invert();
         g.isig = g.sig.inverse();
-        g.ils = g.mask * (g.ls + (1.0 - g.mask)).inverse();
+        g.ils = SoftRows::masked_inverse(g.ls, g.mask);
         g.d1 = g.l * g.is;
         const typename SoftRows::A d2 = g.ls * g.isig;
         g.idsig = (pb.soft_quadratic + g.d1 + d2).inverse();

@@ -42,7 +42,6 @@ Status SfcBuilder<MaxH, MaxPoints>::build(const float* x, const float* y, const 
   // Candidates: finite points within r of the box (farther ones cannot come within r of anything
   // the corridor keeps, which lies inside the box), in float; most points are far.
   std::size_t m = 0;
-  double nearest2 = 1e30;
   const float ux = static_cast<float>(u.x()), uy = static_cast<float>(u.y()), uz = static_cast<float>(u.z());
   const float vx = static_cast<float>(v.x()), vy = static_cast<float>(v.y()), vz = static_cast<float>(v.z());
   const float wx = static_cast<float>(w.x()), wy = static_cast<float>(w.y()), wz = static_cast<float>(w.z());
@@ -80,8 +79,7 @@ Status SfcBuilder<MaxH, MaxPoints>::build(const float* x, const float* y, const 
     }
   }
   for (std::size_t i = 0; i < m; ++i) cd_[i] = std::sqrt(cd_[i]);
-  nearest2 = nearest2f;
-  const double nearest_to_vehicle = std::sqrt(nearest2);
+  const double nearest_to_vehicle = std::sqrt(static_cast<double>(nearest2f));
   stats_.points_considered = static_cast<int>(m);
   Status st = Status::kOk;
   // Already within r of an obstacle: keep r, but no face may cut off the vehicle itself (below,
