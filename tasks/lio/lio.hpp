@@ -113,7 +113,16 @@ class LioTask {
   void propagate_to(double t_s);
   void predict(const Vec3& gyro, const Vec3& accel, double dt);
   Status update();
-  void body_pose_at(double t_s, Mat3* R, Vec3* p) const;
+  // Deskew (FAST-LIO2's motion compensation): a point taken at t in node k's interval lands in the
+  // scan-end body frame at R1^T (R_k Exp(w_k dt) p + p_k + v_k dt + a_k dt^2 / 2 - p1). The node
+  // terms are composed with (R1, p1) once per scan, so a point costs one small rotation.
+  struct DeskewNode {
+    double t_s;
+    Mat3 R_end_node;  // R1^T R_k
+    Vec3 p_end_m, v_end_m_s, half_a_end_m_s2, w_body_rad_s;  // in the scan-end frame (w: node body frame)
+  };
+  void prepare_deskew(const Mat3& R1, const Vec3& p1);
+  Vec3 deskew(double t_s, const Vec3& p_body, std::size_t* cursor) const;
 
   LioConfig cfg_{};
   Ingest ingest_{};
@@ -135,6 +144,7 @@ class LioTask {
   // Deskew nodes for the current scan.
   std::array<Node, MaxImu + 2> nodes_{};
   std::size_t nodes_n_ = 0;
+  std::array<DeskewNode, MaxImu + 2> deskew_{};
   // Registration points (body frame at the scan end), after the voxel filter.
   std::array<Vec3f, MaxScan> reg_{};
   std::size_t reg_n_ = 0;

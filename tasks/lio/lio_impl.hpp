@@ -232,13 +232,38 @@ void LioTask<S, V, K, I>::propagate_to(double t_s) {
 }
 
 template <std::size_t S, std::size_t V, int K, std::size_t I>
-void LioTask<S, V, K, I>::body_pose_at(double t_s, Mat3* R, Vec3* p) const {
-  std::size_t k = 0;
-  while (k + 1 < nodes_n_ && nodes_[k + 1].t_s <= t_s) ++k;
-  const Node& n = nodes_[k];
+void LioTask<S, V, K, I>::prepare_deskew(const Mat3& R1, const Vec3& p1) {
+  const Mat3 R1t = R1.transpose();
+  for (std::size_t k = 0; k < nodes_n_; ++k) {
+    const Node& n = nodes_[k];
+    deskew_[k] = DeskewNode{n.t_s, R1t * n.R, R1t * (n.p - p1), R1t * n.v, 0.5 * (R1t * n.a_world), n.w_body};
+  }
+}
+
+template <std::size_t S, std::size_t V, int K, std::size_t I>
+Vec3 LioTask<S, V, K, I>::deskew(double t_s, const Vec3& p_body, std::size_t* cursor) const {
+  std::size_t k = *cursor;
+  if (k >= nodes_n_ || deskew_[k].t_s > t_s) k = 0;  // points out of time order: search again
+  while (k + 1 < nodes_n_ && deskew_[k + 1].t_s <= t_s) ++k;
+  *cursor = k;
+  const DeskewNode& n = deskew_[k];
   const double dt = t_s - n.t_s;
-  *R = n.R * lio_detail::so3_exp(n.w_body * dt);
-  *p = n.p + n.v * dt + 0.5 * n.a_world * dt * dt;
+  // Exp(phi) p by Rodrigues; within one IMU interval |phi| is small, where the series of
+  // sin(th)/th and (1 - cos th)/th^2 to th^6 is exact to double precision (next term < 3e-14).
+  const Vec3 phi = n.w_body_rad_s * dt;
+  const double th2 = phi.squaredNorm();
+  double s, c;
+  if (th2 < 1e-2) {
+    s = 1.0 - th2 / 6.0 * (1.0 - th2 / 20.0 * (1.0 - th2 / 42.0));
+    c = 0.5 - th2 / 24.0 * (1.0 - th2 / 30.0 * (1.0 - th2 / 56.0));
+  } else {
+    const double th = std::sqrt(th2);
+    s = std::sin(th) / th;
+    c = (1.0 - std::cos(th)) / th2;
+  }
+  const Vec3 wxp = phi.cross(p_body);
+  const Vec3 rotated = p_body + s * wxp + c * phi.cross(wxp);
+  return n.R_end_node * rotated + n.p_end_m + n.v_end_m_s * dt + n.half_a_end_m_s2 * (dt * dt);
 }
 
 template <std::size_t S, std::size_t V, int K, std::size_t I>
@@ -371,9 +396,10 @@ Status LioTask<S, V, K, I>::process_scan(TimeNs scan_start, DurationNs duration,
   const Vec3 p1 = x_.p_world_m;
   // Deskew every valid point into the body frame at the scan end; filter for registration.
   const float inv = 1.0f / cfg_.scan_voxel_m;
-  fkey_.fill(0);
-  fslot_.fill(0xFFFFFFFFu);
+  fslot_.fill(0xFFFFFFFFu);  // an empty slot's key is never read
   std::size_t cells = 0;
+  std::size_t cursor = 0;
+  if (cfg_.deskew) prepare_deskew(R1, p1);
   for (std::size_t i = 0; i < n; ++i) {
     const TimedPoint& tp = points[i];
     if (!ingest_.check_point(tp)) {
@@ -381,12 +407,7 @@ Status LioTask<S, V, K, I>::process_scan(TimeNs scan_start, DurationNs duration,
       continue;
     }
     Vec3 pb(tp.x_m, tp.y_m, tp.z_m);
-    if (cfg_.deskew) {
-      Mat3 Rt;
-      Vec3 pt;
-      body_pose_at(t0 + tp.dt_s, &Rt, &pt);
-      pb = R1.transpose() * (Rt * pb + pt - p1);
-    }
+    if (cfg_.deskew) pb = deskew(t0 + tp.dt_s, pb, &cursor);
     const Vec3f q = pb.cast<float>();
     if (out->deskewed.push_back(PointXYZ{q.x(), q.y(), q.z()}) != Status::kOk) continue;
     const std::int64_t key = lio_detail::voxel_key(q, inv);

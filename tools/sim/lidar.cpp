@@ -197,15 +197,14 @@ LidarRenderer::LidarRenderer(const Points& map, const Points& normals, double ma
     buckets_[b] = {Eigen::Vector3f::Zero(), 0.0f, acc, acc};
     acc += counts[b];
   }
-  sorted_.resize(map.size());
-  normals_.resize(map.size());
+  Points sorted(map.size()), sorted_normals(map.size());
   const bool have_normals = normals.size() == map.size();
   const Points computed = have_normals ? Points{} : estimate_normals(map, 3.0 * map_spacing_m);
   const Points& nsrc = have_normals ? normals : computed;
   for (std::size_t i = 0; i < map.size(); ++i) {
     Bucket& b = buckets_[bucket_of[i]];
-    sorted_[b.end] = map[i];
-    normals_[b.end++] = nsrc[i];
+    sorted[b.end] = map[i];
+    sorted_normals[b.end++] = nsrc[i];
     b.centre += map[i];
   }
   // Shuffled buckets: any prefix is a uniform random subsample, which the renderer uses as the
@@ -213,17 +212,26 @@ LidarRenderer::LidarRenderer(const Points& map, const Points& normals, double ma
   std::mt19937_64 shuffle_rng(12345);
   for (auto& b : buckets_) {
     b.centre /= static_cast<float>(std::max<std::uint32_t>(1, b.end - b.begin));
-    for (std::uint32_t i = b.begin; i < b.end; ++i) b.radius = std::max(b.radius, (sorted_[i] - b.centre).norm());
+    for (std::uint32_t i = b.begin; i < b.end; ++i) b.radius = std::max(b.radius, (sorted[i] - b.centre).norm());
     for (std::uint32_t i = b.end; i > b.begin + 1; --i) {  // Fisher-Yates on points and normals together
       const auto j = b.begin + static_cast<std::uint32_t>(shuffle_rng() % (i - b.begin));
-      std::swap(sorted_[i - 1], sorted_[j]);
-      std::swap(normals_[i - 1], normals_[j]);
+      std::swap(sorted[i - 1], sorted[j]);
+      std::swap(sorted_normals[i - 1], sorted_normals[j]);
     }
+  }
+  surfels_.resize(map.size());
+  xs_.resize(map.size());
+  ys_.resize(map.size());
+  zs_.resize(map.size());
+  for (std::size_t i = 0; i < map.size(); ++i) {
+    surfels_[i] = {sorted[i], sorted_normals[i], {0.0f, 0.0f}};
+    xs_[i] = sorted[i].x();
+    ys_[i] = sorted[i].y();
+    zs_[i] = sorted[i].z();
   }
   const double res = config_.zbuffer_res_deg * kPi / 180.0;
   const auto full = static_cast<std::size_t>(std::ceil(2 * kPi / res) * (std::ceil(kPi / res) + 1));
-  zbuf_.assign(full, kNoReturn);  // the largest window any scan can use
-  zidx_.assign(full, 0);
+  zbuf_.assign(full, Pixel{kNoReturn, 0});  // the largest window any scan can use
   std::normal_distribution<float> n01(0.0f, 1.0f);
   gauss_.resize(kGaussTable);
   for (float& g : gauss_) g = n01(rng_);
@@ -236,11 +244,48 @@ void LidarRenderer::refresh_tiles(const View& v, int tile_rows, int tile_cols) {
       float m = 0.0f;
       const int r1 = std::min(v.rows, (ty + 1) * kTile), c1 = std::min(v.cols, (tx + 1) * kTile);
       for (int r = ty * kTile; r < r1; ++r) {
-        const float* z = zbuf_.data() + static_cast<std::size_t>(r) * static_cast<std::size_t>(v.cols);
-        for (int cc = tx * kTile; cc < c1; ++cc) m = std::max(m, z[cc]);
+        const Pixel* z = zbuf_.data() + static_cast<std::size_t>(r) * static_cast<std::size_t>(v.cols);
+        for (int cc = tx * kTile; cc < c1; ++cc) m = std::max(m, z[cc].range_m);
       }
       tile_max_[static_cast<std::size_t>(ty) * static_cast<std::size_t>(tile_cols) + static_cast<std::size_t>(tx)] = m;
     }
+}
+
+namespace {
+
+// Range, horizontal range and fractional pixel of m points in the buffer frame (R, c): one
+// branch-free loop over plain arrays, which the compiler vectorises (most points end up hidden).
+void project_points(const float* __restrict xs, const float* __restrict ys, const float* __restrict zs, std::size_t m,
+                    const Eigen::Matrix3f& R, const Eigen::Vector3f& c, float az0, float el_top, float inv_res,
+                    float* __restrict range, float* __restrict range_xy, float* __restrict col, float* __restrict row) {
+  const float r00 = R(0, 0), r01 = R(0, 1), r02 = R(0, 2), r10 = R(1, 0), r11 = R(1, 1), r12 = R(1, 2), r20 = R(2, 0),
+              r21 = R(2, 1), r22 = R(2, 2);
+  const float cx = c.x(), cy = c.y(), cz = c.z();
+  for (std::size_t j = 0; j < m; ++j) {
+    const float px = xs[j] - cx, py = ys[j] - cy, pz = zs[j] - cz;
+    const float x = r00 * px + r01 * py + r02 * pz;
+    const float y = r10 * px + r11 * py + r12 * pz;
+    const float z = r20 * px + r21 * py + r22 * pz;
+    const float rxy = std::sqrt(x * x + y * y);
+    range[j] = std::sqrt(x * x + y * y + z * z);
+    range_xy[j] = rxy;
+    col[j] = (tasks::fast_atan2f(y, x) - az0) * inv_res;
+    row[j] = (el_top - tasks::fast_atan2f(z, rxy)) * inv_res;
+  }
+}
+
+}  // namespace
+
+void LidarRenderer::project(const View& v, std::uint32_t begin, std::uint32_t end) {
+  const std::size_t m = end - begin;
+  if (proj_r_.size() < m) {
+    proj_r_.resize(m);
+    proj_col_.resize(m);
+    proj_row_.resize(m);
+    proj_rxy_.resize(m);
+  }
+  project_points(xs_.data() + begin, ys_.data() + begin, zs_.data() + begin, m, v.R_buf_world, v.centre, v.az0, v.el_top,
+                 1.0f / v.res, proj_r_.data(), proj_rxy_.data(), proj_col_.data(), proj_row_.data());
 }
 
 void LidarRenderer::splat(const View& v) {
@@ -327,14 +372,11 @@ void LidarRenderer::splat(const View& v) {
       splat_m = spacing * std::sqrt(n / static_cast<float>(m)) * half_scale;
     }
     stats_.points_iterated += end - b.begin;
+    project(v, b.begin, end);
     for (std::uint32_t i = b.begin; i < end; ++i) {
-      const Eigen::Vector3f rel = Rt * (sorted_[i] - c);
-      const float r2 = rel.squaredNorm();
-      if (r2 > rmax * rmax || r2 < 1e-6f) continue;
-      const float r = std::sqrt(r2);
-      const float rxy = std::sqrt(rel.x() * rel.x() + rel.y() * rel.y());
-      const float fcol = (tasks::fast_atan2f(rel.y(), rel.x()) - v.az0) * inv_res;
-      const float frow = (v.el_top - tasks::fast_atan2f(rel.z(), rxy)) * inv_res;
+      const std::uint32_t j = i - b.begin;
+      const float r = proj_r_[j], rxy = proj_rxy_[j], fcol = proj_col_[j], frow = proj_row_[j];
+      if (r > rmax || r < 1e-3f) continue;
       if (frow < 0.0f || frow >= static_cast<float>(rows)) continue;
       int col = static_cast<int>(fcol);
       if (v.wrap) {
@@ -343,7 +385,7 @@ void LidarRenderer::splat(const View& v) {
         continue;
       }
       const int row = static_cast<int>(frow);
-      const float hidden = zbuf_[static_cast<std::size_t>(row) * static_cast<std::size_t>(cols) + static_cast<std::size_t>(col)];
+      const float hidden = zbuf_[static_cast<std::size_t>(row) * static_cast<std::size_t>(cols) + static_cast<std::size_t>(col)].range_m;
       if (hidden < r * 0.97f - 0.05f) {  // behind a nearer surface: skip its splat
         ++stats_.points_occluded;
         continue;
@@ -372,13 +414,10 @@ void LidarRenderer::splat(const View& v) {
       }
       for (int rr = std::max(0, row - kr); rr <= std::min(rows - 1, row + kr); ++rr) {
         const std::size_t base = static_cast<std::size_t>(rr) * static_cast<std::size_t>(cols);
-        float* z = zbuf_.data() + base;
-        std::uint32_t* id = zidx_.data() + base;
+        Pixel* z = zbuf_.data() + base;
         for (const auto& run : runs) {
           for (int cc = run[0]; cc <= run[1]; ++cc) {
-            const bool closer = r < z[cc];
-            z[cc] = closer ? r : z[cc];
-            id[cc] = closer ? i : id[cc];
+            if (r < z[cc].range_m) z[cc] = {r, i};
           }
         }
       }
@@ -419,7 +458,7 @@ std::size_t LidarRenderer::render(double t0_s, const std::vector<Pose>& poses, s
     v.az0 = static_cast<float>(-(az_half + margin));
   }
   t_phase = clock::now();
-  std::fill_n(zbuf_.begin(), static_cast<std::ptrdiff_t>(v.rows) * v.cols, kNoReturn);
+  std::fill_n(zbuf_.begin(), static_cast<std::ptrdiff_t>(v.rows) * v.cols, Pixel{kNoReturn, 0});
   stats_.clear_us = us(t_phase);
   t_phase = clock::now();
   splat(v);
@@ -441,29 +480,45 @@ std::size_t LidarRenderer::render(double t0_s, const std::vector<Pose>& poses, s
   }
   const float sigma = config_.noise ? static_cast<float>(sensor_.range_noise_m) : 0.0f;
   const float inv_res = 1.0f / v.res;
-  const std::size_t first = out->size();
-  out->resize(first + dirs_.size());
-  std::size_t added = 0;
-  for (std::size_t k = 0; k < dirs_.size(); ++k) {
-    const float t = dts_[k];
-    const std::size_t b = std::min(blocks - 1, static_cast<std::size_t>(static_cast<double>(t) / kBlock_s));
-    const Eigen::Matrix3f& M = block_M_[b];
-    const Eigen::Vector3f db = M * dirs_[k];
+  const std::size_t n = dirs_.size();
+  // First every ray's pixel, then the intersections: the pixels and their surface samples are
+  // scattered over memory, so the second pass fetches them a few rays ahead.
+  constexpr std::uint32_t kNoPixel = 0xFFFFFFFFu;
+  ray_pix_.resize(n);
+  ray_dir_.resize(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::size_t b = std::min(blocks - 1, static_cast<std::size_t>(static_cast<double>(dts_[k]) / kBlock_s));
+    const Eigen::Vector3f db = block_M_[b] * dirs_[k];
+    ray_dir_[k] = db;
+    ray_pix_[k] = kNoPixel;
     const float rxy = std::sqrt(db.x() * db.x() + db.y() * db.y());
-    ++stats_.rays;
     const float frow = (v.el_top - tasks::fast_atan2f(db.z(), rxy)) * inv_res;
     float fcol = (tasks::fast_atan2f(db.y(), db.x()) - v.az0) * inv_res;
     if (frow < 0.0f || frow >= static_cast<float>(v.rows)) continue;
     if (v.wrap) fcol = fcol < 0.0f ? fcol + static_cast<float>(v.cols) : fcol;
     if (fcol < 0.0f || fcol >= static_cast<float>(v.cols)) continue;
-    const std::size_t pix = static_cast<std::size_t>(frow) * static_cast<std::size_t>(v.cols) + static_cast<std::size_t>(fcol);
-    const float r0 = zbuf_[pix];
-    if (r0 == kNoReturn) continue;
+    ray_pix_[k] = static_cast<std::uint32_t>(static_cast<std::size_t>(frow) * static_cast<std::size_t>(v.cols) + static_cast<std::size_t>(fcol));
+  }
+  stats_.rays = n;
+  const std::size_t first = out->size();
+  out->resize(first + n);
+  std::size_t added = 0;
+  constexpr std::size_t kAheadPixel = 16, kAheadSurfel = 8;
+  for (std::size_t k = 0; k < n; ++k) {
+    if (k + kAheadPixel < n && ray_pix_[k + kAheadPixel] != kNoPixel) __builtin_prefetch(&zbuf_[ray_pix_[k + kAheadPixel]]);
+    if (k + kAheadSurfel < n && ray_pix_[k + kAheadSurfel] != kNoPixel) __builtin_prefetch(&surfels_[zbuf_[ray_pix_[k + kAheadSurfel]].point]);
+    const std::uint32_t pix = ray_pix_[k];
+    if (pix == kNoPixel || zbuf_[pix].range_m == kNoReturn) continue;
+    const float t = dts_[k];
+    const std::size_t b = std::min(blocks - 1, static_cast<std::size_t>(static_cast<double>(t) / kBlock_s));
+    const Eigen::Matrix3f& M = block_M_[b];
+    const Eigen::Vector3f& db = ray_dir_[k];
     // Intersect the ray from the sensor's position at the ray's own time with the plane of the
     // nearest surface sample in that pixel; grazing rays fall back to the sample itself.
     const Eigen::Vector3f& o = block_o_[b];
-    const Eigen::Vector3f q = v.R_buf_world * (sorted_[zidx_[pix]] - v.centre);
-    const Eigen::Vector3f nq = v.R_buf_world * normals_[zidx_[pix]];
+    const Surfel& sf = surfels_[zbuf_[pix].point];
+    const Eigen::Vector3f q = v.R_buf_world * (sf.p - v.centre);
+    const Eigen::Vector3f nq = v.R_buf_world * sf.n;
     const float denom = nq.dot(db);
     Eigen::Vector3f ps;
     const float along = db.dot(q - o);

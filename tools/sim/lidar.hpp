@@ -98,15 +98,27 @@ class LidarRenderer {
     bool wrap = false;
   };
   void splat(const View& v);
+  void project(const View& v, std::uint32_t begin, std::uint32_t end);
   void refresh_tiles(const View& v, int tile_rows, int tile_cols);
   models::LidarModel sensor_;
   RenderConfig config_;
   ScanPattern pattern_;
   double spacing_m_;
-  std::vector<Eigen::Vector3f> sorted_, normals_;
+  struct Surfel {  // a map point with its normal: what a ray needs, in one cache line
+    Eigen::Vector3f p, n;
+    float pad[2];
+  };
+  struct Pixel {
+    float range_m;
+    std::uint32_t point;  // nearest map point (sorted index)
+  };
+  std::vector<float> xs_, ys_, zs_;      // map points by bucket, by coordinate (the splat projects them in batches)
+  std::vector<float> proj_r_, proj_col_, proj_row_, proj_rxy_;  // one bucket's projection
+  std::vector<Surfel> surfels_;          // the same points with their normals (the rays read them at random)
   std::vector<Bucket> buckets_;
-  std::vector<float> zbuf_;
-  std::vector<std::uint32_t> zidx_;  // map point (sorted index) nearest in each pixel
+  std::vector<Pixel> zbuf_;
+  std::vector<std::uint32_t> ray_pix_;   // pixel of each ray (kNoPixel: outside the window)
+  std::vector<Eigen::Vector3f> ray_dir_; // each ray's direction in the buffer frame
   std::vector<Visible> visible_;
   std::vector<float> tile_max_;  // farthest depth per kTile x kTile tile (inf where a pixel is empty)
   std::vector<Eigen::Vector3f> dirs_;
