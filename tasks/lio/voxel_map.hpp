@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
 #include <cstdint>
 
@@ -148,8 +149,9 @@ class VoxelMap {
     return pack(static_cast<int>(std::floor(p.x() * inv_)), static_cast<int>(std::floor(p.y() * inv_)),
                 static_cast<int>(std::floor(p.z() * inv_)));
   }
+  // The home slot from the product's top bits: its bits 20..37, used before, never saw the key's z.
   static std::size_t home(std::int64_t key) {
-    return static_cast<std::size_t>((static_cast<std::uint64_t>(key) * 0x9E3779B97F4A7C15ull) >> 20) & (kTable - 1);
+    return static_cast<std::size_t>((static_cast<std::uint64_t>(key) * 0x9E3779B97F4A7C15ull) >> (64 - std::countr_zero(kTable)));
   }
   std::uint32_t find(std::int64_t key) const {
     for (std::size_t s = home(key);; s = (s + 1) & (kTable - 1)) {
