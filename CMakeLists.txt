@@ -28,6 +28,8 @@ if(NOT Eigen3_FOUND)
 endif()
 
 add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor)
+# Nothing reads errno after maths calls; without it std::sqrt in a plain loop vectorises.
+add_compile_options(-fno-math-errno)
 # GCC 12 reports Eigen's AVX-512 min/max packets (-march=native on AVX-512 machines) as reading
 # an uninitialised register: a known false positive inside the intrinsic headers.
 add_compile_options(-Wno-uninitialized -Wno-maybe-uninitialized)

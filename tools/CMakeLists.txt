@@ -13,8 +13,6 @@ target_link_libraries(aware_tools_bench PUBLIC aware_tasks)
 add_library(aware_sim STATIC sim/map_io.cpp sim/scenes.cpp sim/lidar.cpp sim/vehicle.cpp sim/pilot.cpp
             sim/planner.cpp sim/world.cpp)
 target_link_libraries(aware_sim PUBLIC aware_tasks liblzf::liblzf)
-# sqrt without errno lets the renderer's projection loop vectorise (it never takes a negative root).
-set_source_files_properties(sim/lidar.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)
 
 # The HIL rig side (aware hil-bridge): the simulator paced in real time, over CAN.
 add_library(aware_hil STATIC hil/bridge.cpp)

@@ -259,6 +259,12 @@ int run_sil(const SilConfig& cfg, std::string* error) {
   // Frames: the LIO's world L starts at the vehicle's pose when it initialised (still, level).
   const Eigen::Isometry3d T_WL = iso(Eigen::AngleAxisd(yaw0, Eigen::Vector3d::UnitZ()).toRotationMatrix(), scene.path[0]);
   Eigen::Isometry3d T_map = T_WL;  // L-frame setpoints -> true world, including the estimation error
+  // The flight controller tracks velocity with the estimate too: the true velocity it reaches is
+  // the setpoint minus the estimate's velocity error (world frame). Without this a velocity error
+  // fed back on itself: each plan starts at the estimated velocity and the controller flew it as truth.
+  // Its position estimate runs on with that velocity between scans.
+  Eigen::Vector3d v_error_world = Eigen::Vector3d::Zero();
+  double t_error_s = 0.0;  // when T_map and v_error_world were taken
   const double fault_t = kHover_s + cfg.duration_s / 2;
   auto in_fault = [&](const char* name, double t, double len) {
     return cfg.fault == name && t >= fault_t && t < fault_t + len;
@@ -300,8 +306,8 @@ int run_sil(const SilConfig& cfg, std::string* error) {
       }
       if (stack->setpoint.valid && s.t_s >= kHover_s) {
         const auto& sp = stack->setpoint;
-        current.p_world_m = T_map * sp.p_world_m;
-        current.v_world_mps = T_map.linear() * sp.v_world_m_s;
+        current.p_world_m = T_map * sp.p_world_m - v_error_world * (s.t_s - t_error_s);
+        current.v_world_mps = T_map.linear() * sp.v_world_m_s - v_error_world;
         current.a_world_mps2 = T_map.linear() * sp.a_world_m_s2;
         current.yaw_rad = std::remainder(sp.yaw_rad + yaw_of(T_map.linear()), 2 * kPi);
         current.yaw_rate_rps = sp.yaw_rate_rad_s;
@@ -319,6 +325,7 @@ int run_sil(const SilConfig& cfg, std::string* error) {
   bool in_collision = false;
   sim::Frame frame;
   sim::StampedPose truth_at_scan{};
+  Eigen::Vector3d v_true_at_scan = Eigen::Vector3d::Zero();
   bool have_scan = false;
   TimeNs last_recorded{-1};
   const int total = static_cast<int>(std::ceil((cfg.duration_s + kHover_s) * cfg.sensor.rate_hz));
@@ -342,6 +349,8 @@ int run_sil(const SilConfig& cfg, std::string* error) {
       const Eigen::Isometry3d T_W_true = iso(truth_at_scan.q_world_body.toRotationMatrix(), truth_at_scan.p_world_m);
       // The flight controller flies its estimate: map setpoints through the estimation error.
       T_map = T_W_true * T_W_est.inverse() * T_WL;
+      v_error_world = T_map.linear() * o.state.v_world_m_s - v_true_at_scan;
+      t_error_s = truth_at_scan.t_s;
       gt.push_back(truth_at_scan);
       est.push_back({truth_at_scan.t_s, T_W_est.translation(), Eigen::Quaterniond(T_W_est.linear())});
       if (major_ms_this_frame > 0.0) {
@@ -386,6 +395,15 @@ int run_sil(const SilConfig& cfg, std::string* error) {
       std::fprintf(stderr, "   health %d flags %u plan_valid %d src %d mpc %s lio %d\n", static_cast<int>(stack->health.action),
                    stack->health.flags, stack->plan.valid, static_cast<int>(stack->plan.source),
                    to_string(stack->mpc.status().status), static_cast<int>(stack->lio.status().phase));
+      const auto& ls = stack->lio.status();
+      std::fprintf(stderr, "   lio info %.3g %.3g %.3g %.3g %.3g %.3g pos %.3g %.3g %.3g corr %d\n", ls.info_eigenvalues(0),
+                   ls.info_eigenvalues(1), ls.info_eigenvalues(2), ls.info_eigenvalues(3), ls.info_eigenvalues(4),
+                   ls.info_eigenvalues(5), ls.position_info_eigenvalues(0), ls.position_info_eigenvalues(1),
+                   ls.position_info_eigenvalues(2), ls.correspondences);
+      const auto& lx = stack->lio.state();
+      std::fprintf(stderr, "   lio v %.2f %.2f %.2f ba %.3f %.3f %.3f g %.3f %.3f %.3f true v %.2f %.2f %.2f degen %d\n", lx.v_world_m_s.x(), lx.v_world_m_s.y(),
+                   lx.v_world_m_s.z(), lx.accel_bias.x(), lx.accel_bias.y(), lx.accel_bias.z(), lx.gravity_m_s2.x(), lx.gravity_m_s2.y(),
+                   lx.gravity_m_s2.z(), qs.v_world_mps.x(), qs.v_world_mps.y(), qs.v_world_mps.z(), ls.degenerate_directions);
     }
     if (clearance < kVehicleRadius_m && !in_collision) ++collisions;
     in_collision = clearance < kVehicleRadius_m;
@@ -414,6 +432,7 @@ int run_sil(const SilConfig& cfg, std::string* error) {
         stalled = true;
       }
       truth_at_scan = frame.truth.back();
+      v_true_at_scan = world.vehicle().state().v_world_mps;
       have_scan = true;
     }
     if (cfg.progress && f % 50 == 0) {

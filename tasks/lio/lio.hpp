@@ -41,6 +41,14 @@ struct LioConfig {
   double init_duration_s = 1.0;       // static initialisation: this much still IMU first
   double init_max_accel_std_m_s2 = 0.3;
   int min_correspondences = 30;       // fewer: the update is skipped, the status says degraded
+  // Degeneracy (Zhang, Kaess and Singh 2016): a position direction whose point-to-plane information
+  // sum(n n^T) has an eigenvalue below this (about "this many planes facing it") takes no update
+  // from the scan; the state follows the IMU there. Weak constraints in a featureless tunnel are
+  // mostly bias (plane fits on a curved wall, the map built from the drifting pose itself) and they
+  // dragged the estimate along the axis faster than the IMU alone drifts. Measured: along the
+  // featureless tunnel 10 to 36 with 2,000 to 4,600 planes; the tunnel with lights every 10 m has
+  // 92 (10th percentile), subway 245. 0 disables.
+  double degenerate_info_min = 40.0;
   double max_speed_m_s = 30.0;        // beyond (or a non-finite state): diverged
   double max_position_sigma_m = 10.0;
   bool deskew = true;
@@ -55,6 +63,8 @@ struct LioStatus {
   double mean_residual_m = 0.0;
   Vec6 info_eigenvalues = Vec6::Zero();   // of the point-to-plane information [rotation, position]
   Vec3 position_info_eigenvalues = Vec3::Zero();  // of its position block (axial degeneracy)
+  int degenerate_directions = 0;                   // position directions the last update left to the IMU
+  std::uint64_t degenerate_scans = 0;              // scans with at least one
   std::uint64_t scans = 0, degraded_scans = 0, divergences = 0, empty_scans = 0, imu_gaps = 0;
   std::uint64_t imu_rejected = 0, points_rejected = 0, stale_imu = 0;
   std::size_t map_voxels = 0, map_points = 0;

@@ -279,7 +279,8 @@ Status LioTask<S, V, K, I>::update() {
   const double w = 1.0 / (cfg_.point_sigma_m * cfg_.point_sigma_m);
   const float max_d2 = cfg_.plane_max_distance_m * cfg_.plane_max_distance_m;
   const int kp = std::min(cfg_.plane_points, 8);
-  Mat6 HTH = Mat6::Zero();
+  Mat6 HTH = Mat6::Zero(), HTH_raw = Mat6::Zero();
+  int degenerate = 0;
   Mat<18, 18> hess;
   int it = 0;
   double last_step = 1.0;
@@ -341,6 +342,24 @@ Status LioTask<S, V, K, I>::update() {
     status_.correspondences = count;
     status_.mean_residual_m = count > 0 ? sum_abs / count : 0.0;
     if (count < cfg_.min_correspondences) return Status::kDegraded;
+    HTH_raw = HTH;
+    degenerate = 0;
+    if (cfg_.degenerate_info_min > 0.0) {
+      // Solution remapping on the position block: drop the scan's information (and gradient) along
+      // eigen-directions of sum(n n^T) that are too weak, so the step there comes from the prior alone.
+      const Eigen::SelfAdjointEigenSolver<Mat3> es(HTH.template bottomRightCorner<3, 3>() / w);
+      Mat6 T = Mat6::Identity();
+      for (int k = 0; k < 3; ++k) {
+        if (!(es.eigenvalues()(k) < cfg_.degenerate_info_min)) continue;
+        const Vec3 u = es.eigenvectors().col(k);
+        T.template bottomRightCorner<3, 3>() -= u * u.transpose();
+        ++degenerate;
+      }
+      if (degenerate > 0) {
+        HTH = T * HTH * T;
+        HTr = T * HTr;
+      }
+    }
     // Gauss-Newton on the MAP cost: prior (x boxminus x_prop) weighted by P^-1 plus the planes.
     Vec<18> dx;
     dx.template segment<3>(0) = lio_detail::so3_log(x_prop.R_world_body.transpose() * x_.R_world_body);
@@ -371,8 +390,10 @@ Status LioTask<S, V, K, I>::update() {
   Mat<18, 18> P_new;
   lio_detail::inverse_by_columns(hess.ldlt(), &P_new);
   P_ = 0.5 * (P_new + P_new.transpose());
-  status_.info_eigenvalues = lio_detail::symmetric_eigenvalues<6>(HTH / w);
-  status_.position_info_eigenvalues = lio_detail::symmetric_eigenvalues<3>(HTH.template bottomRightCorner<3, 3>() / w);
+  status_.info_eigenvalues = lio_detail::symmetric_eigenvalues<6>(HTH_raw / w);
+  status_.position_info_eigenvalues = lio_detail::symmetric_eigenvalues<3>(HTH_raw.template bottomRightCorner<3, 3>() / w);
+  status_.degenerate_directions = degenerate;
+  if (degenerate > 0) ++status_.degenerate_scans;
   return Status::kOk;
 }
 

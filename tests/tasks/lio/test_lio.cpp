@@ -81,6 +81,24 @@ TEST_CASE("in the long featureless tunnel the error grows along the axis and the
   CHECK(std::fabs(err.dot(axis)) > 0.8 * err.norm());
 }
 
+TEST_CASE("the featureless tunnel's axis is left to the IMU: less drift than with its weak plane constraints", "[lio]") {
+  LioFlightConfig cfg;
+  cfg.scene = "tunnel-long";
+  cfg.seconds = 40.0;
+  LioFlightResult aware_of_it, not_aware;
+  std::string error;
+  REQUIRE(fly_lio(cfg, &aware_of_it, &error));
+  cfg.lio.degenerate_info_min = 0.0;
+  REQUIRE(fly_lio(cfg, &not_aware, &error));
+  const LioFlightResult forest = fly("forest", 20.0, 0.0);
+  INFO("APE max " << aware_of_it.ape.max_m << " m with the degeneracy rule, " << not_aware.ape.max_m << " m without; degenerate scans "
+                  << aware_of_it.status.degenerate_scans << " of " << aware_of_it.status.scans << ", forest " << forest.status.degenerate_scans);
+  CHECK(aware_of_it.status.degenerate_scans > aware_of_it.status.scans / 5);  // looking ahead along the tube sees some axial relief
+  CHECK(not_aware.status.degenerate_scans == 0);
+  CHECK(forest.status.degenerate_scans == 0);
+  CHECK(aware_of_it.ape.max_m < 0.5 * not_aware.ape.max_m);
+}
+
 TEST_CASE("deskew matters at 8 rad/s of yaw", "[lio]") {
   const LioFlightResult with = fly("building", 20.0, 8.0, true);
   const LioFlightResult without = fly("building", 20.0, 8.0, false);
