@@ -209,10 +209,9 @@ static void wall_push(const char* scene) {
 AWARE_WALL_PUSH_TEST("spine")
 AWARE_WALL_PUSH_TEST("subway")
 AWARE_WALL_PUSH_TEST("building")
-// Known failure, reported but not failing the run (issue #9 stays open): in the featureless long
-// tunnel the LIO loses the axis (estimate 10 m off, velocity wrong), and a corridor planned on
-// that estimate cannot keep the true vehicle off the wall. Whether it collides is luck.
-TEST_CASE("wall-push pilot: the corridor holds in tunnel-long", "[sim][sil][sfc][!mayfail]") { wall_push("tunnel-long"); }
+// In the featureless long tunnel the position along the axis comes from the IMU alone (the LIO's
+// degeneracy rule); the flight controller flies that estimate, velocity included.
+AWARE_WALL_PUSH_TEST("tunnel-long")
 AWARE_WALL_PUSH_TEST("tunnel")
 AWARE_WALL_PUSH_TEST("lava-tube")
 AWARE_WALL_PUSH_TEST("forest")
