@@ -2,6 +2,8 @@
 #pragma once
 
 #include <cmath>
+#include <cstddef>
+#include <cstdint>
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -36,6 +38,12 @@ using BoundedVec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, MaxR, 1>;
 constexpr double kPi = 3.14159265358979323846;
 
 // Wraps an angle to [-pi, pi).
+// Slot of a 64-bit key in a table of 2^bits slots by Fibonacci hashing: the product's top bits
+// depend on every key bit (its low bits would ignore the key's high fields, e.g. a voxel's z).
+inline std::size_t hash_slot(std::uint64_t key, int bits) {
+  return static_cast<std::size_t>((key * 0x9E3779B97F4A7C15ull) >> (64 - bits));
+}
+
 inline double wrap_angle_rad(double a_rad) {
   const double r = std::remainder(a_rad, 2.0 * kPi);  // in [-pi, pi]
   return r >= kPi ? r - 2.0 * kPi : r;

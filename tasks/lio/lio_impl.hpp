@@ -433,8 +433,7 @@ Status LioTask<S, V, K, I>::process_scan(TimeNs scan_start, DurationNs duration,
     const Vec3f q = pb.cast<float>();
     if (out->deskewed.push_back(PointXYZ{q.x(), q.y(), q.z()}) != Status::kOk) continue;
     const std::int64_t key = lio_detail::voxel_key(q, inv);
-    // Top bits of the product: its low bits would ignore the key's z.
-    std::size_t s = static_cast<std::size_t>((static_cast<std::uint64_t>(key) * 0x9E3779B97F4A7C15ull) >> (64 - std::countr_zero(kFilter)));
+    std::size_t s = hash_slot(static_cast<std::uint64_t>(key), std::countr_zero(kFilter));
     while (fslot_[s] != 0xFFFFFFFFu && fkey_[s] != key) s = (s + 1) & (kFilter - 1);
     if (fslot_[s] == 0xFFFFFFFFu) {
       fkey_[s] = key;

@@ -149,10 +149,7 @@ class VoxelMap {
     return pack(static_cast<int>(std::floor(p.x() * inv_)), static_cast<int>(std::floor(p.y() * inv_)),
                 static_cast<int>(std::floor(p.z() * inv_)));
   }
-  // The home slot from the product's top bits: its bits 20..37, used before, never saw the key's z.
-  static std::size_t home(std::int64_t key) {
-    return static_cast<std::size_t>((static_cast<std::uint64_t>(key) * 0x9E3779B97F4A7C15ull) >> (64 - std::countr_zero(kTable)));
-  }
+  static std::size_t home(std::int64_t key) { return hash_slot(static_cast<std::uint64_t>(key), std::countr_zero(kTable)); }
   std::uint32_t find(std::int64_t key) const {
     for (std::size_t s = home(key);; s = (s + 1) & (kTable - 1)) {
       const std::uint32_t v = slots_[s];

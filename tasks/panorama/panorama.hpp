@@ -89,10 +89,7 @@ class ScanBlock {
   // Keys of a batch of body-frame points: voxel of T_odom_body * p.
   static void voxel_keys(const Mat3f& R, const Vec3f& t, const Batch& x, const Batch& y, const Batch& z,
                          float inv_voxel, std::uint64_t* key);
-  // Fibonacci hashing: the top bits of the product spread neighbouring voxels evenly.
-  static std::size_t slot_of(std::uint64_t key) {
-    return static_cast<std::size_t>((key * 0x9E3779B97F4A7C15ull) >> (64 - kSlotBits));
-  }
+  static std::size_t slot_of(std::uint64_t key) { return hash_slot(key, kSlotBits); }
   bool insert_key(std::uint64_t key, std::size_t slot);  // true if this scan had not taken the voxel yet
   bool contains(std::uint64_t key, std::size_t slot) const;
 
