@@ -183,6 +183,8 @@ class Panorama {
 
  private:
   void compute_normals();
+  template <bool kInner>
+  bool normal_at(int r, int c);  // true if pixel (r, c) got a normal
 
   PanoramaConfig cfg_{};
   static constexpr int kBatch = 1024;  // projection runs in batches: compute (vectorised), then scatter
@@ -190,6 +192,9 @@ class Panorama {
   using BatchI = Eigen::Array<int, kBatch, 1>;
   BatchF bx_{}, by_{}, bz_{}, brange_{};
   BatchI bpixel_{};
+  static constexpr std::uint64_t kNoPoint = ~std::uint64_t{0};
+  static constexpr std::size_t kMaxPoints = 0xffffffffu;  // point indices in a winner are 32-bit
+  std::array<std::uint64_t, kPixels> winner_{};  // per pixel: range bits << 32 | point index
   std::array<float, kPixels> range_{}, px_{}, py_{}, pz_{}, nx_{}, ny_{}, nz_{};
   std::array<std::uint8_t, kPixels> has_normal_{};
   std::array<float, HL * WL> low_{};

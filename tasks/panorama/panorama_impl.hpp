@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 
 namespace aware::tasks {
@@ -131,6 +132,12 @@ Status ScanBlock<Capacity, MaxScan>::update(const Mat3& R_curr_prev, const Vec3&
   const Vec3f ti = t_curr_prev.cast<float>();
   constexpr std::size_t kAhead = 24;  // lookups prefetched this many points ahead (measured)
   for (std::size_t i = 0; i < size_; ++i) {
+    if (out == Capacity) {
+      // Full: the rest (the oldest) are dropped without moving them; those still in the window of
+      // the last N scans count as overflow, whether or not they would still have been in range.
+      for (; i < size_; ++i) dropped += src.age[i] + 1 < cfg_.max_scans ? 1u : 0u;
+      break;
+    }
     if (i + kAhead < size_) __builtin_prefetch(&slots_[slot_of(src.key[i + kAhead])]);
     if (src.age[i] + 1 >= cfg_.max_scans) continue;  // leaves the window of the last N scans
     const float x = Ri(0, 0) * src.x[i] + Ri(0, 1) * src.y[i] + Ri(0, 2) * src.z[i] + ti(0);
@@ -138,10 +145,6 @@ Status ScanBlock<Capacity, MaxScan>::update(const Mat3& R_curr_prev, const Vec3&
     const float z = Ri(2, 0) * src.x[i] + Ri(2, 1) * src.y[i] + Ri(2, 2) * src.z[i] + ti(2);
     const float r2 = x * x + y * y + z * z;
     if (!(r2 >= rmin2 && r2 <= rmax2)) continue;  // moved out of range
-    if (out == Capacity) {
-      ++dropped;
-      continue;
-    }
     const std::uint64_t key = src.key[i];
     dst.x[out] = x;
     dst.y[out] = y;
@@ -169,10 +172,18 @@ Status ScanBlock<Capacity, MaxScan>::update(const Mat3& R_curr_prev, const Vec3&
 template <int H, int W, int HL, int WL>
 Status Panorama<H, W, HL, WL>::build(const float* x, const float* y, const float* z, std::size_t n) {
   ++stats_.frames;
-  range_.fill(kEmpty);
   has_normal_.fill(0);
   Status st = Status::kOk;
   if (n > 0 && (x == nullptr || y == nullptr || z == nullptr)) return Status::kInvalidArgument;
+  if (n > kMaxPoints) {  // indices are packed in 32 bits
+    stats_.rejected_points += n - kMaxPoints;
+    n = kMaxPoints;
+    st = Status::kOverflow;
+  }
+  // Each pixel keeps min(range, index) packed in one word (positive floats order as their bits):
+  // the nearest point wins, the first of equals as with a strict `<`, and the scatter is a
+  // branch-free min on one array instead of a mispredicted compare-and-copy of four.
+  winner_.fill(kNoPoint);
   constexpr float kColScale = static_cast<float>(W / (2.0 * kPi));
   constexpr float kRowScale = static_cast<float>(H / kPi);
   for (std::size_t base = 0; base < n; base += kBatch) {
@@ -205,23 +216,47 @@ Status Panorama<H, W, HL, WL>::build(const float* x, const float* y, const float
         st = Status::kNotFinite;
         continue;
       }
-      if (brange_(j) < range_[k]) {  // paper: D(u, v) = min |p| over the points in the pixel
-        range_[k] = brange_(j);
-        px_[k] = x[base + j];
-        py_[k] = y[base + j];
-        pz_[k] = z[base + j];
-      }
+      std::uint32_t bits;
+      std::memcpy(&bits, &brange_(j), sizeof bits);
+      const std::uint64_t cand = (std::uint64_t{bits} << 32) | static_cast<std::uint32_t>(base + j);
+      winner_[k] = std::min(winner_[k], cand);  // paper: D(u, v) = min |p| over the points in the pixel
     }
   }
+  for (int k = 0; k < kPixels; ++k) {
+    const std::uint64_t w = winner_[k];
+    if (w == kNoPoint) {
+      range_[k] = kEmpty;
+      continue;
+    }
+    const auto bits = static_cast<std::uint32_t>(w >> 32);
+    const std::size_t i = static_cast<std::uint32_t>(w);
+    std::memcpy(&range_[k], &bits, sizeof bits);
+    px_[k] = x[i];
+    py_[k] = y[i];
+    pz_[k] = z[i];
+  }
   compute_normals();
-  // Low resolution: minimum range over the covered high-resolution pixels.
-  low_.fill(kEmpty);
-  for (int r = 0; r < H; ++r) {
-    const int rl = r * HL / H;
-    for (int c = 0; c < W; ++c) {
-      const int cl = c * WL / W;
-      float& v = low_[static_cast<std::size_t>(rl * WL + cl)];
-      v = std::min(v, range_[idx(r, c)]);
+  // Low resolution: minimum range over the covered high-resolution pixels (a low row or column
+  // covers the high ones with r * HL / H equal to it): rows first on whole rows, then columns.
+  constexpr auto kColBegin = [] {
+    std::array<int, WL + 1> b{};
+    for (int cl = 0; cl <= WL; ++cl) b[static_cast<std::size_t>(cl)] = (cl * W + WL - 1) / WL;
+    return b;
+  }();
+  for (int rl = 0; rl < HL; ++rl) {
+    const int r_begin = (rl * H + HL - 1) / HL, r_end = ((rl + 1) * H + HL - 1) / HL;
+    std::array<float, W> rowmin;
+    rowmin.fill(kEmpty);
+    for (int r = r_begin; r < r_end; ++r) {
+      const float* src = &range_[static_cast<std::size_t>(idx(r, 0))];
+      for (int c = 0; c < W; ++c) rowmin[static_cast<std::size_t>(c)] = std::min(rowmin[static_cast<std::size_t>(c)], src[c]);
+    }
+    for (int cl = 0; cl < WL; ++cl) {
+      float v = kEmpty;
+      for (int c = kColBegin[static_cast<std::size_t>(cl)]; c < kColBegin[static_cast<std::size_t>(cl) + 1]; ++c) {
+        v = std::min(v, rowmin[static_cast<std::size_t>(c)]);
+      }
+      low_[static_cast<std::size_t>(rl * WL + cl)] = v;
     }
   }
   return st;
@@ -229,74 +264,81 @@ Status Panorama<H, W, HL, WL>::build(const float* x, const float* y, const float
 
 // Normals from neighbouring pixels: n = (p_right - p_left) x (p_down - p_up) over neighbours on
 // the same surface (range continuity), kept only where the 8-neighbourhood and the axial pixels
-// two away are planar.
+// two away are planar. Pixels two or more away from the top, bottom and the +-180 deg seam take
+// the neighbours at fixed offsets; the others wrap columns and clip rows.
 template <int H, int W, int HL, int WL>
 void Panorama<H, W, HL, WL>::compute_normals() {
   std::uint32_t valid = 0, with_normal = 0;
+  for (int k = 0; k < kPixels; ++k) valid += range_[k] < kEmpty ? 1u : 0u;
   for (int r = 0; r < H; ++r) {
     const double el = Grid::elevation_of_row(r);
-    const bool in_band = el >= cfg_.normal_elev_min_rad && el <= cfg_.normal_elev_max_rad;
+    if (!(el >= cfg_.normal_elev_min_rad && el <= cfg_.normal_elev_max_rad)) continue;
+    const bool inner_row = r >= 2 && r < H - 2;
     for (int c = 0; c < W; ++c) {
       const int k = idx(r, c);
-      const float rk = range_[k];
-      if (rk >= kEmpty) continue;
-      ++valid;
-      if (!in_band) continue;
-      const float tol_cont = cfg_.continuity_abs_m + cfg_.continuity_rel * rk;
-      auto same_surface = [&](int rr, int cc, int* out) {
-        if (rr < 0 || rr >= H) return false;
-        cc = cc < 0 ? cc + W : (cc >= W ? cc - W : cc);
-        const int j = idx(rr, cc);
-        if (range_[j] >= kEmpty || std::fabs(range_[j] - rk) > tol_cont) return false;
-        *out = j;
-        return true;
-      };
-      const Vec3f p(px_[k], py_[k], pz_[k]);
-      auto at = [&](int j) { return Vec3f(px_[j], py_[j], pz_[j]); };
-      int jl = -1, jr = -1, ju = -1, jd = -1;
-      const bool hl = same_surface(r, c - 1, &jl), hr = same_surface(r, c + 1, &jr);
-      const bool hu = same_surface(r - 1, c, &ju), hd = same_surface(r + 1, c, &jd);
-      if (!(hl || hr) || !(hu || hd)) continue;
-      const Vec3f du = (hr ? at(jr) : p) - (hl ? at(jl) : p);
-      const Vec3f dv = (hd ? at(jd) : p) - (hu ? at(ju) : p);
-      Vec3f n = du.cross(dv);
-      const float nn = n.norm();
-      if (!(nn > 1e-12f)) continue;
-      n /= nn;
-      if (n.dot(p) > 0.0f) n = -n;  // towards the sensor
-      const float tol = cfg_.plane_tol_abs_m + cfg_.plane_tol_rel * rk;
-      int consistent = 0;
-      bool planar = true;
-      for (int dr = -1; dr <= 1 && planar; ++dr) {
-        for (int dc = -1; dc <= 1; ++dc) {
-          if (dr == 0 && dc == 0) continue;
-          int j = -1;
-          if (!same_surface(r + dr, c + dc, &j)) continue;
-          ++consistent;
-          if (std::fabs(n.dot(at(j) - p)) > tol) {
-            planar = false;
-            break;
-          }
-        }
-      }
-      // The axial pixels two away as well: next to a corner the central-difference plane bends
-      // across both walls and the 8-neighbourhood still fits it within the noise tolerance; two
-      // pixels out the corner is twice as far off the plane, while the noise stays the same.
-      static constexpr int kAxial2[4][2] = {{0, -2}, {0, 2}, {-2, 0}, {2, 0}};
-      for (int a = 0; a < 4 && planar; ++a) {
-        int j = -1;
-        if (same_surface(r + kAxial2[a][0], c + kAxial2[a][1], &j) && std::fabs(n.dot(at(j) - p)) > tol) planar = false;
-      }
-      if (!planar || consistent < cfg_.min_plane_neighbours) continue;
-      nx_[k] = n.x();
-      ny_[k] = n.y();
-      nz_[k] = n.z();
-      has_normal_[k] = 1;
-      ++with_normal;
+      if (range_[k] >= kEmpty) continue;
+      const bool ok = inner_row && c >= 2 && c < W - 2 ? normal_at<true>(r, c) : normal_at<false>(r, c);
+      with_normal += ok ? 1u : 0u;
     }
   }
   stats_.valid_pixels = valid;
   stats_.normal_pixels = with_normal;
+}
+
+template <int H, int W, int HL, int WL>
+template <bool kInner>
+bool Panorama<H, W, HL, WL>::normal_at(int r, int c) {
+  // Branch-free over the neighbours: whether a neighbour is on the same surface is data-dependent
+  // and mispredicts often, so every test is evaluated and combined with selects.
+  const int k = idx(r, c);
+  const float rk = range_[k];
+  const float tol_cont = cfg_.continuity_abs_m + cfg_.continuity_rel * rk;
+  // Neighbours 0-3 build the tangents, 0-7 are the 8-neighbourhood, 8-11 the axial pixels two away.
+  static constexpr int kNb[12][2] = {{0, -1}, {0, 1},  {-1, 0}, {1, 0},  {-1, -1}, {-1, 1},
+                                     {1, -1}, {1, 1},  {0, -2}, {0, 2},  {-2, 0},  {2, 0}};
+  int j[12];
+  bool same[12];
+  for (int a = 0; a < 12; ++a) {
+    bool inside = true;
+    if constexpr (kInner) {
+      j[a] = k + kNb[a][0] * W + kNb[a][1];
+    } else {
+      const int rr = r + kNb[a][0];
+      inside = rr >= 0 && rr < H;
+      int cc = c + kNb[a][1];
+      cc = cc < 0 ? cc + W : (cc >= W ? cc - W : cc);
+      j[a] = inside ? idx(rr, cc) : k;
+    }
+    // An empty pixel's range (1e30) is never within the tolerance.
+    same[a] = inside && !(std::fabs(range_[j[a]] - rk) > tol_cont);
+  }
+  const Vec3f p(px_[k], py_[k], pz_[k]);
+  auto at_or_p = [&](int a) { return same[a] ? Vec3f(px_[j[a]], py_[j[a]], pz_[j[a]]) : p; };
+  const Vec3f du = at_or_p(1) - at_or_p(0);
+  const Vec3f dv = at_or_p(3) - at_or_p(2);
+  Vec3f n = du.cross(dv);
+  const float nn = n.norm();
+  bool ok = (same[0] || same[1]) && (same[2] || same[3]) && nn > 1e-12f;
+  n /= std::max(nn, 1e-12f);  // the same n where ok; no division by zero where not
+  if (n.dot(p) > 0.0f) n = -n;  // towards the sensor
+  const float tol = cfg_.plane_tol_abs_m + cfg_.plane_tol_rel * rk;
+  // The 8-neighbourhood, and the axial pixels two away as well: next to a corner the
+  // central-difference plane bends across both walls and the 8-neighbourhood still fits it within
+  // the noise tolerance; two pixels out the corner is twice as far off the plane, while the noise
+  // stays the same. Only the 8-neighbours count towards min_plane_neighbours.
+  int consistent = 0;
+  for (int a = 0; a < 12; ++a) {
+    const Vec3f d = Vec3f(px_[j[a]], py_[j[a]], pz_[j[a]]) - p;
+    ok &= !same[a] || !(std::fabs(n.dot(d)) > tol);
+    consistent += a < 8 && same[a] ? 1 : 0;
+  }
+  ok &= consistent >= cfg_.min_plane_neighbours;
+  if (!ok) return false;
+  nx_[k] = n.x();
+  ny_[k] = n.y();
+  nz_[k] = n.z();
+  has_normal_[k] = 1;
+  return true;
 }
 
 }  // namespace aware::tasks
