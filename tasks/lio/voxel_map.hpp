@@ -88,7 +88,17 @@ class VoxelMap {
     const int ix = static_cast<int>(std::floor(p.x() * inv_)), iy = static_cast<int>(std::floor(p.y() * inv_)),
               iz = static_cast<int>(std::floor(p.z() * inv_));
     static constexpr int kOff[7][3] = {{0, 0, 0}, {1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+    // Distance from p to each face of its voxel (a neighbour's points are at least that far). Once
+    // k points are nearer than a face, its neighbour cannot change the result and is not looked
+    // up: most lookups are cache misses. The margin covers the rounding of the voxel index.
+    const float lo_x = p.x() - static_cast<float>(ix) * voxel_m_, lo_y = p.y() - static_cast<float>(iy) * voxel_m_,
+                lo_z = p.z() - static_cast<float>(iz) * voxel_m_;
+    const float face[7] = {0.0f, voxel_m_ - lo_x, lo_x, voxel_m_ - lo_y, lo_y, voxel_m_ - lo_z, lo_z};
     for (int o = 0; o < 7; ++o) {
+      if (n == k) {
+        const float f = face[o] - 1e-3f;
+        if (f > 0.0f && f * f > out_d2[k - 1]) continue;
+      }
       const std::uint32_t v = find(pack(ix + kOff[o][0], iy + kOff[o][1], iz + kOff[o][2]));
       if (v == kNone) continue;
       if (o == 0) touch(v);
