@@ -130,30 +130,50 @@ Status ScanBlock<Capacity, MaxScan>::update(const Mat3& R_curr_prev, const Vec3&
   // their voxels already; one goes only if the latest scan took its voxel.
   const Mat3f Ri = R_curr_prev.cast<float>();
   const Vec3f ti = t_curr_prev.cast<float>();
+  // A batch is moved and range-tested in one vectorised pass (it may read past size_, never past
+  // Capacity), then compacted point by point with the voxel lookups prefetched ahead.
+  static_assert(Capacity % kBatch == 0, "batches tile the buffers");
   constexpr std::size_t kAhead = 24;  // lookups prefetched this many points ahead (measured)
-  for (std::size_t i = 0; i < size_; ++i) {
-    if (out == Capacity) {
-      // Full: the rest (the oldest) are dropped without moving them; those still in the window of
-      // the last N scans count as overflow, whether or not they would still have been in range.
-      for (; i < size_; ++i) dropped += src.age[i] + 1 < cfg_.max_scans ? 1u : 0u;
-      break;
+  const int max_scans = cfg_.max_scans;
+  const bool any_new = used_count_ > 0;
+  alignas(64) float tx[kBatch], ty[kBatch], tz[kBatch];
+  alignas(64) std::uint8_t keep[kBatch];
+  for (std::size_t i = 0; i < std::min<std::size_t>(kAhead, size_); ++i) __builtin_prefetch(&slots_[slot_of(src.key[i])]);
+  for (std::size_t base = 0; base < size_; base += kBatch) {
+    const float* sx = src.x.data() + base;
+    const float* sy = src.y.data() + base;
+    const float* sz = src.z.data() + base;
+    const std::uint8_t* sa = src.age.data() + base;
+    for (int j = 0; j < kBatch; ++j) {
+      tx[j] = Ri(0, 0) * sx[j] + Ri(0, 1) * sy[j] + Ri(0, 2) * sz[j] + ti(0);
+      ty[j] = Ri(1, 0) * sx[j] + Ri(1, 1) * sy[j] + Ri(1, 2) * sz[j] + ti(1);
+      tz[j] = Ri(2, 0) * sx[j] + Ri(2, 1) * sy[j] + Ri(2, 2) * sz[j] + ti(2);
+      const float r2 = tx[j] * tx[j] + ty[j] * ty[j] + tz[j] * tz[j];
+      // Kept if still in the window of the last N scans and not moved out of range.
+      keep[j] = (sa[j] + 1 < max_scans) & (r2 >= rmin2) & (r2 <= rmax2);
     }
-    if (i + kAhead < size_) __builtin_prefetch(&slots_[slot_of(src.key[i + kAhead])]);
-    if (src.age[i] + 1 >= cfg_.max_scans) continue;  // leaves the window of the last N scans
-    const float x = Ri(0, 0) * src.x[i] + Ri(0, 1) * src.y[i] + Ri(0, 2) * src.z[i] + ti(0);
-    const float y = Ri(1, 0) * src.x[i] + Ri(1, 1) * src.y[i] + Ri(1, 2) * src.z[i] + ti(1);
-    const float z = Ri(2, 0) * src.x[i] + Ri(2, 1) * src.y[i] + Ri(2, 2) * src.z[i] + ti(2);
-    const float r2 = x * x + y * y + z * z;
-    if (!(r2 >= rmin2 && r2 <= rmax2)) continue;  // moved out of range
-    const std::uint64_t key = src.key[i];
-    dst.x[out] = x;
-    dst.y[out] = y;
-    dst.z[out] = z;
-    dst.key[out] = key;
-    dst.age[out] = static_cast<std::uint8_t>(src.age[i] + 1);
-    const bool taken = used_count_ > 0 && contains(key, slot_of(key));
-    out += taken ? 0u : 1u;
-    merged += taken ? 1u : 0u;
+    const std::size_t m = std::min<std::size_t>(kBatch, size_ - base);
+    for (std::size_t j = 0; j < m; ++j) {
+      const std::size_t i = base + j;
+      if (out == Capacity) {
+        // Full: the rest (the oldest) are dropped without moving them; those still in the window
+        // of the last N scans count as overflow, whether or not they would still be in range.
+        for (std::size_t r = i; r < size_; ++r) dropped += src.age[r] + 1 < max_scans ? 1u : 0u;
+        base = size_;  // ends the outer loop
+        break;
+      }
+      if (i + kAhead < size_) __builtin_prefetch(&slots_[slot_of(src.key[i + kAhead])]);
+      if (keep[j] == 0) continue;
+      const std::uint64_t key = src.key[i];
+      dst.x[out] = tx[j];
+      dst.y[out] = ty[j];
+      dst.z[out] = tz[j];
+      dst.key[out] = key;
+      dst.age[out] = static_cast<std::uint8_t>(sa[j] + 1);
+      const bool taken = any_new && contains(key, slot_of(key));
+      out += taken ? 0u : 1u;
+      merged += taken ? 1u : 0u;
+    }
   }
   // Empty the scan's voxel set for the next frame.
   for (std::size_t i = 0; i < used_count_; ++i) slots_[used_[i]] = 0;
