@@ -69,10 +69,13 @@ class ScanBlock {
   const ScanBlockConfig& config() const { return cfg_; }
 
  private:
+  static constexpr int kBatch = 64;  // points keyed, prefetched and looked up together
+  // Coordinates and ages are padded to whole batches: the carried block is moved a batch at a time.
+  static constexpr std::size_t kPadded = (Capacity + kBatch - 1) / kBatch * kBatch;
   struct Buffer {
-    std::array<float, Capacity> x{}, y{}, z{};
+    std::array<float, kPadded> x{}, y{}, z{};
     std::array<std::uint64_t, Capacity> key{};  // voxel in the odometry frame, fixed at entry
-    std::array<std::uint8_t, Capacity> age{};
+    std::array<std::uint8_t, kPadded> age{};
   };
   // Voxels of this frame's scan: open addressing over 64-bit keys (0 = empty; 21 bits per axis,
   // +-1M voxels, and a set top bit). Four slots per scan point keep probe chains short, and at
@@ -84,7 +87,6 @@ class ScanBlock {
     return b;
   }();
   static constexpr std::size_t kSlots = std::size_t{1} << kSlotBits;
-  static constexpr int kBatch = 64;  // points keyed, prefetched and looked up together
   using Batch = Eigen::Array<float, kBatch, 1>;
   // Keys of a batch of body-frame points: voxel of T_odom_body * p.
   static void voxel_keys(const Mat3f& R, const Vec3f& t, const Batch& x, const Batch& y, const Batch& z,

@@ -130,9 +130,8 @@ Status ScanBlock<Capacity, MaxScan>::update(const Mat3& R_curr_prev, const Vec3&
   // their voxels already; one goes only if the latest scan took its voxel.
   const Mat3f Ri = R_curr_prev.cast<float>();
   const Vec3f ti = t_curr_prev.cast<float>();
-  // A batch is moved and range-tested in one vectorised pass (it may read past size_, never past
-  // Capacity), then compacted point by point with the voxel lookups prefetched ahead.
-  static_assert(Capacity % kBatch == 0, "batches tile the buffers");
+  // A batch is moved and range-tested in one vectorised pass (it may read past size_, into the
+  // padding at most), then compacted point by point with the voxel lookups prefetched ahead.
   constexpr std::size_t kAhead = 24;  // lookups prefetched this many points ahead (measured)
   const int max_scans = cfg_.max_scans;
   const bool any_new = used_count_ > 0;
