@@ -150,6 +150,20 @@ struct PanoramaGrid {
   }
 };
 
+namespace panorama_detail {
+struct NormalParams {
+  float continuity_abs_m, continuity_rel, plane_tol_abs_m, plane_tol_rel;
+  int min_plane_neighbours;
+};
+// Normals of `count` consecutive pixels (pointers at the first) of a W-column image whose 12
+// neighbours all lie inside at fixed offsets; the same tests as Panorama's per-pixel path, on
+// every pixel and without branches, so that the loop vectorises. Returns the pixels with a normal.
+template <int W>
+int normals_inner(const float* __restrict range, const float* __restrict px, const float* __restrict py,
+                  const float* __restrict pz, int count, const NormalParams& prm, float* __restrict nx,
+                  float* __restrict ny, float* __restrict nz, std::int32_t* __restrict has_normal);
+}  // namespace panorama_detail
+
 template <int H, int W, int HL, int WL>
 class Panorama {
  public:
@@ -185,8 +199,7 @@ class Panorama {
 
  private:
   void compute_normals();
-  template <bool kInner>
-  bool normal_at(int r, int c);  // true if pixel (r, c) got a normal
+  bool normal_at(int r, int c);  // the per-pixel path near the border: true if (r, c) got a normal
 
   PanoramaConfig cfg_{};
   static constexpr int kBatch = 1024;  // projection runs in batches: compute (vectorised), then scatter
@@ -199,6 +212,7 @@ class Panorama {
   std::array<std::uint64_t, kPixels> winner_{};  // per pixel: range bits << 32 | point index
   std::array<float, kPixels> range_{}, px_{}, py_{}, pz_{}, nx_{}, ny_{}, nz_{};
   std::array<std::uint8_t, kPixels> has_normal_{};
+  std::array<std::int32_t, W> row_has_normal_{};  // one row's flags as the vectorised pass writes them
   std::array<float, HL * WL> low_{};
   PanoramaStats stats_{};
 };

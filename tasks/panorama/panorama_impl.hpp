@@ -293,11 +293,19 @@ void Panorama<H, W, HL, WL>::compute_normals() {
     const double el = Grid::elevation_of_row(r);
     if (!(el >= cfg_.normal_elev_min_rad && el <= cfg_.normal_elev_max_rad)) continue;
     const bool inner_row = r >= 2 && r < H - 2;
+    if (inner_row) {  // columns 2 to W - 3 in one vectorised pass
+      const int k0 = idx(r, 2);
+      const panorama_detail::NormalParams prm{cfg_.continuity_abs_m, cfg_.continuity_rel, cfg_.plane_tol_abs_m,
+                                              cfg_.plane_tol_rel, cfg_.min_plane_neighbours};
+      with_normal += static_cast<std::uint32_t>(panorama_detail::normals_inner<W>(
+          &range_[k0], &px_[k0], &py_[k0], &pz_[k0], W - 4, prm, &nx_[k0], &ny_[k0], &nz_[k0], row_has_normal_.data()));
+      for (int c = 0; c < W - 4; ++c) has_normal_[k0 + c] = static_cast<std::uint8_t>(row_has_normal_[c]);
+    }
     for (int c = 0; c < W; ++c) {
+      if (inner_row && c == 2) c = W - 2;  // done above
       const int k = idx(r, c);
       if (range_[k] >= kEmpty) continue;
-      const bool ok = inner_row && c >= 2 && c < W - 2 ? normal_at<true>(r, c) : normal_at<false>(r, c);
-      with_normal += ok ? 1u : 0u;
+      with_normal += normal_at(r, c) ? 1u : 0u;
     }
   }
   stats_.valid_pixels = valid;
@@ -305,10 +313,9 @@ void Panorama<H, W, HL, WL>::compute_normals() {
 }
 
 template <int H, int W, int HL, int WL>
-template <bool kInner>
 bool Panorama<H, W, HL, WL>::normal_at(int r, int c) {
-  // Branch-free over the neighbours: whether a neighbour is on the same surface is data-dependent
-  // and mispredicts often, so every test is evaluated and combined with selects.
+  // Near the border (rows clip, columns wrap). Every test is evaluated and combined with selects:
+  // whether a neighbour is on the same surface is data-dependent and a branch on it mispredicts.
   const int k = idx(r, c);
   const float rk = range_[k];
   const float tol_cont = cfg_.continuity_abs_m + cfg_.continuity_rel * rk;
@@ -318,16 +325,11 @@ bool Panorama<H, W, HL, WL>::normal_at(int r, int c) {
   int j[12];
   bool same[12];
   for (int a = 0; a < 12; ++a) {
-    bool inside = true;
-    if constexpr (kInner) {
-      j[a] = k + kNb[a][0] * W + kNb[a][1];
-    } else {
-      const int rr = r + kNb[a][0];
-      inside = rr >= 0 && rr < H;
-      int cc = c + kNb[a][1];
-      cc = cc < 0 ? cc + W : (cc >= W ? cc - W : cc);
-      j[a] = inside ? idx(rr, cc) : k;
-    }
+    const int rr = r + kNb[a][0];
+    const bool inside = rr >= 0 && rr < H;
+    int cc = c + kNb[a][1];
+    cc = cc < 0 ? cc + W : (cc >= W ? cc - W : cc);  // columns wrap at +-180 deg
+    j[a] = inside ? idx(rr, cc) : k;
     // An empty pixel's range (1e30) is never within the tolerance.
     same[a] = inside && !(std::fabs(range_[j[a]] - rk) > tol_cont);
   }
@@ -359,5 +361,65 @@ bool Panorama<H, W, HL, WL>::normal_at(int r, int c) {
   has_normal_[k] = 1;
   return true;
 }
+
+namespace panorama_detail {
+template <int W>
+int normals_inner(const float* __restrict range, const float* __restrict px, const float* __restrict py,
+                  const float* __restrict pz, int count, const NormalParams& prm, float* __restrict nx,
+                  float* __restrict ny, float* __restrict nz, std::int32_t* __restrict has_normal) {
+  // Neighbours 0-3 build the tangents, 0-7 are the 8-neighbourhood, 8-11 the axial pixels two away.
+  constexpr int kOff[12] = {-1, 1, -W, W, -W - 1, -W + 1, W - 1, W + 1, -2, 2, -2 * W, 2 * W};
+  const float cont_abs = prm.continuity_abs_m, cont_rel = prm.continuity_rel;
+  const float tol_abs = prm.plane_tol_abs_m, tol_rel = prm.plane_tol_rel;
+  const int min_nb = prm.min_plane_neighbours;
+  int with_normal = 0;
+  // Integer masks, `<=` tests and unconditional loads: GCC vectorises the loop only in that form.
+  for (int k = 0; k < count; ++k) {
+    const float rk = range[k];
+    const float tol_cont = cont_abs + cont_rel * rk;
+    const float x = px[k], y = py[k], z = pz[k];
+    int same[12];  // an empty pixel's range (1e30) is never within the tolerance
+#pragma GCC unroll 12
+    for (int a = 0; a < 12; ++a) same[a] = std::fabs(range[k + kOff[a]] - rk) <= tol_cont;
+    float sx[4], sy[4], sz[4];  // a tangent end that is not on the surface is the pixel itself
+#pragma GCC unroll 4
+    for (int a = 0; a < 4; ++a) {
+      const float vx = px[k + kOff[a]], vy = py[k + kOff[a]], vz = pz[k + kOff[a]];
+      sx[a] = same[a] ? vx : x;
+      sy[a] = same[a] ? vy : y;
+      sz[a] = same[a] ? vz : z;
+    }
+    const float dux = sx[1] - sx[0], duy = sy[1] - sy[0], duz = sz[1] - sz[0];
+    const float dvx = sx[3] - sx[2], dvy = sy[3] - sy[2], dvz = sz[3] - sz[2];
+    float n0 = duy * dvz - duz * dvy, n1 = duz * dvx - dux * dvz, n2 = dux * dvy - duy * dvx;
+    const float nn = std::sqrt(n0 * n0 + n1 * n1 + n2 * n2);
+    int ok = (rk < 1e30f) & (same[0] | same[1]) & (same[2] | same[3]) & (nn > 1e-12f);
+    const float div = nn > 1e-12f ? nn : 1e-12f;
+    n0 /= div;
+    n1 /= div;
+    n2 /= div;
+    const float flip = n0 * x + n1 * y + n2 * z > 0.0f ? -1.0f : 1.0f;  // towards the sensor
+    n0 *= flip;
+    n1 *= flip;
+    n2 *= flip;
+    const float tol = tol_abs + tol_rel * rk;
+    int consistent = 0;
+#pragma GCC unroll 12
+    for (int a = 0; a < 12; ++a) {
+      const int j = k + kOff[a];
+      const float e = std::fabs(n0 * (px[j] - x) + n1 * (py[j] - y) + n2 * (pz[j] - z));
+      ok &= (same[a] == 0) | (e <= tol);
+      consistent += a < 8 ? same[a] : 0;  // only the 8-neighbours count towards min_plane_neighbours
+    }
+    ok &= consistent >= min_nb;
+    nx[k] = ok ? n0 : 0.0f;  // written everywhere: a normal is read only where has_normal says so
+    ny[k] = ok ? n1 : 0.0f;
+    nz[k] = ok ? n2 : 0.0f;
+    has_normal[k] = ok;
+    with_normal += ok;
+  }
+  return with_normal;
+}
+}  // namespace panorama_detail
 
 }  // namespace aware::tasks
