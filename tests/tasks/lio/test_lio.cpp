@@ -220,3 +220,46 @@ TEST_CASE("a full voxel keeps its points spread: a thin trunk seen from one side
   CHECK(map.replacements() > 0);
   CHECK(near_far_side < 0.2f);  // first come, first kept would leave it 0.3 m (the diameter) away
 }
+
+TEST_CASE("the voxel map's k nearest equal a brute-force search over the query's voxel and its face neighbours",
+          "[lio][unit]") {
+  // The search skips a face neighbour that is farther than all k points already found; it must
+  // still return exactly the k nearest of the seven voxels, in order.
+  static tasks::VoxelMap<4096, 8> map(0.5f);
+  map.configure(0.5f, 0.0f);
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> U(-2.0f, 2.0f);
+  std::vector<Vec3f> pts;
+  for (int i = 0; i < 1200; ++i) {
+    const Vec3f p(U(rng), U(rng), U(rng));
+    if (map.insert(p)) pts.push_back(p);
+  }
+  REQUIRE(map.replacements() == 0);  // every inserted point is still stored
+  REQUIRE(map.points() == pts.size());
+  const auto voxel = [](float v) { return static_cast<int>(std::floor(v / 0.5f)); };
+  int compared = 0;
+  for (int q = 0; q < 2000; ++q) {
+    const Vec3f p(U(rng), U(rng), U(rng));
+    for (const int k : {1, 5, 8}) {
+      const float max_d2 = 1.5f * 1.5f;
+      std::vector<float> ref;
+      for (const auto& s : pts) {
+        const int dx = voxel(s.x()) - voxel(p.x()), dy = voxel(s.y()) - voxel(p.y()), dz = voxel(s.z()) - voxel(p.z());
+        if (std::abs(dx) + std::abs(dy) + std::abs(dz) > 1) continue;  // not the voxel or a face neighbour
+        const float d2 = (s - p).squaredNorm();
+        if (d2 <= max_d2) ref.push_back(d2);
+      }
+      std::sort(ref.begin(), ref.end());
+      Vec3f nb[8];
+      float d2[8];
+      const int n = map.knn(p, k, max_d2, nb, d2);
+      REQUIRE(n == std::min<int>(k, static_cast<int>(ref.size())));
+      for (int i = 0; i < n; ++i) {
+        CHECK(d2[i] == ref[static_cast<std::size_t>(i)]);
+        CHECK((nb[i] - p).squaredNorm() == d2[i]);
+      }
+      ++compared;
+    }
+  }
+  CHECK(compared == 6000);
+}
