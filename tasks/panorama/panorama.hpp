@@ -151,6 +151,10 @@ struct PanoramaGrid {
 };
 
 namespace panorama_detail {
+// (row, column) offsets of a pixel's normal neighbours: 0-3 build the tangents, 0-7 are the
+// 8-neighbourhood, 8-11 the axial pixels two away.
+inline constexpr int kNormalNeighbours[12][2] = {{0, -1},  {0, 1},  {-1, 0}, {1, 0}, {-1, -1}, {-1, 1},
+                                                 {1, -1},  {1, 1},  {0, -2}, {0, 2}, {-2, 0},  {2, 0}};
 struct NormalParams {
   float continuity_abs_m, continuity_rel, plane_tol_abs_m, plane_tol_rel;
   int min_plane_neighbours;

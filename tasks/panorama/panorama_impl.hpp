@@ -319,9 +319,7 @@ bool Panorama<H, W, HL, WL>::normal_at(int r, int c) {
   const int k = idx(r, c);
   const float rk = range_[k];
   const float tol_cont = cfg_.continuity_abs_m + cfg_.continuity_rel * rk;
-  // Neighbours 0-3 build the tangents, 0-7 are the 8-neighbourhood, 8-11 the axial pixels two away.
-  static constexpr int kNb[12][2] = {{0, -1}, {0, 1},  {-1, 0}, {1, 0},  {-1, -1}, {-1, 1},
-                                     {1, -1}, {1, 1},  {0, -2}, {0, 2},  {-2, 0},  {2, 0}};
+  constexpr auto& kNb = panorama_detail::kNormalNeighbours;
   int j[12];
   bool same[12];
   for (int a = 0; a < 12; ++a) {
@@ -367,8 +365,11 @@ template <int W>
 int normals_inner(const float* __restrict range, const float* __restrict px, const float* __restrict py,
                   const float* __restrict pz, int count, const NormalParams& prm, float* __restrict nx,
                   float* __restrict ny, float* __restrict nz, std::int32_t* __restrict has_normal) {
-  // Neighbours 0-3 build the tangents, 0-7 are the 8-neighbourhood, 8-11 the axial pixels two away.
-  constexpr int kOff[12] = {-1, 1, -W, W, -W - 1, -W + 1, W - 1, W + 1, -2, 2, -2 * W, 2 * W};
+  constexpr auto kOff = [] {
+    std::array<int, 12> o{};
+    for (int a = 0; a < 12; ++a) o[a] = kNormalNeighbours[a][0] * W + kNormalNeighbours[a][1];
+    return o;
+  }();
   const float cont_abs = prm.continuity_abs_m, cont_rel = prm.continuity_rel;
   const float tol_abs = prm.plane_tol_abs_m, tol_rel = prm.plane_tol_rel;
   const int min_nb = prm.min_plane_neighbours;
