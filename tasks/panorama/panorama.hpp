@@ -31,6 +31,9 @@ struct ScanBlockConfig {
   int max_scans = 10;       // paper: the last N scans
   float min_range_m = 0.3f;  // closer points are the airframe or noise
   float max_range_m = 200.0f;
+  // The carried block's AVX-512 path, where the build targets it; false forces the scalar loop
+  // (both give the same block: for tests and A/B timing).
+  bool wide_carry = true;
 };
 
 struct ScanBlockStats {
@@ -94,6 +97,10 @@ class ScanBlock {
   static std::size_t slot_of(std::uint64_t key) { return hash_slot(key, kSlotBits); }
   bool insert_key(std::uint64_t key, std::size_t slot);  // true if this scan had not taken the voxel yet
   bool contains(std::uint64_t key, std::size_t slot) const;
+  // The carried block's whole batches with AVX-512 (where the compiler targets it): returns where
+  // the scalar loop goes on; advances out and merged.
+  std::size_t carry_wide(const Buffer& src, Buffer& dst, const Mat3f& Ri, const Vec3f& ti, float rmin2, float rmax2,
+                         std::size_t* out, std::size_t* merged) const;
 
   ScanBlockConfig cfg_{};
   std::array<Buffer, 2> buf_{};

@@ -6,6 +6,12 @@
 #include <cstring>
 #include <limits>
 
+#if defined(__AVX512F__) && defined(__AVX512DQ__) && defined(__AVX512BW__) && defined(__AVX512VL__) && \
+    defined(__AVX512VBMI2__)
+#include <immintrin.h>
+#define AWARE_SCANBLOCK_AVX512 1
+#endif
+
 namespace aware::tasks {
 
 template <std::size_t Capacity, std::size_t MaxScan>
@@ -56,6 +62,94 @@ bool ScanBlock<Capacity, MaxScan>::contains(std::uint64_t key, std::size_t slot)
     slot = (slot + 1) & (kSlots - 1);
   }
 }
+
+namespace panorama_detail {
+// a x + b y + c z with the fused operations in a fixed order, so that the scalar and the AVX-512
+// paths of the carried block round alike (left to the compiler, the contraction may differ).
+inline float row_dot(float a, float b, float c, float x, float y, float z) {
+#if defined(__FMA__)
+  return std::fma(c, z, std::fma(a, x, b * y));
+#else
+  return a * x + b * y + c * z;
+#endif
+}
+}  // namespace panorama_detail
+
+#if defined(AWARE_SCANBLOCK_AVX512)
+template <std::size_t Capacity, std::size_t MaxScan>
+std::size_t ScanBlock<Capacity, MaxScan>::carry_wide(const Buffer& src, Buffer& dst, const Mat3f& Ri, const Vec3f& ti,
+                                                     float rmin2, float rmax2, std::size_t* out_io,
+                                                     std::size_t* merged_io) const {
+  // 16 points per step: moved and range-tested, their voxels looked up with two gathers per 8
+  // keys (the first two probes; a longer chain goes to the scalar lookup), and the kept ones
+  // compressed into the output. Only whole batches while a batch's worth of room is left: the
+  // caller's scalar loop does the rest, so both paths give the same block.
+  std::size_t out = *out_io, merged = *merged_io, base = 0;
+  const __m512 r00 = _mm512_set1_ps(Ri(0, 0)), r01 = _mm512_set1_ps(Ri(0, 1)), r02 = _mm512_set1_ps(Ri(0, 2));
+  const __m512 r10 = _mm512_set1_ps(Ri(1, 0)), r11 = _mm512_set1_ps(Ri(1, 1)), r12 = _mm512_set1_ps(Ri(1, 2));
+  const __m512 r20 = _mm512_set1_ps(Ri(2, 0)), r21 = _mm512_set1_ps(Ri(2, 1)), r22 = _mm512_set1_ps(Ri(2, 2));
+  const __m512 t0 = _mm512_set1_ps(ti(0)), t1 = _mm512_set1_ps(ti(1)), t2 = _mm512_set1_ps(ti(2));
+  const __m512 lo = _mm512_set1_ps(rmin2), hi = _mm512_set1_ps(rmax2);
+  const __m128i age_limit = _mm_set1_epi8(static_cast<char>(std::min(cfg_.max_scans, 255)));
+  const __m512i golden = _mm512_set1_epi64(static_cast<long long>(0x9E3779B97F4A7C15ull));
+  const __m512i slot_mask = _mm512_set1_epi64(static_cast<long long>(kSlots - 1));
+  const __m512i one = _mm512_set1_epi64(1);
+  const auto* table = reinterpret_cast<const long long*>(slots_.data());
+  const auto taken8 = [&](std::size_t i) -> unsigned {
+    const __m512i k = _mm512_loadu_si512(src.key.data() + i);
+    const __m512i s0 = _mm512_srli_epi64(_mm512_mullo_epi64(k, golden), 64 - kSlotBits);  // = slot_of
+    const __m512i s1 = _mm512_and_si512(_mm512_add_epi64(s0, one), slot_mask);
+    const __m512i v0 = _mm512_i64gather_epi64(s0, table, 8);
+    const __m512i v1 = _mm512_i64gather_epi64(s1, table, 8);
+    unsigned t = _mm512_cmpeq_epi64_mask(v0, k) | _mm512_cmpeq_epi64_mask(v1, k);
+    unsigned chain = _mm512_test_epi64_mask(v0, v0) & _mm512_test_epi64_mask(v1, v1) & ~t & 0xffu;
+    while (chain != 0) {
+      const int l = __builtin_ctz(chain);
+      chain &= chain - 1;
+      const std::uint64_t key = src.key[i + l];
+      if (contains(key, (slot_of(key) + 2) & (kSlots - 1))) t |= 1u << l;
+    }
+    return t;
+  };
+  for (; base + kBatch <= size_ && out + kBatch <= Capacity; base += kBatch) {
+    for (int g = 0; g < kBatch; g += 16) {
+      const std::size_t i = base + static_cast<std::size_t>(g);
+      const __m512 x = _mm512_loadu_ps(src.x.data() + i), y = _mm512_loadu_ps(src.y.data() + i),
+                   z = _mm512_loadu_ps(src.z.data() + i);
+      // The same operations as panorama_detail::row_dot in the scalar loop.
+      const __m512 tx =
+          _mm512_add_ps(_mm512_fmadd_ps(r02, z, _mm512_fmadd_ps(r00, x, _mm512_mul_ps(r01, y))), t0);
+      const __m512 ty =
+          _mm512_add_ps(_mm512_fmadd_ps(r12, z, _mm512_fmadd_ps(r10, x, _mm512_mul_ps(r11, y))), t1);
+      const __m512 tz =
+          _mm512_add_ps(_mm512_fmadd_ps(r22, z, _mm512_fmadd_ps(r20, x, _mm512_mul_ps(r21, y))), t2);
+      const __m512 r2 = _mm512_fmadd_ps(tz, tz, _mm512_fmadd_ps(tx, tx, _mm512_mul_ps(ty, ty)));
+      const __m128i age1 = _mm_add_epi8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(src.age.data() + i)),
+                                        _mm_set1_epi8(1));
+      const unsigned keep = _mm_cmplt_epu8_mask(age1, age_limit) & _mm512_cmp_ps_mask(r2, lo, _CMP_GE_OQ) &
+                            _mm512_cmp_ps_mask(r2, hi, _CMP_LE_OQ);
+      const unsigned taken = taken8(i) | (taken8(i + 8) << 8);
+      const auto kept = static_cast<__mmask16>(keep & ~taken);
+      merged += static_cast<std::size_t>(__builtin_popcount(keep & taken));
+      // Compressed in registers, then stored whole (room for 16 is left): the stores past the
+      // kept points are overwritten by the next step or lie beyond the block's size.
+      _mm512_storeu_ps(dst.x.data() + out, _mm512_maskz_compress_ps(kept, tx));
+      _mm512_storeu_ps(dst.y.data() + out, _mm512_maskz_compress_ps(kept, ty));
+      _mm512_storeu_ps(dst.z.data() + out, _mm512_maskz_compress_ps(kept, tz));
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(dst.age.data() + out), _mm_maskz_compress_epi8(kept, age1));
+      const auto kept_lo = static_cast<__mmask8>(kept & 0xffu), kept_hi = static_cast<__mmask8>(kept >> 8);
+      _mm512_storeu_si512(dst.key.data() + out, _mm512_maskz_compress_epi64(kept_lo, _mm512_loadu_si512(src.key.data() + i)));
+      const std::size_t n_lo = static_cast<std::size_t>(__builtin_popcount(kept_lo));
+      _mm512_storeu_si512(dst.key.data() + out + n_lo,
+                          _mm512_maskz_compress_epi64(kept_hi, _mm512_loadu_si512(src.key.data() + i + 8)));
+      out += static_cast<std::size_t>(__builtin_popcount(kept));
+    }
+  }
+  *out_io = out;
+  *merged_io = merged;
+  return base;
+}
+#endif
 
 template <std::size_t Capacity, std::size_t MaxScan>
 Status ScanBlock<Capacity, MaxScan>::update(const Mat3& R_curr_prev, const Vec3& t_curr_prev, const PointXYZ* scan,
@@ -134,20 +228,26 @@ Status ScanBlock<Capacity, MaxScan>::update(const Mat3& R_curr_prev, const Vec3&
   // padding at most), then compacted point by point with the voxel lookups prefetched ahead.
   constexpr std::size_t kAhead = 24;  // lookups prefetched this many points ahead (measured)
   const int max_scans = cfg_.max_scans;
-  const bool any_new = used_count_ > 0;
   alignas(64) float tx[kBatch], ty[kBatch], tz[kBatch];
   alignas(64) std::uint8_t keep[kBatch];
-  for (std::size_t i = 0; i < std::min<std::size_t>(kAhead, size_); ++i) __builtin_prefetch(&slots_[slot_of(src.key[i])]);
-  for (std::size_t base = 0; base < size_; base += kBatch) {
+  using panorama_detail::row_dot;
+  std::size_t begin = 0;  // whole batches the wide path did
+#if defined(AWARE_SCANBLOCK_AVX512)
+  if (cfg_.wide_carry) begin = carry_wide(src, dst, Ri, ti, rmin2, rmax2, &out, &merged);
+#endif
+  for (std::size_t i = begin; i < std::min<std::size_t>(begin + kAhead, size_); ++i) {
+    __builtin_prefetch(&slots_[slot_of(src.key[i])]);
+  }
+  for (std::size_t base = begin; base < size_; base += kBatch) {
     const float* sx = src.x.data() + base;
     const float* sy = src.y.data() + base;
     const float* sz = src.z.data() + base;
     const std::uint8_t* sa = src.age.data() + base;
     for (int j = 0; j < kBatch; ++j) {
-      tx[j] = Ri(0, 0) * sx[j] + Ri(0, 1) * sy[j] + Ri(0, 2) * sz[j] + ti(0);
-      ty[j] = Ri(1, 0) * sx[j] + Ri(1, 1) * sy[j] + Ri(1, 2) * sz[j] + ti(1);
-      tz[j] = Ri(2, 0) * sx[j] + Ri(2, 1) * sy[j] + Ri(2, 2) * sz[j] + ti(2);
-      const float r2 = tx[j] * tx[j] + ty[j] * ty[j] + tz[j] * tz[j];
+      tx[j] = row_dot(Ri(0, 0), Ri(0, 1), Ri(0, 2), sx[j], sy[j], sz[j]) + ti(0);
+      ty[j] = row_dot(Ri(1, 0), Ri(1, 1), Ri(1, 2), sx[j], sy[j], sz[j]) + ti(1);
+      tz[j] = row_dot(Ri(2, 0), Ri(2, 1), Ri(2, 2), sx[j], sy[j], sz[j]) + ti(2);
+      const float r2 = row_dot(tx[j], ty[j], tz[j], tx[j], ty[j], tz[j]);
       // Kept if still in the window of the last N scans and not moved out of range.
       keep[j] = (sa[j] + 1 < max_scans) & (r2 >= rmin2) & (r2 <= rmax2);
     }
@@ -162,16 +262,21 @@ Status ScanBlock<Capacity, MaxScan>::update(const Mat3& R_curr_prev, const Vec3&
         break;
       }
       if (i + kAhead < size_) __builtin_prefetch(&slots_[slot_of(src.key[i + kAhead])]);
-      if (keep[j] == 0) continue;
       const std::uint64_t key = src.key[i];
       dst.x[out] = tx[j];
       dst.y[out] = ty[j];
       dst.z[out] = tz[j];
       dst.key[out] = key;
       dst.age[out] = static_cast<std::uint8_t>(sa[j] + 1);
-      const bool taken = any_new && contains(key, slot_of(key));
-      out += taken ? 0u : 1u;
-      merged += taken ? 1u : 0u;
+      // Whether the scan took the voxel is close to a coin flip where the block is revisited, so
+      // the first two probes are tested without a branch; longer chains are rare at this load.
+      const std::size_t s0 = slot_of(key);
+      const std::uint64_t v0 = slots_[s0], v1 = slots_[(s0 + 1) & (kSlots - 1)];
+      bool taken = (v0 == key) | (v1 == key);  // (key cannot sit behind an empty slot)
+      if ((v0 != 0) & (v1 != 0) & !taken) taken = contains(key, (s0 + 2) & (kSlots - 1));
+      const std::size_t kept = keep[j] & static_cast<std::uint8_t>(!taken);
+      out += kept;
+      merged += keep[j] & static_cast<std::uint8_t>(taken);
     }
   }
   // Empty the scan's voxel set for the next frame.

@@ -1,4 +1,4 @@
-// `aware bench perception [--json] [--frames N] [--sensor avia|mid70|mid360]`: ScanBlock update,
+// `aware bench perception [--json] [--frames N] [--sensor avia|mid70|mid360] [--scalar]`: ScanBlock update,
 // panorama with normals, and the observability sweep on a full ScanBlock, against the brute-force
 // virtual-scan sweep. The scans are drawn from a synthetic hall (pillars, boxes) as the vehicle
 // moves at 1 m/s and turns at 1 rad/s; points are sampled inside the sensor's field of view
@@ -53,19 +53,23 @@ Points hall() {
 
 int bench_perception(const std::vector<std::string>& args) {
   bool json = false;
+  bool scalar = false;  // the ScanBlock's scalar carry even where the AVX-512 path is built (A/B)
   int frames = 200;
   const models::LidarModel* sensor = &models::kAvia;
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     if (a == "--help" || a == "-h") {
-      std::printf("usage: aware bench perception [--json] [--frames N] [--sensor avia|mid70|mid360]\n"
+      std::printf("usage: aware bench perception [--json] [--frames N] [--sensor avia|mid70|mid360] [--scalar]\n"
                   "  Times ScanBlock update, panorama with normals and the observability sweep per frame\n"
                   "  (p99 over N frames after 20 warm-up frames; default 200) on a full %zu-point ScanBlock,\n"
                   "  and the brute-force virtual-scan sweep (p50 of 3) for the speed-up and the largest\n"
                   "  relative difference of J_obs over all candidates. Also times the safe flight corridor built\n"
-                  "  from the same ScanBlock with the pilot pushing 2 m/s in a random direction.\n",
+                  "  from the same ScanBlock with the pilot pushing 2 m/s in a random direction. --scalar times\n"
+                  "  the ScanBlock's scalar carry where the build has the AVX-512 one (same block; for A/B).\n",
                   Cap::kScanBlockPoints);
       return 0;
+    } else if (a == "--scalar") {
+      scalar = true;
     } else if (a == "--json") {
       json = true;
     } else if (a == "--frames" && i + 1 < args.size()) {
@@ -86,7 +90,7 @@ int bench_perception(const std::vector<std::string>& args) {
       return 2;
     }
   }
-  const auto block = std::make_unique<Block>(tasks::ScanBlockConfig{.voxel_m = 0.1f});
+  const auto block = std::make_unique<Block>(tasks::ScanBlockConfig{.voxel_m = 0.1f, .wide_carry = !scalar});
   tasks::PanoramaConfig pano_cfg;
   pano_cfg.normal_elev_min_rad = sensor->elev_min_rad;  // the sweep reads normals only in the band
   pano_cfg.normal_elev_max_rad = sensor->elev_max_rad;
@@ -166,22 +170,28 @@ int bench_perception(const std::vector<std::string>& args) {
   const double brute_p50 = percentile(t_brute, 0.5);
   const double sweep_p50 = percentile(t_sweep, 0.5);
   const double speedup = sweep_p50 > 0 ? brute_p50 / sweep_p50 : 0.0;
+#if defined(AWARE_SCANBLOCK_AVX512)
+  const char* carry = scalar ? "scalar" : "avx512";
+#else
+  const char* carry = "scalar";
+#endif
   if (json) {
     std::printf("{\"points\": %zu, \"pano_h\": %d, \"pano_w\": %d, \"candidates\": %d, \"sensor\": \"%s\", \"frames\": %d, "
                 "\"scanblock_us_p99\": %.1f, \"panorama_us_p99\": %.1f, \"sweep_us_p99\": %.1f, "
                 "\"scanblock_us_p50\": %.1f, \"panorama_us_p50\": %.1f, \"sweep_us_p50\": %.1f, "
                 "\"bruteforce_sweep_us_p50\": %.1f, \"speedup_vs_bruteforce\": %.1f, "
                 "\"max_rel_diff_vs_bruteforce\": %.3g, \"normal_pixels\": %u, \"dropped_overflow\": %llu, "
-                "\"sfc_us_p50\": %.1f, \"sfc_us_p99\": %.1f, \"sfc_halfspaces_p50\": %.0f}\n",
+                "\"sfc_us_p50\": %.1f, \"sfc_us_p99\": %.1f, \"sfc_halfspaces_p50\": %.0f, \"scanblock_carry\": \"%s\"}\n",
                 block->size(), Cap::kPanoRows, Cap::kPanoCols, Cap::kYawCandidates, sensor->name, frames,
                 percentile(t_block, 0.99), percentile(t_pano, 0.99), percentile(t_sweep, 0.99), percentile(t_block, 0.5),
                 percentile(t_pano, 0.5), sweep_p50, brute_p50, speedup, max_rel, pano->stats().normal_pixels,
                 static_cast<unsigned long long>(block->stats().dropped_overflow), percentile(t_sfc, 0.5),
-                percentile(t_sfc, 0.99), percentile(faces, 0.5));
+                percentile(t_sfc, 0.99), percentile(faces, 0.5), carry);
   } else {
     std::printf("ScanBlock %zu points (%s), panorama %dx%d, %d candidates, %d frames\n", block->size(), sensor->name,
                 Cap::kPanoRows, Cap::kPanoCols, Cap::kYawCandidates, frames);
-    std::printf("  scanblock update  p50 %8.1f us  p99 %8.1f us\n", percentile(t_block, 0.5), percentile(t_block, 0.99));
+    std::printf("  scanblock update  p50 %8.1f us  p99 %8.1f us  (%s carry)\n", percentile(t_block, 0.5),
+                percentile(t_block, 0.99), carry);
     std::printf("  panorama+normals  p50 %8.1f us  p99 %8.1f us\n", percentile(t_pano, 0.5), percentile(t_pano, 0.99));
     std::printf("  sweep             p50 %8.1f us  p99 %8.1f us\n", sweep_p50, percentile(t_sweep, 0.99));
     std::printf("  brute force       p50 %8.1f us  (speed-up %.0fx, max rel diff %.2g)\n", brute_p50, speedup, max_rel);

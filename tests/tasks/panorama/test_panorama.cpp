@@ -2,6 +2,9 @@
 // the block by the pose increment, voxel filter, the scan window, overflow, bad points.
 #include <catch2/catch.hpp>
 
+#include <cstring>
+#include <random>
+
 #include "tools/bench/synthetic_scenes.hpp"
 #include "tasks/panorama/panorama.hpp"
 
@@ -237,4 +240,47 @@ TEST_CASE("ScanBlock rejects NaN, Inf, too close and too far, a bad pose restart
   CHECK(block.update(bad, Vec3::Zero(), pts + 4, 1) == Status::kNotFinite);
   CHECK(block.size() == 1);  // only the new scan
   CHECK(std::isfinite(block.x()[0]));
+}
+
+TEST_CASE("ScanBlock: the AVX-512 carry and the scalar loop give the same block, bit for bit", "[perception]") {
+#if !defined(AWARE_SCANBLOCK_AVX512)
+  WARN("this build has no AVX-512 path: both blocks take the scalar loop");
+#endif
+  // Revisited voxels (merges), a short range (points leave by range), a short window (by age) and
+  // a capacity the scans overflow, so that every way out of the block is taken on both paths.
+  ScanBlockConfig cfg{.voxel_m = 0.2f, .max_scans = 4, .min_range_m = 0.5f, .max_range_m = 14.0f};
+  static ScanBlock<4096, 2048> wide(cfg);
+  cfg.wide_carry = false;
+  static ScanBlock<4096, 2048> scalar(cfg);
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> U(-1.0f, 1.0f);
+  std::vector<PointXYZ> scan;
+  for (int f = 0; f < 40; ++f) {
+    scan.clear();
+    for (int i = 0; i < 1800; ++i) {  // a room 24 x 16 x 6 m, wall points at random
+      const float a = U(rng), b = U(rng);
+      switch (i % 3) {
+        case 0: scan.push_back({12.0f * a, 8.0f * (i % 2 ? 1.0f : -1.0f), 3.0f * b}); break;
+        case 1: scan.push_back({12.0f * (i % 2 ? 1.0f : -1.0f), 8.0f * a, 3.0f * b}); break;
+        default: scan.push_back({12.0f * a, 8.0f * b, -3.0f}); break;
+      }
+    }
+    scan[5].x = std::nanf("");
+    const Mat3 R = Eigen::AngleAxisd(0.05 * U(rng), Vec3::UnitZ()).toRotationMatrix();
+    const Vec3 t(0.3 * U(rng), 0.3 * U(rng), 0.05 * U(rng));
+    REQUIRE(wide.update(R, t, scan.data(), scan.size()) == scalar.update(R, t, scan.data(), scan.size()));
+    REQUIRE(wide.size() == scalar.size());
+    for (std::size_t i = 0; i < wide.size(); ++i) {
+      REQUIRE(std::memcmp(&wide.x()[i], &scalar.x()[i], sizeof(float)) == 0);
+      REQUIRE(std::memcmp(&wide.y()[i], &scalar.y()[i], sizeof(float)) == 0);
+      REQUIRE(std::memcmp(&wide.z()[i], &scalar.z()[i], sizeof(float)) == 0);
+      REQUIRE(wide.age()[i] == scalar.age()[i]);
+    }
+  }
+  CHECK(wide.stats().merged_in_voxel == scalar.stats().merged_in_voxel);
+  CHECK(wide.stats().dropped_overflow == scalar.stats().dropped_overflow);
+  CHECK(wide.stats().rejected_invalid == scalar.stats().rejected_invalid);
+  CHECK(wide.stats().merged_in_voxel > 0);
+  CHECK(wide.stats().dropped_overflow > 0);
+  CHECK(wide.size() > 2000);
 }
