@@ -118,6 +118,12 @@ struct MpcConfig {
   double accept_violation_m = 0.05;  // an iteration-capped solution is used if its residuals are small
   double brake_gain_v = 2.0;         // braking plan: jerk = -kv v - ka a, clamped
   double brake_gain_a = 3.0;
+  // Altitude hold (as a flight controller's position mode): while the pilot's vertical command
+  // stays within the deadband, the reference keeps the altitude where it entered it, so that a
+  // corridor face that pushed the vehicle up or down does not leave it there. The held altitude
+  // follows the vehicle if it is kept farther than the leash (no wind-up against a ramp).
+  double alt_hold_deadband_m_s = 0.05;  // 0 turns the hold off
+  double alt_hold_leash_m = 0.5;
 };
 
 template <int N, int NG>
@@ -158,6 +164,8 @@ class MpcTask {
   MpcStatus status_{};
   Vec3 hold_p_world_m_ = Vec3::Zero();
   bool holding_ = false;
+  double alt_hold_z_m_ = 0.0;
+  bool alt_holding_ = false;
   // Terminal cost cache: the per-axis DARE solution for the weights it was computed with.
   models::MpcWeights terminal_for_{-1, -1, -1, -1, -1};
   Mat<4, 4> terminal_axis_ = Mat<4, 4>::Zero();

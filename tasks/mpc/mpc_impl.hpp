@@ -102,6 +102,16 @@ void MpcTask<N, NG>::build_translation(const MpcInput<NG>& in) {
   } else {
     holding_ = false;
   }
+  if (!in.hold && std::fabs(v_cmd.z()) < cfg_.alt_hold_deadband_m_s) {
+    if (!alt_holding_) alt_hold_z_m_ = s.p_world_m.z();
+    alt_holding_ = true;
+    alt_hold_z_m_ = std::clamp(alt_hold_z_m_, s.p_world_m.z() - cfg_.alt_hold_leash_m,
+                               s.p_world_m.z() + cfg_.alt_hold_leash_m);
+    v_cmd.z() = 0.0;
+    p_start.z() = alt_hold_z_m_;
+  } else {
+    alt_holding_ = false;
+  }
 
   trans_.x0 << s.p_world_m, s.v_world_m_s, s.a_world_m_s2, s.jerk_prev_m_s3;
   // The velocity and acceleration bounds must admit a path from the current state: with a0 toward

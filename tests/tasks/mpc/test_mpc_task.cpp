@@ -260,3 +260,39 @@ TEST_CASE("the executive's reuse fallback shifts the last plan", "[mpc]") {
   CHECK(plan.source == PlanSource::kShifted);
   CHECK((plan.v[0] - solved.v[1]).norm() < 1e-12);
 }
+
+TEST_CASE("altitude hold: with the vertical stick centred the plan returns to the held altitude", "[mpc]") {
+  static Task task;
+  static MpcPlan<kN> plan;
+  MpcInput<kNg> in;
+  in.pilot.vel_world_m_s = Vec3(1.0, 0.0, 0.0);  // forward, no vertical command
+  in.state.v_world_m_s = in.pilot.vel_world_m_s;
+  in.state.p_world_m = Vec3(0.0, 0.0, 1.5);
+  REQUIRE(task.step(in, &plan) == Status::kOk);  // the hold begins at 1.5 m
+  // Something (a corridor face) pushed the vehicle 0.3 m down: the plan climbs back.
+  in.state.p_world_m = Vec3(0.1, 0.0, 1.2);
+  REQUIRE(task.step(in, &plan) == Status::kOk);
+  CHECK(plan.source == PlanSource::kSolved);
+  CHECK(plan.p[kN].z() > 1.45);
+  CHECK(plan.v[3].z() > 0.0);
+  // Farther than the leash (0.5 m): the held altitude follows to 0.5 m above the vehicle.
+  in.state.p_world_m = Vec3(0.2, 0.0, 0.5);
+  REQUIRE(task.step(in, &plan) == Status::kOk);
+  CHECK(plan.p[kN].z() == Approx(1.0).margin(0.05));
+  // A vertical command releases the hold: the reference runs from the current altitude.
+  in.pilot.vel_world_m_s = Vec3(1.0, 0.0, -0.3);
+  in.state.v_world_m_s = in.pilot.vel_world_m_s;
+  REQUIRE(task.step(in, &plan) == Status::kOk);
+  CHECK(plan.p[kN].z() == Approx(0.5 - 0.3 * kN * 0.1).margin(0.05));
+  // Turned off, nothing is held.
+  MpcConfig cfg;
+  cfg.alt_hold_deadband_m_s = 0.0;
+  static Task off(cfg);
+  in.pilot.vel_world_m_s = Vec3(1.0, 0.0, 0.0);
+  in.state.v_world_m_s = in.pilot.vel_world_m_s;
+  in.state.p_world_m = Vec3(0.0, 0.0, 1.5);
+  REQUIRE(off.step(in, &plan) == Status::kOk);
+  in.state.p_world_m = Vec3(0.1, 0.0, 1.2);
+  REQUIRE(off.step(in, &plan) == Status::kOk);
+  CHECK(plan.p[kN].z() == Approx(1.2).margin(0.02));
+}
