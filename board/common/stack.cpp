@@ -76,7 +76,8 @@ Status perception_task(Stack& s, const FrameInfo&) {
   if (!s.scan.fresh) return Status::kOk;  // timer frame: no new scan, the panorama holds
   s.scan.fresh = false;
   const Status sb = s.block.update(s.scan.R_curr_prev, s.scan.t_curr_prev, s.scan.points.data(), s.scan.points.size());
-  const Status pa = s.pano.build(s.block.x(), s.block.y(), s.block.z(), s.block.size());
+  const Status pa =
+      s.pano.build(s.block.x(), s.block.y(), s.block.z(), s.block.size(), s.block.R_body_block(), s.block.t_body_block());
   // Dropped or rejected points are counted in the task's stats; the frame goes on.
   return sb == Status::kNotFinite ? sb : (pa == Status::kInvalidArgument ? pa : Status::kOk);
 }
@@ -130,9 +131,7 @@ Status sfc_task(Stack& s, const FrameInfo&) {
   const Vec3 ref_end = s.state.p_world_m + s.pilot.vel_world_m_s * horizon_s;
   // Obstacles: the ScanBlock (recent, dense) ...
   std::size_t n = s.block.size();
-  std::copy_n(s.block.x(), n, s.sfc_x.begin());
-  std::copy_n(s.block.y(), n, s.sfc_y.begin());
-  std::copy_n(s.block.z(), n, s.sfc_z.begin());
+  s.block.to_body(s.sfc_x.data(), s.sfc_y.data(), s.sfc_z.data());
   // ... the LIO map around the vehicle (walls seen before, body frame) ...
   if (s.cfg.onboard_lio && s.lio_out.valid) {
     const Mat3f Rt = s.R_world_body.transpose().cast<float>();

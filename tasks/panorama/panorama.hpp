@@ -1,16 +1,17 @@
 // Panorama task: the ScanBlock S_t (paper, "Unified Panoramic Representation") and the
 // panoramic depth map D_t in the current body frame, with per-pixel normals, at two resolutions.
 //
-// The ScanBlock is carried from frame to frame: the previous block is moved by the pose
-// increment T_curr_prev, the latest (deskewed) scan is added, and everything is voxel-downsampled
-// into fixed capacity. Scans older than max_scans drop out; when the capacity is reached the
-// oldest points are dropped first (counted).
+// The ScanBlock holds the last N (deskewed) scans, voxel-downsampled into fixed capacity: each
+// frame the latest scan is added and scans older than max_scans drop out; when the capacity is
+// reached the oldest points are dropped first (counted).
 //
-// The voxel grid is fixed in the odometry frame (the increments composed since the block
-// started), not in the moving body frame. A carried point then keeps its voxel, so only the latest
-// scan needs hashing: old points are unique already and leave only when a newer point takes their
-// voxel or they age out. (A body-fixed grid re-voxelised everything each frame, and a turning
-// vehicle lost points to grid aliasing alone: 50 of 1,000 wall points over eight 0.3 rad turns.)
+// Points are kept in the block's frame: the odometry frame of the pose increments composed since
+// the block started, and T_body_block maps them into the current body (the panorama applies it as
+// it projects). So a carried point is never moved and keeps its voxel: only the latest scan is
+// hashed, and old points leave when a newer one takes their voxel, they age out, or the body comes
+// too near or goes too far. (A block moved into each body frame and re-voxelised lost points to
+// grid aliasing while turning, 50 of 1,000 wall points over eight 0.3 rad turns, and moving it
+// cost a read and a write of every point per frame.)
 #pragma once
 
 #include <array>
@@ -64,10 +65,15 @@ class ScanBlock {
   Status update(const Mat3& R_curr_prev, const Vec3& t_curr_prev, const PointXYZ* scan, std::size_t n);
 
   std::size_t size() const { return size_; }
+  // Coordinates in the block's frame (see above), newest scan first; p_body = R_body_block p + t_body_block.
   const float* x() const { return buf_[cur_].x.data(); }
   const float* y() const { return buf_[cur_].y.data(); }
   const float* z() const { return buf_[cur_].z.data(); }
   const std::uint8_t* age() const { return buf_[cur_].age.data(); }
+  const Mat3f& R_body_block() const { return R_body_block_; }
+  const Vec3f& t_body_block() const { return t_body_block_; }
+  Vec3 body_point(std::size_t i) const;  // point i in the current body frame
+  void to_body(float* x, float* y, float* z) const;  // all size() points, body frame (as the panorama sees them)
   const ScanBlockStats& stats() const { return stats_; }
   const ScanBlockConfig& config() const { return cfg_; }
 
@@ -76,8 +82,7 @@ class ScanBlock {
   // Coordinates and ages are padded to whole batches: the carried block is moved a batch at a time.
   static constexpr std::size_t kPadded = (Capacity + kBatch - 1) / kBatch * kBatch;
   struct Buffer {
-    std::array<float, kPadded> x{}, y{}, z{};
-    std::array<std::uint64_t, Capacity> key{};  // voxel in the odometry frame, fixed at entry
+    std::array<float, kPadded> x{}, y{}, z{};  // block frame: a point's voxel follows from them
     std::array<std::uint8_t, kPadded> age{};
   };
   // Voxels of this frame's scan: open addressing over 64-bit keys (0 = empty; 21 bits per axis,
@@ -91,23 +96,25 @@ class ScanBlock {
   }();
   static constexpr std::size_t kSlots = std::size_t{1} << kSlotBits;
   using Batch = Eigen::Array<float, kBatch, 1>;
-  // Keys of a batch of body-frame points: voxel of T_odom_body * p.
-  static void voxel_keys(const Mat3f& R, const Vec3f& t, const Batch& x, const Batch& y, const Batch& z,
-                         float inv_voxel, std::uint64_t* key);
+  // Keys of a batch of block-frame points (kBatch of each coordinate).
+  static void voxel_keys(const float* x, const float* y, const float* z, float inv_voxel, std::uint64_t* key);
   static std::size_t slot_of(std::uint64_t key) { return hash_slot(key, kSlotBits); }
   bool insert_key(std::uint64_t key, std::size_t slot);  // true if this scan had not taken the voxel yet
   bool contains(std::uint64_t key, std::size_t slot) const;
+  bool taken(std::uint64_t key) const;  // did this frame's scan take the voxel?
   // The carried block's whole batches with AVX-512 (where the compiler targets it): returns where
-  // the scalar loop goes on; advances out and merged.
-  std::size_t carry_wide(const Buffer& src, Buffer& dst, const Mat3f& Ri, const Vec3f& ti, float rmin2, float rmax2,
+  // the scalar loop goes on; advances out and merged. c: the body's origin in the block's frame.
+  std::size_t carry_wide(const Buffer& src, Buffer& dst, const Vec3f& c, float rmin2, float rmax2, float inv_voxel,
                          std::size_t* out, std::size_t* merged) const;
 
   ScanBlockConfig cfg_{};
   std::array<Buffer, 2> buf_{};
   int cur_ = 0;
   std::size_t size_ = 0;
-  Mat3 R_odom_body_ = Mat3::Identity();  // pose of the current body in the grid's frame
+  Mat3 R_odom_body_ = Mat3::Identity();  // pose of the current body in the block's frame
   Vec3 t_odom_body_ = Vec3::Zero();
+  Mat3f R_body_block_ = Mat3f::Identity();  // its inverse, as the consumers apply it
+  Vec3f t_body_block_ = Vec3f::Zero();
   std::array<std::uint64_t, kSlots> slots_{};
   std::array<std::uint32_t, MaxScan> used_{};  // slots written this frame
   std::size_t used_count_ = 0;
@@ -188,7 +195,14 @@ class Panorama {
 
   // Projects n points (SoA, body frame): minimum range per pixel, then normals and the
   // low-resolution map.
-  Status build(const float* x, const float* y, const float* z, std::size_t n);
+  Status build(const float* x, const float* y, const float* z, std::size_t n) {
+    return build_impl(x, y, z, n, nullptr, nullptr);
+  }
+  // The same for points in another frame: p_body = R_body_pts p + t_body_pts (a ScanBlock's).
+  Status build(const float* x, const float* y, const float* z, std::size_t n, const Mat3f& R_body_pts,
+               const Vec3f& t_body_pts) {
+    return build_impl(x, y, z, n, &R_body_pts, &t_body_pts);
+  }
 
   float range(int r, int c) const { return range_[idx(r, c)]; }
   bool has_point(int r, int c) const { return range_[idx(r, c)] < kEmpty; }
@@ -209,6 +223,7 @@ class Panorama {
   static constexpr int idx(int r, int c) { return r * W + c; }
 
  private:
+  Status build_impl(const float* x, const float* y, const float* z, std::size_t n, const Mat3f* R, const Vec3f* t);
   void compute_normals();
   bool normal_at(int r, int c);  // the per-pixel path near the border: true if (r, c) got a normal
 

@@ -6,36 +6,72 @@
 #include <cstring>
 #include <limits>
 
+#if defined(__AVX2__)
+#include <immintrin.h>
+#endif
 #if defined(__AVX512F__) && defined(__AVX512DQ__) && defined(__AVX512BW__) && defined(__AVX512VL__) && \
     defined(__AVX512VBMI2__)
-#include <immintrin.h>
 #define AWARE_SCANBLOCK_AVX512 1
 #endif
 
 namespace aware::tasks {
+
+namespace panorama_detail {
+// a x + b y + c z with the fused operations in a fixed order, so that every path that computes a
+// coordinate (the ScanBlock's scalar and AVX-512 loops, the panorama's transform) rounds alike;
+// left to the compiler, the contraction may differ from loop to loop.
+inline float row_dot(float a, float b, float c, float x, float y, float z) {
+#if defined(__FMA__)
+  return std::fma(c, z, std::fma(a, x, b * y));
+#else
+  return a * x + b * y + c * z;
+#endif
+}
+}  // namespace panorama_detail
 
 template <std::size_t Capacity, std::size_t MaxScan>
 void ScanBlock<Capacity, MaxScan>::clear() {
   size_ = 0;
   R_odom_body_.setIdentity();
   t_odom_body_.setZero();
+  R_body_block_.setIdentity();
+  t_body_block_.setZero();
 }
 
 template <std::size_t Capacity, std::size_t MaxScan>
-void ScanBlock<Capacity, MaxScan>::voxel_keys(const Mat3f& R, const Vec3f& t, const Batch& x, const Batch& y,
-                                              const Batch& z, float inv_voxel, std::uint64_t* key) {
-  // Whole-batch packets (Eigen's floor vectorises; GCC leaves std::floor scalar under its default
-  // trapping math). 21 bits per axis: +-1M voxels, 100 km at 0.1 m.
-  using BatchI = Eigen::Array<std::int32_t, kBatch, 1>;
-  const auto q = [inv_voxel](const Batch& v) -> BatchI {
-    return (v * inv_voxel).floor().max(-1048576.0f).min(1048575.0f).template cast<std::int32_t>() + 1048576;
+void ScanBlock<Capacity, MaxScan>::voxel_keys(const float* __restrict x, const float* __restrict y,
+                                              const float* __restrict z, float inv_voxel,
+                                              std::uint64_t* __restrict key) {
+  // floor(v / voxel), clamped to 21 bits per axis (+-1M voxels, 100 km at 0.1 m). With AVX2 in
+  // explicit vectors: under GCC's default trapping math neither std::floor nor a float select
+  // vectorises for AVX2, and the carried block keys every point every frame.
+  alignas(64) std::int32_t ix[kBatch], iy[kBatch], iz[kBatch];
+#if defined(__AVX2__)
+  const __m256 inv = _mm256_set1_ps(inv_voxel), qmin = _mm256_set1_ps(-1048576.0f), qmax = _mm256_set1_ps(1048575.0f);
+  const __m256i off = _mm256_set1_epi32(1048576);
+  const auto q = [&](const float* v, std::int32_t* o) {
+    const __m256 f = _mm256_floor_ps(_mm256_mul_ps(_mm256_loadu_ps(v), inv));
+    _mm256_store_si256(reinterpret_cast<__m256i*>(o),
+                       _mm256_add_epi32(_mm256_cvttps_epi32(_mm256_min_ps(_mm256_max_ps(f, qmin), qmax)), off));
   };
-  const BatchI ix = q(R(0, 0) * x + R(0, 1) * y + R(0, 2) * z + t(0));
-  const BatchI iy = q(R(1, 0) * x + R(1, 1) * y + R(1, 2) * z + t(1));
-  const BatchI iz = q(R(2, 0) * x + R(2, 1) * y + R(2, 2) * z + t(2));
+  for (int i = 0; i < kBatch; i += 8) {
+    q(x + i, ix + i);
+    q(y + i, iy + i);
+    q(z + i, iz + i);
+  }
+#else
+  const auto q = [inv_voxel](float v) {
+    return static_cast<std::int32_t>(std::min(std::max(std::floor(v * inv_voxel), -1048576.0f), 1048575.0f)) + 1048576;
+  };
   for (int i = 0; i < kBatch; ++i) {
-    key[i] = (1ull << 63) | (static_cast<std::uint64_t>(ix(i)) << 42) | (static_cast<std::uint64_t>(iy(i)) << 21) |
-             static_cast<std::uint64_t>(iz(i));
+    ix[i] = q(x[i]);
+    iy[i] = q(y[i]);
+    iz[i] = q(z[i]);
+  }
+#endif
+  for (int i = 0; i < kBatch; ++i) {
+    key[i] = (1ull << 63) | (static_cast<std::uint64_t>(ix[i]) << 42) | (static_cast<std::uint64_t>(iy[i]) << 21) |
+             static_cast<std::uint64_t>(iz[i]);
   }
 }
 
@@ -63,51 +99,84 @@ bool ScanBlock<Capacity, MaxScan>::contains(std::uint64_t key, std::size_t slot)
   }
 }
 
-namespace panorama_detail {
-// a x + b y + c z with the fused operations in a fixed order, so that the scalar and the AVX-512
-// paths of the carried block round alike (left to the compiler, the contraction may differ).
-inline float row_dot(float a, float b, float c, float x, float y, float z) {
-#if defined(__FMA__)
-  return std::fma(c, z, std::fma(a, x, b * y));
-#else
-  return a * x + b * y + c * z;
-#endif
+template <std::size_t Capacity, std::size_t MaxScan>
+bool ScanBlock<Capacity, MaxScan>::taken(std::uint64_t key) const {
+  // Tested without a branch on the first two probes: whether the scan took a voxel is close to a
+  // coin flip where the block is revisited. A key never sits behind an empty slot (nothing is
+  // deleted within a frame), and longer chains are rare at this load.
+  const std::size_t s0 = slot_of(key);
+  const std::uint64_t v0 = slots_[s0], v1 = slots_[(s0 + 1) & (kSlots - 1)];
+  const bool hit = (v0 == key) | (v1 == key);
+  if ((v0 != 0) & (v1 != 0) & !hit) return contains(key, (s0 + 2) & (kSlots - 1));
+  return hit;
 }
-}  // namespace panorama_detail
+
+template <std::size_t Capacity, std::size_t MaxScan>
+Vec3 ScanBlock<Capacity, MaxScan>::body_point(std::size_t i) const {
+  const Buffer& b = buf_[cur_];
+  using panorama_detail::row_dot;
+  const Mat3f& R = R_body_block_;
+  return Vec3(row_dot(R(0, 0), R(0, 1), R(0, 2), b.x[i], b.y[i], b.z[i]) + t_body_block_(0),
+              row_dot(R(1, 0), R(1, 1), R(1, 2), b.x[i], b.y[i], b.z[i]) + t_body_block_(1),
+              row_dot(R(2, 0), R(2, 1), R(2, 2), b.x[i], b.y[i], b.z[i]) + t_body_block_(2));
+}
+
+template <std::size_t Capacity, std::size_t MaxScan>
+void ScanBlock<Capacity, MaxScan>::to_body(float* x, float* y, float* z) const {
+  const Buffer& b = buf_[cur_];
+  using panorama_detail::row_dot;
+  const Mat3f R = R_body_block_;
+  const Vec3f t = t_body_block_;
+  for (std::size_t i = 0; i < size_; ++i) {
+    x[i] = row_dot(R(0, 0), R(0, 1), R(0, 2), b.x[i], b.y[i], b.z[i]) + t(0);
+    y[i] = row_dot(R(1, 0), R(1, 1), R(1, 2), b.x[i], b.y[i], b.z[i]) + t(1);
+    z[i] = row_dot(R(2, 0), R(2, 1), R(2, 2), b.x[i], b.y[i], b.z[i]) + t(2);
+  }
+}
 
 #if defined(AWARE_SCANBLOCK_AVX512)
 template <std::size_t Capacity, std::size_t MaxScan>
-std::size_t ScanBlock<Capacity, MaxScan>::carry_wide(const Buffer& src, Buffer& dst, const Mat3f& Ri, const Vec3f& ti,
-                                                     float rmin2, float rmax2, std::size_t* out_io,
+std::size_t ScanBlock<Capacity, MaxScan>::carry_wide(const Buffer& src, Buffer& dst, const Vec3f& c, float rmin2,
+                                                     float rmax2, float inv_voxel, std::size_t* out_io,
                                                      std::size_t* merged_io) const {
-  // 16 points per step: moved and range-tested, their voxels looked up with two gathers per 8
-  // keys (the first two probes; a longer chain goes to the scalar lookup), and the kept ones
-  // compressed into the output. Only whole batches while a batch's worth of room is left: the
-  // caller's scalar loop does the rest, so both paths give the same block.
+  // 16 points per step: range-tested, keyed, their voxels looked up with two gathers per 8 keys
+  // (the first two probes; a longer chain goes to the scalar lookup), and the kept ones compressed
+  // into the output. Only whole batches while a batch's worth of room is left: the caller's scalar
+  // loop does the rest with the same operations, so both paths give the same block.
   std::size_t out = *out_io, merged = *merged_io, base = 0;
-  const __m512 r00 = _mm512_set1_ps(Ri(0, 0)), r01 = _mm512_set1_ps(Ri(0, 1)), r02 = _mm512_set1_ps(Ri(0, 2));
-  const __m512 r10 = _mm512_set1_ps(Ri(1, 0)), r11 = _mm512_set1_ps(Ri(1, 1)), r12 = _mm512_set1_ps(Ri(1, 2));
-  const __m512 r20 = _mm512_set1_ps(Ri(2, 0)), r21 = _mm512_set1_ps(Ri(2, 1)), r22 = _mm512_set1_ps(Ri(2, 2));
-  const __m512 t0 = _mm512_set1_ps(ti(0)), t1 = _mm512_set1_ps(ti(1)), t2 = _mm512_set1_ps(ti(2));
-  const __m512 lo = _mm512_set1_ps(rmin2), hi = _mm512_set1_ps(rmax2);
+  const __m512 cx = _mm512_set1_ps(c(0)), cy = _mm512_set1_ps(c(1)), cz = _mm512_set1_ps(c(2));
+  const __m512 lo = _mm512_set1_ps(rmin2), hi = _mm512_set1_ps(rmax2), inv = _mm512_set1_ps(inv_voxel);
+  const __m512 qmin = _mm512_set1_ps(-1048576.0f), qmax = _mm512_set1_ps(1048575.0f);
+  const __m512i qoff = _mm512_set1_epi32(1048576);
   const __m128i age_limit = _mm_set1_epi8(static_cast<char>(std::min(cfg_.max_scans, 255)));
   const __m512i golden = _mm512_set1_epi64(static_cast<long long>(0x9E3779B97F4A7C15ull));
   const __m512i slot_mask = _mm512_set1_epi64(static_cast<long long>(kSlots - 1));
-  const __m512i one = _mm512_set1_epi64(1);
+  const __m512i one = _mm512_set1_epi64(1), top = _mm512_set1_epi64(static_cast<long long>(1ull << 63));
   const auto* table = reinterpret_cast<const long long*>(slots_.data());
-  const auto taken8 = [&](std::size_t i) -> unsigned {
-    const __m512i k = _mm512_loadu_si512(src.key.data() + i);
+  // voxel_keys' quantisation: floor, clamp, offset.
+  const auto quant = [&](__m512 v) {
+    const __m512 f = _mm512_roundscale_ps(_mm512_mul_ps(v, inv), _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC);
+    return _mm512_add_epi32(_mm512_cvttps_epi32(_mm512_min_ps(_mm512_max_ps(f, qmin), qmax)), qoff);
+  };
+  const auto key8 = [&](__m256i ix, __m256i iy, __m256i iz) {
+    return _mm512_or_si512(_mm512_or_si512(top, _mm512_slli_epi64(_mm512_cvtepu32_epi64(ix), 42)),
+                           _mm512_or_si512(_mm512_slli_epi64(_mm512_cvtepu32_epi64(iy), 21), _mm512_cvtepu32_epi64(iz)));
+  };
+  const auto taken8 = [&](__m512i k) -> unsigned {
     const __m512i s0 = _mm512_srli_epi64(_mm512_mullo_epi64(k, golden), 64 - kSlotBits);  // = slot_of
     const __m512i s1 = _mm512_and_si512(_mm512_add_epi64(s0, one), slot_mask);
     const __m512i v0 = _mm512_i64gather_epi64(s0, table, 8);
     const __m512i v1 = _mm512_i64gather_epi64(s1, table, 8);
     unsigned t = _mm512_cmpeq_epi64_mask(v0, k) | _mm512_cmpeq_epi64_mask(v1, k);
     unsigned chain = _mm512_test_epi64_mask(v0, v0) & _mm512_test_epi64_mask(v1, v1) & ~t & 0xffu;
-    while (chain != 0) {
-      const int l = __builtin_ctz(chain);
-      chain &= chain - 1;
-      const std::uint64_t key = src.key[i + l];
-      if (contains(key, (slot_of(key) + 2) & (kSlots - 1))) t |= 1u << l;
+    if (chain != 0) {
+      alignas(64) std::uint64_t keys[8];
+      _mm512_store_si512(keys, k);
+      while (chain != 0) {
+        const int l = __builtin_ctz(chain);
+        chain &= chain - 1;
+        if (contains(keys[l], (slot_of(keys[l]) + 2) & (kSlots - 1))) t |= 1u << l;
+      }
     }
     return t;
   };
@@ -116,32 +185,27 @@ std::size_t ScanBlock<Capacity, MaxScan>::carry_wide(const Buffer& src, Buffer& 
       const std::size_t i = base + static_cast<std::size_t>(g);
       const __m512 x = _mm512_loadu_ps(src.x.data() + i), y = _mm512_loadu_ps(src.y.data() + i),
                    z = _mm512_loadu_ps(src.z.data() + i);
-      // The same operations as panorama_detail::row_dot in the scalar loop.
-      const __m512 tx =
-          _mm512_add_ps(_mm512_fmadd_ps(r02, z, _mm512_fmadd_ps(r00, x, _mm512_mul_ps(r01, y))), t0);
-      const __m512 ty =
-          _mm512_add_ps(_mm512_fmadd_ps(r12, z, _mm512_fmadd_ps(r10, x, _mm512_mul_ps(r11, y))), t1);
-      const __m512 tz =
-          _mm512_add_ps(_mm512_fmadd_ps(r22, z, _mm512_fmadd_ps(r20, x, _mm512_mul_ps(r21, y))), t2);
-      const __m512 r2 = _mm512_fmadd_ps(tz, tz, _mm512_fmadd_ps(tx, tx, _mm512_mul_ps(ty, ty)));
+      // Range from the body: the operations of panorama_detail::row_dot in the scalar loop.
+      const __m512 dx = _mm512_sub_ps(x, cx), dy = _mm512_sub_ps(y, cy), dz = _mm512_sub_ps(z, cz);
+      const __m512 r2 = _mm512_fmadd_ps(dz, dz, _mm512_fmadd_ps(dx, dx, _mm512_mul_ps(dy, dy)));
       const __m128i age1 = _mm_add_epi8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(src.age.data() + i)),
                                         _mm_set1_epi8(1));
       const unsigned keep = _mm_cmplt_epu8_mask(age1, age_limit) & _mm512_cmp_ps_mask(r2, lo, _CMP_GE_OQ) &
                             _mm512_cmp_ps_mask(r2, hi, _CMP_LE_OQ);
-      const unsigned taken = taken8(i) | (taken8(i + 8) << 8);
-      const auto kept = static_cast<__mmask16>(keep & ~taken);
-      merged += static_cast<std::size_t>(__builtin_popcount(keep & taken));
+      const __m512i ix = quant(x), iy = quant(y), iz = quant(z);
+      const unsigned hit =
+          taken8(key8(_mm512_castsi512_si256(ix), _mm512_castsi512_si256(iy), _mm512_castsi512_si256(iz))) |
+          (taken8(key8(_mm512_extracti64x4_epi64(ix, 1), _mm512_extracti64x4_epi64(iy, 1),
+                       _mm512_extracti64x4_epi64(iz, 1)))
+           << 8);
+      const auto kept = static_cast<__mmask16>(keep & ~hit);
+      merged += static_cast<std::size_t>(__builtin_popcount(keep & hit));
       // Compressed in registers, then stored whole (room for 16 is left): the stores past the
       // kept points are overwritten by the next step or lie beyond the block's size.
-      _mm512_storeu_ps(dst.x.data() + out, _mm512_maskz_compress_ps(kept, tx));
-      _mm512_storeu_ps(dst.y.data() + out, _mm512_maskz_compress_ps(kept, ty));
-      _mm512_storeu_ps(dst.z.data() + out, _mm512_maskz_compress_ps(kept, tz));
+      _mm512_storeu_ps(dst.x.data() + out, _mm512_maskz_compress_ps(kept, x));
+      _mm512_storeu_ps(dst.y.data() + out, _mm512_maskz_compress_ps(kept, y));
+      _mm512_storeu_ps(dst.z.data() + out, _mm512_maskz_compress_ps(kept, z));
       _mm_storeu_si128(reinterpret_cast<__m128i*>(dst.age.data() + out), _mm_maskz_compress_epi8(kept, age1));
-      const auto kept_lo = static_cast<__mmask8>(kept & 0xffu), kept_hi = static_cast<__mmask8>(kept >> 8);
-      _mm512_storeu_si512(dst.key.data() + out, _mm512_maskz_compress_epi64(kept_lo, _mm512_loadu_si512(src.key.data() + i)));
-      const std::size_t n_lo = static_cast<std::size_t>(__builtin_popcount(kept_lo));
-      _mm512_storeu_si512(dst.key.data() + out + n_lo,
-                          _mm512_maskz_compress_epi64(kept_hi, _mm512_loadu_si512(src.key.data() + i + 8)));
       out += static_cast<std::size_t>(__builtin_popcount(kept));
     }
   }
@@ -154,6 +218,7 @@ std::size_t ScanBlock<Capacity, MaxScan>::carry_wide(const Buffer& src, Buffer& 
 template <std::size_t Capacity, std::size_t MaxScan>
 Status ScanBlock<Capacity, MaxScan>::update(const Mat3& R_curr_prev, const Vec3& t_curr_prev, const PointXYZ* scan,
                                             std::size_t n) {
+  using panorama_detail::row_dot;
   ++stats_.frames;
   Status st = Status::kOk;
   if (R_curr_prev.allFinite() && t_curr_prev.allFinite()) {
@@ -161,8 +226,10 @@ Status ScanBlock<Capacity, MaxScan>::update(const Mat3& R_curr_prev, const Vec3&
     const Mat3 R_prev_curr = R_curr_prev.transpose();
     t_odom_body_ -= R_odom_body_ * (R_prev_curr * t_curr_prev);
     R_odom_body_ = R_odom_body_ * R_prev_curr;
+    R_body_block_ = R_odom_body_.transpose().cast<float>();
+    t_body_block_ = (-(R_odom_body_.transpose() * t_odom_body_)).cast<float>();
   } else {
-    clear();  // the old block cannot be moved into this frame: the grid restarts here
+    clear();  // the old block cannot be carried into this frame: the block restarts here
     st = Status::kNotFinite;
   }
   const float inv_voxel = 1.0f / cfg_.voxel_m;
@@ -174,16 +241,22 @@ Status ScanBlock<Capacity, MaxScan>::update(const Mat3& R_curr_prev, const Vec3&
   std::size_t dropped = 0;  // points that did not fit
   std::size_t merged = 0;
 
-  // The latest scan, newest first: its first point in a voxel claims it. Batches are keyed (one
-  // vectorised pass) and their slots prefetched before the inserts.
+  // The latest scan, moved into the block's frame: its first point in a voxel claims it. Batches
+  // are moved and keyed in vectorised passes and their slots prefetched before the inserts.
   const Mat3f R = R_odom_body_.cast<float>();
   const Vec3f t = t_odom_body_.cast<float>();
-  Batch bx = Batch::Zero(), by = Batch::Zero(), bz = Batch::Zero();  // a short batch's tail is keyed, unused
+  alignas(64) float bx[kBatch] = {}, by[kBatch] = {}, bz[kBatch] = {};  // a short batch's tail is keyed, unused
+  alignas(64) float ox[kBatch], oy[kBatch], oz[kBatch];
   std::uint64_t bkey[kBatch];
   std::size_t bslot[kBatch];
   int pending = 0;
   const auto flush_new = [&]() {
-    voxel_keys(R, t, bx, by, bz, inv_voxel, bkey);
+    for (int j = 0; j < kBatch; ++j) {
+      ox[j] = row_dot(R(0, 0), R(0, 1), R(0, 2), bx[j], by[j], bz[j]) + t(0);
+      oy[j] = row_dot(R(1, 0), R(1, 1), R(1, 2), bx[j], by[j], bz[j]) + t(1);
+      oz[j] = row_dot(R(2, 0), R(2, 1), R(2, 2), bx[j], by[j], bz[j]) + t(2);
+    }
+    voxel_keys(ox, oy, oz, inv_voxel, bkey);
     for (int j = 0; j < pending; ++j) {
       bslot[j] = slot_of(bkey[j]);
       __builtin_prefetch(&slots_[bslot[j]], 1);
@@ -195,10 +268,9 @@ Status ScanBlock<Capacity, MaxScan>::update(const Mat3& R_curr_prev, const Vec3&
       }
       // Written unconditionally and kept only if the voxel was free: whether a point merges is
       // data-dependent, and a branch on it mispredicts often.
-      dst.x[out] = bx(j);
-      dst.y[out] = by(j);
-      dst.z[out] = bz(j);
-      dst.key[out] = bkey[j];
+      dst.x[out] = ox[j];
+      dst.y[out] = oy[j];
+      dst.z[out] = oz[j];
       dst.age[out] = 0;
       const bool fresh = insert_key(bkey[j], bslot[j]);
       out += fresh ? 1u : 0u;
@@ -213,42 +285,36 @@ Status ScanBlock<Capacity, MaxScan>::update(const Mat3& R_curr_prev, const Vec3&
       ++stats_.rejected_invalid;
       continue;
     }
-    bx(pending) = p.x;
-    by(pending) = p.y;
-    bz(pending) = p.z;
+    bx[pending] = p.x;
+    by[pending] = p.y;
+    bz[pending] = p.z;
     if (++pending == kBatch) flush_new();
   }
   if (pending > 0) flush_new();
 
-  // The carried block, in age order, moved into the current frame. Its points are unique in
-  // their voxels already; one goes only if the latest scan took its voxel.
-  const Mat3f Ri = R_curr_prev.cast<float>();
-  const Vec3f ti = t_curr_prev.cast<float>();
-  // A batch is moved and range-tested in one vectorised pass (it may read past size_, into the
-  // padding at most), then compacted point by point with the voxel lookups prefetched ahead.
-  constexpr std::size_t kAhead = 24;  // lookups prefetched this many points ahead (measured)
+  // The carried block, in age order. It does not move (the block's frame is fixed) and its points
+  // are unique in their voxels already: one goes if the latest scan took its voxel, it aged out of
+  // the window, or the body came too near or went too far. Keys are recomputed from the stored
+  // coordinates: the same operations on the same floats as when the point came in.
+  const Vec3f c = t;  // the body's origin in the block's frame
   const int max_scans = cfg_.max_scans;
-  alignas(64) float tx[kBatch], ty[kBatch], tz[kBatch];
-  alignas(64) std::uint8_t keep[kBatch];
-  using panorama_detail::row_dot;
   std::size_t begin = 0;  // whole batches the wide path did
 #if defined(AWARE_SCANBLOCK_AVX512)
-  if (cfg_.wide_carry) begin = carry_wide(src, dst, Ri, ti, rmin2, rmax2, &out, &merged);
+  if (cfg_.wide_carry) begin = carry_wide(src, dst, c, rmin2, rmax2, inv_voxel, &out, &merged);
 #endif
-  for (std::size_t i = begin; i < std::min<std::size_t>(begin + kAhead, size_); ++i) {
-    __builtin_prefetch(&slots_[slot_of(src.key[i])]);
-  }
+  alignas(64) std::uint8_t keep[kBatch];
   for (std::size_t base = begin; base < size_; base += kBatch) {
+    // A batch is range-tested and keyed in vectorised passes (it may read past size_, into the
+    // padding at most), its slots prefetched, then compacted point by point.
     const float* sx = src.x.data() + base;
     const float* sy = src.y.data() + base;
     const float* sz = src.z.data() + base;
     const std::uint8_t* sa = src.age.data() + base;
+    voxel_keys(sx, sy, sz, inv_voxel, bkey);
+    for (int j = 0; j < kBatch; ++j) __builtin_prefetch(&slots_[slot_of(bkey[j])]);
     for (int j = 0; j < kBatch; ++j) {
-      tx[j] = row_dot(Ri(0, 0), Ri(0, 1), Ri(0, 2), sx[j], sy[j], sz[j]) + ti(0);
-      ty[j] = row_dot(Ri(1, 0), Ri(1, 1), Ri(1, 2), sx[j], sy[j], sz[j]) + ti(1);
-      tz[j] = row_dot(Ri(2, 0), Ri(2, 1), Ri(2, 2), sx[j], sy[j], sz[j]) + ti(2);
-      const float r2 = row_dot(tx[j], ty[j], tz[j], tx[j], ty[j], tz[j]);
-      // Kept if still in the window of the last N scans and not moved out of range.
+      const float dx = sx[j] - c(0), dy = sy[j] - c(1), dz = sz[j] - c(2);
+      const float r2 = row_dot(dx, dy, dz, dx, dy, dz);
       keep[j] = (sa[j] + 1 < max_scans) & (r2 >= rmin2) & (r2 <= rmax2);
     }
     const std::size_t m = std::min<std::size_t>(kBatch, size_ - base);
@@ -261,22 +327,13 @@ Status ScanBlock<Capacity, MaxScan>::update(const Mat3& R_curr_prev, const Vec3&
         base = size_;  // ends the outer loop
         break;
       }
-      if (i + kAhead < size_) __builtin_prefetch(&slots_[slot_of(src.key[i + kAhead])]);
-      const std::uint64_t key = src.key[i];
-      dst.x[out] = tx[j];
-      dst.y[out] = ty[j];
-      dst.z[out] = tz[j];
-      dst.key[out] = key;
+      dst.x[out] = sx[j];
+      dst.y[out] = sy[j];
+      dst.z[out] = sz[j];
       dst.age[out] = static_cast<std::uint8_t>(sa[j] + 1);
-      // Whether the scan took the voxel is close to a coin flip where the block is revisited, so
-      // the first two probes are tested without a branch; longer chains are rare at this load.
-      const std::size_t s0 = slot_of(key);
-      const std::uint64_t v0 = slots_[s0], v1 = slots_[(s0 + 1) & (kSlots - 1)];
-      bool taken = (v0 == key) | (v1 == key);  // (key cannot sit behind an empty slot)
-      if ((v0 != 0) & (v1 != 0) & !taken) taken = contains(key, (s0 + 2) & (kSlots - 1));
-      const std::size_t kept = keep[j] & static_cast<std::uint8_t>(!taken);
-      out += kept;
-      merged += keep[j] & static_cast<std::uint8_t>(taken);
+      const bool hit = taken(bkey[j]);
+      out += keep[j] & static_cast<std::uint8_t>(!hit);
+      merged += keep[j] & static_cast<std::uint8_t>(hit);
     }
   }
   // Empty the scan's voxel set for the next frame.
@@ -294,7 +351,12 @@ Status ScanBlock<Capacity, MaxScan>::update(const Mat3& R_curr_prev, const Vec3&
 }
 
 template <int H, int W, int HL, int WL>
-Status Panorama<H, W, HL, WL>::build(const float* x, const float* y, const float* z, std::size_t n) {
+Status Panorama<H, W, HL, WL>::build_impl(const float* x, const float* y, const float* z, std::size_t n,
+                                          const Mat3f* R_body_pts, const Vec3f* t_body_pts) {
+  using panorama_detail::row_dot;
+  const bool moved = R_body_pts != nullptr && t_body_pts != nullptr;
+  const Mat3f R = moved ? *R_body_pts : Mat3f::Identity();
+  const Vec3f t = moved ? *t_body_pts : Vec3f::Zero();
   ++stats_.frames;
   has_normal_.fill(0);
   Status st = Status::kOk;
@@ -317,6 +379,17 @@ Status Panorama<H, W, HL, WL>::build(const float* x, const float* y, const float
     bx_.head(m) = Eigen::Map<const BatchF>(x + base, kBatch).head(m);
     by_.head(m) = Eigen::Map<const BatchF>(y + base, kBatch).head(m);
     bz_.head(m) = Eigen::Map<const BatchF>(z + base, kBatch).head(m);
+    if (moved) {  // into the body frame, in place (row_dot: the same floats as the gather below)
+      float* __restrict px = bx_.data();
+      float* __restrict py = by_.data();
+      float* __restrict pz = bz_.data();
+      for (int j = 0; j < kBatch; ++j) {
+        const float a = px[j], b = py[j], d = pz[j];
+        px[j] = row_dot(R(0, 0), R(0, 1), R(0, 2), a, b, d) + t(0);
+        py[j] = row_dot(R(1, 0), R(1, 1), R(1, 2), a, b, d) + t(1);
+        pz[j] = row_dot(R(2, 0), R(2, 1), R(2, 2), a, b, d) + t(2);
+      }
+    }
     if (m < kBatch) {
       bx_.tail(kBatch - m).setOnes();
       by_.tail(kBatch - m).setZero();
@@ -355,9 +428,15 @@ Status Panorama<H, W, HL, WL>::build(const float* x, const float* y, const float
     const auto bits = static_cast<std::uint32_t>(w >> 32);
     const std::size_t i = static_cast<std::uint32_t>(w);
     std::memcpy(&range_[k], &bits, sizeof bits);
-    px_[k] = x[i];
-    py_[k] = y[i];
-    pz_[k] = z[i];
+    if (moved) {
+      px_[k] = row_dot(R(0, 0), R(0, 1), R(0, 2), x[i], y[i], z[i]) + t(0);
+      py_[k] = row_dot(R(1, 0), R(1, 1), R(1, 2), x[i], y[i], z[i]) + t(1);
+      pz_[k] = row_dot(R(2, 0), R(2, 1), R(2, 2), x[i], y[i], z[i]) + t(2);
+    } else {
+      px_[k] = x[i];
+      py_[k] = y[i];
+      pz_[k] = z[i];
+    }
   }
   compute_normals();
   // Low resolution: minimum range over the covered high-resolution pixels (a low row or column

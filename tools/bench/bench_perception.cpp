@@ -100,6 +100,7 @@ int bench_perception(const std::vector<std::string>& args) {
   const auto corridor = std::make_unique<tasks::Corridor<Cap::kCorridorHalfspaces>>();
   std::uniform_real_distribution<double> U(-1.0, 1.0);
   std::vector<double> t_sfc, faces;
+  std::vector<float> bxs(Cap::kScanBlockPoints), bys(Cap::kScanBlockPoints), bzs(Cap::kScanBlockPoints);
   sweep->configure(*sensor, tasks::ObservabilityConfig{});
   const Points world = hall();
   std::mt19937_64 rng(42);
@@ -139,7 +140,7 @@ int bench_perception(const std::vector<std::string>& args) {
     const auto t0 = clock::now();
     (void)block->update(T_curr_prev.linear(), T_curr_prev.translation(), scan.data(), scan.size());
     const auto t1 = clock::now();
-    (void)pano->build(block->x(), block->y(), block->z(), block->size());
+    (void)pano->build(block->x(), block->y(), block->z(), block->size(), block->R_body_block(), block->t_body_block());
     const auto t2 = clock::now();
     (void)sweep->sweep(*pano);
     const auto t3 = clock::now();
@@ -147,7 +148,8 @@ int bench_perception(const std::vector<std::string>& args) {
     const Vec3 cmd = 2.0 * Vec3(U(rng), U(rng), 0.3 * U(rng)).normalized();
     const Vec3 ref_end = T_world_body.translation() + cmd * 3.0;
     const auto t4 = clock::now();
-    (void)sfc->build(block->x(), block->y(), block->z(), block->size(), T_world_body.linear(),
+    block->to_body(bxs.data(), bys.data(), bzs.data());  // as the executive's corridor task does
+    (void)sfc->build(bxs.data(), bys.data(), bzs.data(), block->size(), T_world_body.linear(),
                      T_world_body.translation(), ref_end, corridor.get());
     const auto t5 = clock::now();
     if (f >= 20) {

@@ -147,11 +147,11 @@ TEST_CASE("ScanBlock carries the block by the pose increment and keeps the last 
   // The vehicle moves 1 m forward: the old point is now 1 m closer, in the new body frame.
   REQUIRE(block.update(I, Vec3(-1.0, 0, 0), nullptr, 0) == Status::kOk);
   REQUIRE(block.size() == 1);
-  CHECK(block.x()[0] == Approx(4.0f));
+  CHECK(block.body_point(0).x() == Approx(4.0));
   // Turn 90 deg left: what was ahead is now on the right (-y).
   const Mat3 R = Eigen::AngleAxisd(-kPi / 2, Vec3::UnitZ()).toRotationMatrix();
   REQUIRE(block.update(R, Vec3::Zero(), nullptr, 0) == Status::kOk);
-  CHECK(block.y()[0] == Approx(-4.0f).margin(1e-5));
+  CHECK(block.body_point(0).y() == Approx(-4.0).margin(1e-5));
   CHECK(block.age()[0] == 2);
   REQUIRE(block.update(I, Vec3::Zero(), nullptr, 0) == Status::kOk);  // age 3 = max_scans: gone
   CHECK(block.size() == 0);
@@ -164,7 +164,7 @@ TEST_CASE("ScanBlock voxel filter keeps the newest point per voxel", "[perceptio
   const PointXYZ scan2[2] = {b, c};
   REQUIRE(block.update(Mat3::Identity(), Vec3::Zero(), scan2, 2) == Status::kOk);
   REQUIRE(block.size() == 2);
-  CHECK(block.x()[0] == Approx(5.2f));  // b replaced a in their voxel
+  CHECK(block.body_point(0).x() == Approx(5.2));  // b replaced a in their voxel
   CHECK(block.age()[0] == 0);
   CHECK(block.stats().merged_in_voxel == 1);
 }
@@ -239,7 +239,7 @@ TEST_CASE("ScanBlock rejects NaN, Inf, too close and too far, a bad pose restart
   bad(0, 0) = nan;
   CHECK(block.update(bad, Vec3::Zero(), pts + 4, 1) == Status::kNotFinite);
   CHECK(block.size() == 1);  // only the new scan
-  CHECK(std::isfinite(block.x()[0]));
+  CHECK(block.body_point(0).allFinite());
 }
 
 TEST_CASE("ScanBlock: the AVX-512 carry and the scalar loop give the same block, bit for bit", "[perception]") {
@@ -283,4 +283,40 @@ TEST_CASE("ScanBlock: the AVX-512 carry and the scalar loop give the same block,
   CHECK(wide.stats().merged_in_voxel > 0);
   CHECK(wide.stats().dropped_overflow > 0);
   CHECK(wide.size() > 2000);
+}
+
+TEST_CASE("panorama of a ScanBlock through its transform equals the panorama of its body-frame points", "[perception]") {
+  static ScanBlock<8192, 4096> block(ScanBlockConfig{.voxel_m = 0.1f});
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> U(-1.0f, 1.0f);
+  std::vector<PointXYZ> scan;
+  for (int f = 0; f < 6; ++f) {
+    scan.clear();
+    for (int i = 0; i < 1200; ++i) scan.push_back({8.0f, 2.0f * U(rng), 1.0f * U(rng)});  // a wall ahead
+    const Mat3 R = Eigen::AngleAxisd(0.02, Vec3::UnitZ()).toRotationMatrix();
+    REQUIRE(block.update(R, Vec3(-0.2, 0.1, 0.0), scan.data(), scan.size()) == Status::kOk);
+  }
+  REQUIRE(block.size() > 3000);
+  std::vector<float> bx(block.size()), by(block.size()), bz(block.size());
+  block.to_body(bx.data(), by.data(), bz.data());
+  static Pano a, b;
+  REQUIRE(a.build(block.x(), block.y(), block.z(), block.size(), block.R_body_block(), block.t_body_block()) ==
+          Status::kOk);
+  REQUIRE(b.build(bx.data(), by.data(), bz.data(), bx.size()) == Status::kOk);
+  int valid = 0, normals = 0;
+  for (int r = 0; r < Grid::kRows; ++r) {
+    for (int c = 0; c < Grid::kCols; ++c) {
+      REQUIRE(a.has_point(r, c) == b.has_point(r, c));
+      if (!a.has_point(r, c)) continue;
+      ++valid;
+      REQUIRE(a.range(r, c) == b.range(r, c));
+      REQUIRE((a.point(r, c) - b.point(r, c)).norm() == 0.0);
+      REQUIRE(a.has_normal(r, c) == b.has_normal(r, c));
+      normals += a.has_normal(r, c) ? 1 : 0;
+    }
+  }
+  CHECK(valid > 500);
+  CHECK(normals > 20);  // the comparison covered pixels with normals too
+  // The block frame is not the body frame here: the wall was seen from six poses.
+  CHECK(std::abs(block.x()[0] - bx[0]) > 0.1f);
 }
