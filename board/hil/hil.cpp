@@ -246,7 +246,8 @@ int run_hil(const HilConfig& cfg, HilReport* rep, char* why, std::size_t why_len
       st.safe_action = static_cast<std::uint8_t>(s.stack.health.action);
       st.lio_phase = static_cast<std::uint8_t>(s.stack.lio.status().phase);
       st.flags = static_cast<std::uint8_t>((o.valid ? mc::kStatusOdometryValid : 0) |
-                                           (s.stack.policy.loaded() ? mc::kStatusPolicyLoaded : 0));
+                                           (s.stack.policy.loaded() ? mc::kStatusPolicyLoaded : 0) |
+                                           (s.stack.mpc.status().corridor_violated ? mc::kStatusCorridorViolated : 0));
       st.deadline_misses = static_cast<std::uint32_t>(exec.status().deadline_misses);
       st.frames = static_cast<std::uint32_t>(exec.status().major_frames);
       st.inputs_rejected = static_cast<std::uint32_t>(inputs_rejected);

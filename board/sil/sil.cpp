@@ -320,7 +320,7 @@ int run_sil(const SilConfig& cfg, std::string* error) {
   std::ofstream trace(cfg.out_dir + "/trace.csv");
   trace << "t_s,yaw_rad,yaw_rate_rad_s,lambda_p,lambda_v,lambda_a,lambda_yaw_rate,lambda_obs,j_obs_current,"
            "best_heading_rad\n";
-  double min_clearance = 1e9, yaw_rate_abs = 0.0, lambda_sum = 0.0;
+  double min_clearance = 1e9, yaw_rate_abs = 0.0, lambda_sum = 0.0, corridor_violation_max = 0.0;
   int collisions = 0, frames = 0, samples = 0;
   bool in_collision = false;
   sim::Frame frame;
@@ -375,6 +375,7 @@ int run_sil(const SilConfig& cfg, std::string* error) {
     const double clearance = index.nearest(qs.p_world_m, 3.0);
     if (frame.t0_s >= kHover_s) {
       min_clearance = std::min(min_clearance, clearance);
+      corridor_violation_max = std::max(corridor_violation_max, stack->mpc.status().corridor_violation_m);
       yaw_rate_abs += std::fabs(qs.w_body_rps.z());
       ++frames;
     }
@@ -465,6 +466,8 @@ int run_sil(const SilConfig& cfg, std::string* error) {
       << ", \"drift_rate_pct\": " << jnum(ape_ok ? a.drift_rate_pct : NAN)
       << ", \"rte_10m_rmse_m\": " << jnum(eval::relative_translation_rmse(est, gt, 10.0))
       << ", \"min_clearance_m\": " << jnum(min_clearance) << ", \"collisions\": " << collisions
+      << ", \"corridor_violation_max_m\": " << jnum(corridor_violation_max)
+      << ", \"corridor_violated_solves\": " << stack->mpc.status().violated_solves
       << ", \"frames\": " << frame_ms.size() << ", \"deadline_misses\": " << es.deadline_misses
       << ", \"frame_ms_p99\": " << jnum(pct(frame_ms, 0.99)) << ", \"frame_ms_max\": " << jnum(pct(frame_ms, 1.0))
       << ", \"yaw_rate_abs_mean\": " << jnum(frames ? yaw_rate_abs / frames : 0.0)

@@ -99,6 +99,8 @@ struct MpcStatus {
   PlanSource source = PlanSource::kBraking;
   int iterations = 0;                 // the larger of the two QPs
   double corridor_violation_m = 0.0;  // largest soft slack: the corridor could not be kept by this much
+  bool corridor_violated = false;     // ... by more than MpcConfig::report_violation_m (status flag)
+  std::uint64_t violated_solves = 0;
   int shifts = 0;                     // consecutive frames served from the previous plan
   std::uint64_t solves = 0, failures = 0, shifted = 0, braking = 0, invalid_inputs = 0;
   std::uint64_t bounds_widened = 0;  // solves whose v/a bounds were widened to admit the current state
@@ -116,6 +118,7 @@ struct MpcConfig {
   double soft_linear = 1e5;  // corridor slack penalty: exact while the multipliers stay below it
   double soft_quadratic = 1e2;
   double accept_violation_m = 0.05;  // an iteration-capped solution is used if its residuals are small
+  double report_violation_m = 0.05;  // soft slack above this is reported as a corridor violation
   double brake_gain_v = 2.0;         // braking plan: jerk = -kv v - ka a, clamped
   double brake_gain_a = 3.0;
   // Altitude hold (as a flight controller's position mode): while the pilot's vertical command

@@ -306,6 +306,8 @@ Status MpcTask<N, NG>::step(const MpcInput<NG>& in, MpcPlan<N>* plan) {
   status_.yaw = yqp_.solve(yaw_, cfg_.qp);
   status_.iterations = std::max(tqp_.stats().iterations, yqp_.stats().iterations);
   status_.corridor_violation_m = tqp_.stats().max_soft_violation;
+  status_.corridor_violated = status_.corridor_violation_m > cfg_.report_violation_m;
+  if (status_.corridor_violated) ++status_.violated_solves;
 
   auto usable = [&](mpc::QpStatus st, const mpc::QpStats& stats) {
     return st == mpc::QpStatus::kConverged ||

@@ -202,6 +202,7 @@ static void wall_push(const char* scene) {
   const tasks::SfcConfig sfc;
   CHECK(field(m, "min_clearance_m") - sfc.vehicle_radius_m >= sfc.margin_m - 0.02);
   CHECK(field(m, "path_length_m") > 1.0);  // it did move (along or away from the walls)
+  CHECK(field(m, "corridor_violation_max_m") < 0.1);  // the plans kept the corridor (soft slack only)
 }
 
 #define AWARE_WALL_PUSH_TEST(scene) \

@@ -151,6 +151,8 @@ TEST_CASE("a corridor that excludes the start: soft solution, violation reported
   CHECK(plan.source == PlanSource::kSolved);
   CHECK(task.status().corridor_violation_m > 0.5);    // the first stages cannot be inside
   CHECK(task.status().corridor_violation_m <= 1.0 + 1e-6);
+  CHECK(task.status().corridor_violated);  // reported (the status flag, metrics.json)
+  CHECK(task.status().violated_solves == 1);
   CHECK(plan.p[kN].x() > 0.9);  // and the plan heads into the corridor
 }
 
@@ -162,6 +164,7 @@ TEST_CASE("the corridor holds when the pilot pushes toward a wall", "[mpc]") {
   REQUIRE(in.corridor.push_back(Halfspace{Vec3(0, 1, 0), 1.0}) == Status::kOk);  // wall at y = 1
   REQUIRE(task.step(in, &plan) == Status::kOk);
   CHECK(task.status().corridor_violation_m < 1e-6);
+  CHECK_FALSE(task.status().corridor_violated);
   for (int k = 0; k <= kN; ++k) CHECK(plan.p[k].y() <= 1.0 + 1e-6);
   CHECK(plan.p[kN].y() > 0.9);  // gets close to the wall, but no further
 }
