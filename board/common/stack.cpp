@@ -137,13 +137,17 @@ Status sfc_task(Stack& s, const FrameInfo&) {
     const Mat3f Rt = s.R_world_body.transpose().cast<float>();
     const Vec3f p = s.state.p_world_m.cast<float>();
     const std::size_t cap = n + Capacity::kSfcMapPoints;
-    const float half = static_cast<float>(s.cfg.sfc.local_range_m + s.cfg.sfc.vehicle_radius_m + s.cfg.sfc.margin_m);
+    const float half = static_cast<float>(s.cfg.sfc.local_range_m + s.cfg.sfc.vehicle_radius_m + s.cfg.sfc.margin_m +
+                                          s.cfg.sfc_map_gap_m);
+    const auto gap = static_cast<float>(s.cfg.sfc_map_gap_m);
     s.lio.map().for_each_near(p, half, [&](const Vec3f& q) {
       if (n >= cap) {
         ++s.sfc_map_points_dropped;
         return;
       }
-      const Vec3f b = Rt * (q - p);
+      Vec3f b = Rt * (q - p);
+      const float r = b.norm();
+      b *= r > gap ? (r - gap) / r : 0.0f;  // at most onto the vehicle: the corridor then shrinks
       s.sfc_x[n] = b.x();
       s.sfc_y[n] = b.y();
       s.sfc_z[n] = b.z();

@@ -72,6 +72,10 @@ struct StackConfig {
   // Unseen space is not free: when the panorama has no return within a few degrees of the pilot's
   // intended direction, the corridor gets a virtual obstacle this far along it.
   double unseen_obstacle_m = 1.2;
+  // The LIO map keeps a few points per 0.5 m voxel, so the surface can lie this much nearer than
+  // its nearest sample (a trunk beside the path: 0.53 m to the nearest sample, 0.22 m to the
+  // bark): the corridor takes map points this much nearer to the vehicle.
+  double sfc_map_gap_m = 0.3;
   tasks::HealthConfig health{};
 };
 
