@@ -95,7 +95,6 @@ class ScanBlock {
     return b;
   }();
   static constexpr std::size_t kSlots = std::size_t{1} << kSlotBits;
-  using Batch = Eigen::Array<float, kBatch, 1>;
   // Keys of a batch of block-frame points (kBatch of each coordinate).
   static void voxel_keys(const float* x, const float* y, const float* z, float inv_voxel, std::uint64_t* key);
   static std::size_t slot_of(std::uint64_t key) { return hash_slot(key, kSlotBits); }

@@ -27,6 +27,12 @@ inline float row_dot(float a, float b, float c, float x, float y, float z) {
   return a * x + b * y + c * z;
 #endif
 }
+// p' = R p + t with row_dot on each row: the one transform every path above uses.
+inline void transform(const Mat3f& R, const Vec3f& t, float x, float y, float z, float* ox, float* oy, float* oz) {
+  *ox = row_dot(R(0, 0), R(0, 1), R(0, 2), x, y, z) + t(0);
+  *oy = row_dot(R(1, 0), R(1, 1), R(1, 2), x, y, z) + t(1);
+  *oz = row_dot(R(2, 0), R(2, 1), R(2, 2), x, y, z) + t(2);
+}
 }  // namespace panorama_detail
 
 template <std::size_t Capacity, std::size_t MaxScan>
@@ -114,24 +120,17 @@ bool ScanBlock<Capacity, MaxScan>::taken(std::uint64_t key) const {
 template <std::size_t Capacity, std::size_t MaxScan>
 Vec3 ScanBlock<Capacity, MaxScan>::body_point(std::size_t i) const {
   const Buffer& b = buf_[cur_];
-  using panorama_detail::row_dot;
-  const Mat3f& R = R_body_block_;
-  return Vec3(row_dot(R(0, 0), R(0, 1), R(0, 2), b.x[i], b.y[i], b.z[i]) + t_body_block_(0),
-              row_dot(R(1, 0), R(1, 1), R(1, 2), b.x[i], b.y[i], b.z[i]) + t_body_block_(1),
-              row_dot(R(2, 0), R(2, 1), R(2, 2), b.x[i], b.y[i], b.z[i]) + t_body_block_(2));
+  float x, y, z;
+  panorama_detail::transform(R_body_block_, t_body_block_, b.x[i], b.y[i], b.z[i], &x, &y, &z);
+  return Vec3(x, y, z);
 }
 
 template <std::size_t Capacity, std::size_t MaxScan>
 void ScanBlock<Capacity, MaxScan>::to_body(float* x, float* y, float* z) const {
   const Buffer& b = buf_[cur_];
-  using panorama_detail::row_dot;
   const Mat3f R = R_body_block_;
   const Vec3f t = t_body_block_;
-  for (std::size_t i = 0; i < size_; ++i) {
-    x[i] = row_dot(R(0, 0), R(0, 1), R(0, 2), b.x[i], b.y[i], b.z[i]) + t(0);
-    y[i] = row_dot(R(1, 0), R(1, 1), R(1, 2), b.x[i], b.y[i], b.z[i]) + t(1);
-    z[i] = row_dot(R(2, 0), R(2, 1), R(2, 2), b.x[i], b.y[i], b.z[i]) + t(2);
-  }
+  for (std::size_t i = 0; i < size_; ++i) panorama_detail::transform(R, t, b.x[i], b.y[i], b.z[i], x + i, y + i, z + i);
 }
 
 #if defined(AWARE_SCANBLOCK_AVX512)
@@ -251,11 +250,7 @@ Status ScanBlock<Capacity, MaxScan>::update(const Mat3& R_curr_prev, const Vec3&
   std::size_t bslot[kBatch];
   int pending = 0;
   const auto flush_new = [&]() {
-    for (int j = 0; j < kBatch; ++j) {
-      ox[j] = row_dot(R(0, 0), R(0, 1), R(0, 2), bx[j], by[j], bz[j]) + t(0);
-      oy[j] = row_dot(R(1, 0), R(1, 1), R(1, 2), bx[j], by[j], bz[j]) + t(1);
-      oz[j] = row_dot(R(2, 0), R(2, 1), R(2, 2), bx[j], by[j], bz[j]) + t(2);
-    }
+    for (int j = 0; j < kBatch; ++j) panorama_detail::transform(R, t, bx[j], by[j], bz[j], ox + j, oy + j, oz + j);
     voxel_keys(ox, oy, oz, inv_voxel, bkey);
     for (int j = 0; j < pending; ++j) {
       bslot[j] = slot_of(bkey[j]);
@@ -353,7 +348,6 @@ Status ScanBlock<Capacity, MaxScan>::update(const Mat3& R_curr_prev, const Vec3&
 template <int H, int W, int HL, int WL>
 Status Panorama<H, W, HL, WL>::build_impl(const float* x, const float* y, const float* z, std::size_t n,
                                           const Mat3f* R_body_pts, const Vec3f* t_body_pts) {
-  using panorama_detail::row_dot;
   const bool moved = R_body_pts != nullptr && t_body_pts != nullptr;
   const Mat3f R = moved ? *R_body_pts : Mat3f::Identity();
   const Vec3f t = moved ? *t_body_pts : Vec3f::Zero();
@@ -379,16 +373,11 @@ Status Panorama<H, W, HL, WL>::build_impl(const float* x, const float* y, const 
     bx_.head(m) = Eigen::Map<const BatchF>(x + base, kBatch).head(m);
     by_.head(m) = Eigen::Map<const BatchF>(y + base, kBatch).head(m);
     bz_.head(m) = Eigen::Map<const BatchF>(z + base, kBatch).head(m);
-    if (moved) {  // into the body frame, in place (row_dot: the same floats as the gather below)
+    if (moved) {  // into the body frame, in place (the same floats as the gather below)
       float* __restrict px = bx_.data();
       float* __restrict py = by_.data();
       float* __restrict pz = bz_.data();
-      for (int j = 0; j < kBatch; ++j) {
-        const float a = px[j], b = py[j], d = pz[j];
-        px[j] = row_dot(R(0, 0), R(0, 1), R(0, 2), a, b, d) + t(0);
-        py[j] = row_dot(R(1, 0), R(1, 1), R(1, 2), a, b, d) + t(1);
-        pz[j] = row_dot(R(2, 0), R(2, 1), R(2, 2), a, b, d) + t(2);
-      }
+      for (int j = 0; j < kBatch; ++j) panorama_detail::transform(R, t, px[j], py[j], pz[j], px + j, py + j, pz + j);
     }
     if (m < kBatch) {
       bx_.tail(kBatch - m).setOnes();
@@ -429,9 +418,7 @@ Status Panorama<H, W, HL, WL>::build_impl(const float* x, const float* y, const 
     const std::size_t i = static_cast<std::uint32_t>(w);
     std::memcpy(&range_[k], &bits, sizeof bits);
     if (moved) {
-      px_[k] = row_dot(R(0, 0), R(0, 1), R(0, 2), x[i], y[i], z[i]) + t(0);
-      py_[k] = row_dot(R(1, 0), R(1, 1), R(1, 2), x[i], y[i], z[i]) + t(1);
-      pz_[k] = row_dot(R(2, 0), R(2, 1), R(2, 2), x[i], y[i], z[i]) + t(2);
+      panorama_detail::transform(R, t, x[i], y[i], z[i], &px_[k], &py_[k], &pz_[k]);
     } else {
       px_[k] = x[i];
       py_[k] = y[i];
