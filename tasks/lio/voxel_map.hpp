@@ -1,7 +1,9 @@
 // The LIO map: a hashed voxel grid in the style of Faster-LIO's iVox with a compile-time capacity.
 // Each voxel keeps up to PerVoxel points; when every voxel is in use the least recently used one
 // is evicted (the map follows the vehicle). Open addressing with linear probing and
-// backward-shift deletion: no allocation, no tombstones.
+// backward-shift deletion: no allocation, no tombstones. The table holds each voxel's key beside
+// its index, so a probe reads consecutive slots and only a hit touches the voxel itself: the
+// registration's lookups are cache misses, and they are most of its time.
 #pragma once
 
 #include <algorithm>
@@ -35,7 +37,7 @@ class VoxelMap {
     clear();
   }
   void clear() {
-    slots_.fill(kNone);
+    slots_.fill(Slot{});
     used_ = 0;
     head_ = tail_ = kNone;
     evictions_ = 0;
@@ -82,12 +84,12 @@ class VoxelMap {
   }
 
   // Up to k nearest points within sqrt(max_d2) among the query's voxel and its six face
-  // neighbours, nearest first. Returns how many were found.
-  int knn(const Vec3f& p, int k, float max_d2, Vec3f* out, float* out_d2) {
+  // neighbours, nearest first. Returns how many were found. A query does not count as use (as in
+  // Faster-LIO's iVox): the scan's points are inserted after it, which refreshes the same voxels.
+  int knn(const Vec3f& p, int k, float max_d2, Vec3f* out, float* out_d2) const {
     int n = 0;
     const int ix = static_cast<int>(std::floor(p.x() * inv_)), iy = static_cast<int>(std::floor(p.y() * inv_)),
               iz = static_cast<int>(std::floor(p.z() * inv_));
-    static constexpr int kOff[7][3] = {{0, 0, 0}, {1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
     // Distance from p to each face of its voxel (a neighbour's points are at least that far). Once
     // k points are nearer than a face, its neighbour cannot change the result and is not looked
     // up: most lookups are cache misses. The margin covers the rounding of the voxel index.
@@ -99,9 +101,8 @@ class VoxelMap {
         const float f = face[o] - 1e-3f;
         if (f > 0.0f && f * f > out_d2[k - 1]) continue;
       }
-      const std::uint32_t v = find(pack(ix + kOff[o][0], iy + kOff[o][1], iz + kOff[o][2]));
+      const std::uint32_t v = find(pack(ix + kFaceOffsets[o][0], iy + kFaceOffsets[o][1], iz + kFaceOffsets[o][2]));
       if (v == kNone) continue;
-      if (o == 0) touch(v);
       const Voxel& vox = voxels_[v];
       for (int i = 0; i < vox.n; ++i) {
         const Vec3f& q = vox.pts[static_cast<std::size_t>(i)];
@@ -143,13 +144,18 @@ class VoxelMap {
   float voxel_m() const { return voxel_m_; }
 
  private:
-  struct Voxel {
-    std::int64_t key = 0;
-    std::uint32_t prev = kNone, next = kNone;  // LRU list: head is the most recently used
-    std::uint32_t slot = kNone;
+  // Count and points first and the voxel on a cache-line boundary: a query reads the fewest lines.
+  struct alignas(64) Voxel {
     int n = 0;
     std::array<Vec3f, PerVoxel> pts{};
+    std::uint32_t prev = kNone, next = kNone;  // LRU list: head is the most recently used
+    std::uint32_t slot = kNone;
   };
+  struct Slot {
+    std::int64_t key = 0;
+    std::uint32_t voxel = kNone;
+  };
+  static constexpr int kFaceOffsets[7][3] = {{0, 0, 0}, {1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
 
   static std::int64_t pack(int x, int y, int z) {
     return (static_cast<std::int64_t>(x) & 0x1FFFFF) | ((static_cast<std::int64_t>(y) & 0x1FFFFF) << 21) |
@@ -162,9 +168,9 @@ class VoxelMap {
   static std::size_t home(std::int64_t key) { return hash_slot(static_cast<std::uint64_t>(key), std::countr_zero(kTable)); }
   std::uint32_t find(std::int64_t key) const {
     for (std::size_t s = home(key);; s = (s + 1) & (kTable - 1)) {
-      const std::uint32_t v = slots_[s];
-      if (v == kNone) return kNone;
-      if (voxels_[v].key == key) return v;
+      const Slot& slot = slots_[s];
+      if (slot.voxel == kNone) return kNone;
+      if (slot.key == key) return slot.voxel;
     }
   }
   std::uint32_t create(std::int64_t key) {
@@ -179,12 +185,11 @@ class VoxelMap {
       ++evictions_;
     }
     Voxel& vox = voxels_[v];
-    vox.key = key;
     vox.n = 0;
     vox.prev = vox.next = kNone;
     std::size_t s = home(key);
-    while (slots_[s] != kNone) s = (s + 1) & (kTable - 1);
-    slots_[s] = v;
+    while (slots_[s].voxel != kNone) s = (s + 1) & (kTable - 1);
+    slots_[s] = Slot{key, v};
     vox.slot = static_cast<std::uint32_t>(s);
     push_front(v);
     return v;
@@ -192,16 +197,15 @@ class VoxelMap {
   // Backward-shift deletion keeps every probe sequence unbroken.
   void erase_slot(std::uint32_t slot) {
     std::size_t hole = slot;
-    slots_[hole] = kNone;
-    for (std::size_t s = (hole + 1) & (kTable - 1); slots_[s] != kNone; s = (s + 1) & (kTable - 1)) {
-      const std::uint32_t v = slots_[s];
-      const std::size_t h = home(voxels_[v].key);
-      // Move v into the hole if its home is not cyclically in (hole, s].
+    slots_[hole] = Slot{};
+    for (std::size_t s = (hole + 1) & (kTable - 1); slots_[s].voxel != kNone; s = (s + 1) & (kTable - 1)) {
+      const std::size_t h = home(slots_[s].key);
+      // Move the entry into the hole if its home is not cyclically in (hole, s].
       const bool between = hole <= s ? (h > hole && h <= s) : (h > hole || h <= s);
       if (!between) {
-        slots_[hole] = v;
-        voxels_[v].slot = static_cast<std::uint32_t>(hole);
-        slots_[s] = kNone;
+        slots_[hole] = slots_[s];
+        voxels_[slots_[s].voxel].slot = static_cast<std::uint32_t>(hole);
+        slots_[s] = Slot{};
         hole = s;
       }
     }
@@ -226,7 +230,7 @@ class VoxelMap {
   }
 
   float voxel_m_ = 0.5f, inv_ = 2.0f, min_d2_ = 0.01f;
-  std::array<std::uint32_t, kTable> slots_{};
+  std::array<Slot, kTable> slots_{};
   std::array<Voxel, MaxVoxels> voxels_{};
   std::size_t used_ = 0, points_ = 0;
   std::uint32_t head_ = kNone, tail_ = kNone;

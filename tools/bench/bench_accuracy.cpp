@@ -3,6 +3,7 @@
 // seeds, methods as columns, scenes as rows (the eight procedural families plus the real maps).
 #include <fcntl.h>
 #include <spawn.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -65,6 +66,7 @@ struct Run {
   double duration_s;
   pid_t pid = 0;
   int status = -1;
+  double cpu_s = 0.0;  // user + system time of the flight's process
 };
 
 std::string self_exe() {
@@ -227,11 +229,14 @@ int bench_accuracy(const std::vector<std::string>& args) {
       posix_spawn_file_actions_destroy(&fa);
     }
     int st = 0;
-    const pid_t pid = waitpid(-1, &st, 0);
+    struct rusage ru {};
+    const pid_t pid = wait4(-1, &st, 0, &ru);
     if (pid <= 0) break;
     for (auto& r : runs) {
       if (r.pid != pid) continue;
       r.status = WIFEXITED(st) ? WEXITSTATUS(st) : 128;
+      r.cpu_s = static_cast<double>(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) +
+                1e-6 * static_cast<double>(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec);
       --running;
       ++done;
       if (r.status != 0) ++failed;
@@ -295,6 +300,24 @@ int bench_accuracy(const std::vector<std::string>& args) {
     csv << '\n';
     js << '}';
   }
+  // Speed: CPU seconds per simulated second, per row and in all (the closed loop on one core:
+  // render, LIO and the decision loop; each flight is one single-threaded process).
+  double cpu_all = 0.0, flown_all = 0.0;
+  std::map<std::string, std::pair<double, double>> speed;  // row -> (cpu, flown)
+  for (const auto& r : runs) {
+    if (r.status != 0) continue;
+    cpu_all += r.cpu_s;
+    flown_all += r.duration_s;
+    speed[r.row].first += r.cpu_s;
+    speed[r.row].second += r.duration_s;
+  }
+  const double factor_all = cpu_all > 0.0 ? flown_all / cpu_all : 0.0;
+  js << "}, \"cpu_s\": " << cpu_all << ", \"flown_s\": " << flown_all << ", \"realtime_factor_per_core\": " << factor_all
+     << ", \"realtime_factor_by_row\": {";
+  for (std::size_t ri = 0; ri < rows.size(); ++ri) {
+    const auto& sp = speed[rows[ri].name];
+    js << (ri ? ", " : "") << '"' << rows[ri].name << "\": " << (sp.first > 0.0 ? sp.second / sp.first : 0.0);
+  }
   js << "}}\n";
   for (const auto& s : skipped) md << "\nSkipped: " << s << '\n';
   md.close();
@@ -304,6 +327,12 @@ int bench_accuracy(const std::vector<std::string>& args) {
                            out_dir + "' > /dev/null";
   const bool plotted = std::system(plot.c_str()) == 0;
   std::printf("%s", plotted ? "plots: ape_boxplot.png, ape_cdf.png\n" : "plots: not made (python3-matplotlib missing?)\n");
+  std::printf("\nspeed (simulated s per CPU s, one process per flight):");
+  for (const auto& row : rows) {
+    const auto& sp = speed[row.name];
+    if (sp.first > 0.0) std::printf(" %s %.1fx;", row.name.c_str(), sp.second / sp.first);
+  }
+  std::printf("\n  in all %.0f CPU s for %.0f s flown: %.2fx real time per core\n", cpu_all, flown_all, factor_all);
   std::printf("\n%zu flights, %zu failed, %.0f s; tables in %s/ape_table.{md,csv,json}\n", runs.size(), failed,
               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), out_dir.c_str());
   return failed == runs.size() ? 1 : 0;

@@ -231,7 +231,7 @@ LidarRenderer::LidarRenderer(const Points& map, const Points& normals, double ma
   }
   const double res = config_.zbuffer_res_deg * kPi / 180.0;
   const auto full = static_cast<std::size_t>(std::ceil(2 * kPi / res) * (std::ceil(kPi / res) + 1));
-  zbuf_.assign(full, Pixel{kNoReturn, 0});  // the largest window any scan can use
+  zbuf_.assign(full, make_pixel(kNoReturn, 0));  // the largest window any scan can use
   std::normal_distribution<float> n01(0.0f, 1.0f);
   gauss_.resize(kGaussTable);
   for (float& g : gauss_) g = n01(rng_);
@@ -241,13 +241,13 @@ LidarRenderer::LidarRenderer(const Points& map, const Points& normals, double ma
 void LidarRenderer::refresh_tiles(const View& v, int tile_rows, int tile_cols) {
   for (int ty = 0; ty < tile_rows; ++ty)
     for (int tx = 0; tx < tile_cols; ++tx) {
-      float m = 0.0f;
+      Pixel m = 0;
       const int r1 = std::min(v.rows, (ty + 1) * kTile), c1 = std::min(v.cols, (tx + 1) * kTile);
       for (int r = ty * kTile; r < r1; ++r) {
         const Pixel* z = zbuf_.data() + static_cast<std::size_t>(r) * static_cast<std::size_t>(v.cols);
-        for (int cc = tx * kTile; cc < c1; ++cc) m = std::max(m, z[cc].range_m);
+        for (int cc = tx * kTile; cc < c1; ++cc) m = std::max(m, z[cc]);
       }
-      tile_max_[static_cast<std::size_t>(ty) * static_cast<std::size_t>(tile_cols) + static_cast<std::size_t>(tx)] = m;
+      tile_max_[static_cast<std::size_t>(ty) * static_cast<std::size_t>(tile_cols) + static_cast<std::size_t>(tx)] = pixel_range_m(m);
     }
 }
 
@@ -385,7 +385,7 @@ void LidarRenderer::splat(const View& v) {
         continue;
       }
       const int row = static_cast<int>(frow);
-      const float hidden = zbuf_[static_cast<std::size_t>(row) * static_cast<std::size_t>(cols) + static_cast<std::size_t>(col)].range_m;
+      const float hidden = pixel_range_m(zbuf_[static_cast<std::size_t>(row) * static_cast<std::size_t>(cols) + static_cast<std::size_t>(col)]);
       if (hidden < r * 0.97f - 0.05f) {  // behind a nearer surface: skip its splat
         ++stats_.points_occluded;
         continue;
@@ -396,7 +396,8 @@ void LidarRenderer::splat(const View& v) {
       ++stats_.points_projected;
       stats_.pixel_writes += static_cast<std::size_t>((2 * kr + 1) * (2 * kc + 1));
       // Columns as at most two contiguous runs (the azimuth wraps only in a full-circle window);
-      // the per-pixel update is branch-free so it vectorises.
+      // the per-pixel update is an integer minimum, which vectorises.
+      const Pixel key = make_pixel(r, i);
       int runs[2][2] = {{col - kc, col + kc}, {0, -1}};
       if (v.wrap) {
         if (runs[0][0] < 0) {
@@ -416,9 +417,7 @@ void LidarRenderer::splat(const View& v) {
         const std::size_t base = static_cast<std::size_t>(rr) * static_cast<std::size_t>(cols);
         Pixel* z = zbuf_.data() + base;
         for (const auto& run : runs) {
-          for (int cc = run[0]; cc <= run[1]; ++cc) {
-            if (r < z[cc].range_m) z[cc] = {r, i};
-          }
+          for (int cc = run[0]; cc <= run[1]; ++cc) z[cc] = std::min(z[cc], key);
         }
       }
     }
@@ -458,7 +457,7 @@ std::size_t LidarRenderer::render(double t0_s, const std::vector<Pose>& poses, s
     v.az0 = static_cast<float>(-(az_half + margin));
   }
   t_phase = clock::now();
-  std::fill_n(zbuf_.begin(), static_cast<std::ptrdiff_t>(v.rows) * v.cols, Pixel{kNoReturn, 0});
+  std::fill_n(zbuf_.begin(), static_cast<std::ptrdiff_t>(v.rows) * v.cols, make_pixel(kNoReturn, 0));
   stats_.clear_us = us(t_phase);
   t_phase = clock::now();
   splat(v);
@@ -506,9 +505,9 @@ std::size_t LidarRenderer::render(double t0_s, const std::vector<Pose>& poses, s
   constexpr std::size_t kAheadPixel = 16, kAheadSurfel = 8;
   for (std::size_t k = 0; k < n; ++k) {
     if (k + kAheadPixel < n && ray_pix_[k + kAheadPixel] != kNoPixel) __builtin_prefetch(&zbuf_[ray_pix_[k + kAheadPixel]]);
-    if (k + kAheadSurfel < n && ray_pix_[k + kAheadSurfel] != kNoPixel) __builtin_prefetch(&surfels_[zbuf_[ray_pix_[k + kAheadSurfel]].point]);
+    if (k + kAheadSurfel < n && ray_pix_[k + kAheadSurfel] != kNoPixel) __builtin_prefetch(&surfels_[pixel_point(zbuf_[ray_pix_[k + kAheadSurfel]])]);
     const std::uint32_t pix = ray_pix_[k];
-    if (pix == kNoPixel || zbuf_[pix].range_m == kNoReturn) continue;
+    if (pix == kNoPixel || pixel_range_m(zbuf_[pix]) == kNoReturn) continue;
     const float t = dts_[k];
     const std::size_t b = std::min(blocks - 1, static_cast<std::size_t>(static_cast<double>(t) / kBlock_s));
     const Eigen::Matrix3f& M = block_M_[b];
@@ -516,7 +515,7 @@ std::size_t LidarRenderer::render(double t0_s, const std::vector<Pose>& poses, s
     // Intersect the ray from the sensor's position at the ray's own time with the plane of the
     // nearest surface sample in that pixel; grazing rays fall back to the sample itself.
     const Eigen::Vector3f& o = block_o_[b];
-    const Surfel& sf = surfels_[zbuf_[pix].point];
+    const Surfel& sf = surfels_[pixel_point(zbuf_[pix])];
     const Eigen::Vector3f q = v.R_buf_world * (sf.p - v.centre);
     const Eigen::Vector3f nq = v.R_buf_world * sf.n;
     const float denom = nq.dot(db);

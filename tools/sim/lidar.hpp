@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cstdint>
+#include <cstring>
 #include <random>
 #include <vector>
 
@@ -108,10 +109,22 @@ class LidarRenderer {
     Eigen::Vector3f p, n;
     float pad[2];
   };
-  struct Pixel {
-    float range_m;
-    std::uint32_t point;  // nearest map point (sorted index)
-  };
+  // A z-buffer pixel: the range's float bits above the nearest map point's (sorted) index. Ranges
+  // are positive, so their bits order as the floats do, and the depth test is an integer minimum
+  // (eight pixels per instruction where the build has AVX-512).
+  using Pixel = std::uint64_t;
+  static Pixel make_pixel(float range_m, std::uint32_t point) {
+    std::uint32_t bits;
+    std::memcpy(&bits, &range_m, sizeof bits);
+    return (static_cast<Pixel>(bits) << 32) | point;
+  }
+  static float pixel_range_m(Pixel p) {
+    const auto bits = static_cast<std::uint32_t>(p >> 32);
+    float r;
+    std::memcpy(&r, &bits, sizeof r);
+    return r;
+  }
+  static std::uint32_t pixel_point(Pixel p) { return static_cast<std::uint32_t>(p); }
   std::vector<float> xs_, ys_, zs_;      // map points by bucket, by coordinate (the splat projects them in batches)
   std::vector<float> proj_r_, proj_col_, proj_row_, proj_rxy_;  // one bucket's projection
   std::vector<Surfel> surfels_;          // the same points with their normals (the rays read them at random)
