@@ -210,6 +210,13 @@ Status sfc_task(Stack& s, const FrameInfo&) {
   }
   const Status st = s.sfc.build(s.sfc_x.data(), s.sfc_y.data(), s.sfc_z.data(), n, s.R_world_body, s.state.p_world_m,
                                 ref_end, &s.corridor);
+  s.sfc_backup_world_m_s.setZero();
+  const Vec3 backup = R * s.sfc.stats().backup_body_m;
+  const double speed = std::min(s.cfg.sfc_backup_gain_1_s * backup.norm(), s.cfg.sfc_backup_speed_m_s);
+  if (st != Status::kNotFinite && speed > 1e-3 && backup.allFinite()) {
+    s.sfc_backup_world_m_s = backup.normalized() * speed;
+    ++s.sfc_backup_frames;
+  }
   return st == Status::kOverflow ? Status::kDegraded : st;  // shrunk but still safe
 }
 
@@ -217,6 +224,7 @@ Status mpc_task(Stack& s, const FrameInfo& f) {
   tasks::MpcInput<Capacity::kCorridorHalfspaces> in;
   in.state = s.state;
   in.pilot = s.pilot;
+  in.pilot.vel_world_m_s += s.sfc_backup_world_m_s;  // zero unless inside the corridor's margin
   in.weights = s.weights;
   in.obs = s.obs;
   in.corridor = s.corridor;

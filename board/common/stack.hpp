@@ -76,6 +76,12 @@ struct StackConfig {
   // its nearest sample (a trunk beside the path: 0.53 m to the nearest sample, 0.22 m to the
   // bark): the corridor takes map points this much nearer to the vehicle.
   double sfc_map_gap_m = 0.3;
+  // Back away from obstacles inside the margin (as ArduPilot's AVOID_BACKUP_SPD): the pilot's
+  // velocity gets the corridor's backup vector times this gain, at most backup_speed. The corridor
+  // alone only stops the vehicle going deeper; without this it stayed wherever the pilot's line
+  // had taken it (0.45 m from the walls of a narrow map instead of 0.55 m). 0 turns it off.
+  double sfc_backup_gain_1_s = 1.0;
+  double sfc_backup_speed_m_s = 0.5;
   tasks::HealthConfig health{};
 };
 
@@ -104,6 +110,8 @@ struct Stack {
   // Corridor input (body frame, SoA): the ScanBlock, map points near the vehicle, a virtual point.
   std::array<float, Capacity::kSfcPoints> sfc_x{}, sfc_y{}, sfc_z{};
   std::uint64_t sfc_unseen = 0, sfc_map_points_dropped = 0;
+  Vec3 sfc_backup_world_m_s = Vec3::Zero();  // added to the pilot's velocity for the MPC
+  std::uint64_t sfc_backup_frames = 0;       // frames that backed away from an obstacle
   FixedVector<UnseenWall, Capacity::kUnseenAnchors> unseen_anchors;  // virtual walls for unseen space
   Block block{};
   Pano pano{};

@@ -468,6 +468,7 @@ int run_sil(const SilConfig& cfg, std::string* error) {
       << ", \"min_clearance_m\": " << jnum(min_clearance) << ", \"collisions\": " << collisions
       << ", \"corridor_violation_max_m\": " << jnum(corridor_violation_max)
       << ", \"corridor_violated_solves\": " << stack->mpc.status().violated_solves
+      << ", \"corridor_backup_frames\": " << stack->sfc_backup_frames
       << ", \"frames\": " << frame_ms.size() << ", \"deadline_misses\": " << es.deadline_misses
       << ", \"frame_ms_p99\": " << jnum(pct(frame_ms, 0.99)) << ", \"frame_ms_max\": " << jnum(pct(frame_ms, 1.0))
       << ", \"yaw_rate_abs_mean\": " << jnum(frames ? yaw_rate_abs / frames : 0.0)

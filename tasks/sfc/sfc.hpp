@@ -34,6 +34,11 @@ struct SfcStats {
   bool capacity_reached = false;  // half-space capacity reached: the box was shrunk to stay safe
   double inflation_m = 0.0;       // the r actually used
   double seed_clearance_m = 0.0;  // distance from the seed to the nearest obstacle point
+  // Within the margin: how far and which way the vehicle would have to move to get it back (body
+  // frame): the mean outward direction of the points within r, weighted by how far inside r each
+  // is, times the deepest one's depth. Walls on opposite sides cancel, so in a passage narrower
+  // than the margin it points to the middle.
+  Vec3 backup_body_m = Vec3::Zero();
   std::uint64_t builds = 0, rejected_inputs = 0;
 };
 

@@ -88,6 +88,17 @@ Status SfcBuilder<MaxH, MaxPoints>::build(const float* x, const float* y, const 
   if (nearest_to_vehicle < r) {
     stats_.inside_margin = true;
     st = Status::kDegraded;
+    Vec3 push = Vec3::Zero();
+    double weight = 0.0, deepest = 0.0;
+    for (std::size_t i = 0; i < m; ++i) {
+      const Vec3 q(cx_[i], cy_[i], cz_[i]);
+      const double d = q.norm();
+      if (!(d < r) || d < 1e-6) continue;
+      push -= (r - d) / d * q;
+      weight += r - d;
+      deepest = std::max(deepest, r - d);
+    }
+    if (weight > 0.0) stats_.backup_body_m = push * (deepest / weight);
   }
   // The reference runs into an obstacle: stop the seed where it enters the first inflated point.
   double shortened = len;

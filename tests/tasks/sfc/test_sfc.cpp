@@ -129,6 +129,42 @@ TEST_CASE("the vehicle already inside the margin: it may slide along or back off
   CHECK(p.x() <= 1e-9);
 }
 
+TEST_CASE("inside the margin the corridor says which way and how far to back off, and opposite walls cancel",
+          "[sfc][fault]") {
+  static Builder sfc;
+  static Corridor<kH> corridor;
+  auto wall_at = [](Cloud* c, double x) {
+    for (double y = -3; y <= 3; y += 0.1)
+      for (double z = -1; z <= 1; z += 0.1) c->add(Vec3(x, y, z));
+  };
+  Cloud one;
+  wall_at(&one, 0.4);  // 0.15 m inside the 0.55 m margin
+  REQUIRE(sfc.build(one.x.data(), one.y.data(), one.z.data(), one.size(), Mat3::Identity(), Vec3::Zero(), Vec3(0, 3, 0),
+                    &corridor) == Status::kDegraded);
+  const Vec3 b = sfc.stats().backup_body_m;
+  CHECK(b.x() < -0.10);  // away from the wall, by about the depth of the nearest point (0.15 m)
+  CHECK(b.x() >= -0.15);
+  CHECK(std::abs(b.y()) < 0.01);
+  CHECK(std::abs(b.z()) < 0.01);
+  Cloud two;
+  wall_at(&two, 0.4);
+  wall_at(&two, -0.4);  // a passage 0.8 m wide: both walls inside the margin, the middle is best
+  REQUIRE(sfc.build(two.x.data(), two.y.data(), two.z.data(), two.size(), Mat3::Identity(), Vec3::Zero(), Vec3(0, 3, 0),
+                    &corridor) == Status::kDegraded);
+  CHECK(sfc.stats().backup_body_m.norm() < 0.01);
+  Cloud off_centre;
+  wall_at(&off_centre, 0.3);
+  wall_at(&off_centre, -0.5);
+  REQUIRE(sfc.build(off_centre.x.data(), off_centre.y.data(), off_centre.z.data(), off_centre.size(), Mat3::Identity(),
+                    Vec3::Zero(), Vec3(0, 3, 0), &corridor) == Status::kDegraded);
+  CHECK(sfc.stats().backup_body_m.x() < -0.05);  // towards the middle
+  Cloud far;
+  wall_at(&far, 2.0);
+  REQUIRE(sfc.build(far.x.data(), far.y.data(), far.z.data(), far.size(), Mat3::Identity(), Vec3::Zero(), Vec3(0, 3, 0),
+                    &corridor) == Status::kOk);
+  CHECK(sfc.stats().backup_body_m.norm() == 0.0);  // outside the margin: nothing to recover
+}
+
 TEST_CASE("a reference that leaves the map is clipped, bad input keeps the last corridor", "[sfc][fault]") {
   static Builder sfc;
   static Corridor<kH> corridor;
