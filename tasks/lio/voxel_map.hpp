@@ -2,8 +2,8 @@
 // Each voxel keeps up to PerVoxel points; when every voxel is in use the least recently used one
 // is evicted (the map follows the vehicle). Open addressing with linear probing and
 // backward-shift deletion: no allocation, no tombstones. The table holds each voxel's key beside
-// its index, so a probe reads consecutive slots and only a hit touches the voxel itself: the
-// registration's lookups are cache misses, and they are most of its time.
+// its index, so a probe reads consecutive slots and only a hit touches the voxel itself (the
+// registration looks up about five voxels per point, most of them in other cache lines).
 #pragma once
 
 #include <algorithm>
