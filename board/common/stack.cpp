@@ -210,10 +210,11 @@ Status sfc_task(Stack& s, const FrameInfo&) {
   }
   const Status st = s.sfc.build(s.sfc_x.data(), s.sfc_y.data(), s.sfc_z.data(), n, s.R_world_body, s.state.p_world_m,
                                 ref_end, &s.corridor);
+  // The builder's backup vector is zero outside the margin and on rejected (non-finite) input.
   s.sfc_backup_world_m_s.setZero();
   const Vec3 backup = R * s.sfc.stats().backup_body_m;
   const double speed = std::min(s.cfg.sfc_backup_gain_1_s * backup.norm(), s.cfg.sfc_backup_speed_m_s);
-  if (st != Status::kNotFinite && speed > 1e-3 && backup.allFinite()) {
+  if (speed > 1e-3) {
     s.sfc_backup_world_m_s = backup.normalized() * speed;
     ++s.sfc_backup_frames;
   }

@@ -311,12 +311,13 @@ int bench_accuracy(const std::vector<std::string>& args) {
     speed[r.row].first += r.cpu_s;
     speed[r.row].second += r.duration_s;
   }
-  const double factor_all = cpu_all > 0.0 ? flown_all / cpu_all : 0.0;
+  auto factor = [](double cpu, double flown) { return cpu > 0.0 ? flown / cpu : 0.0; };
+  const double factor_all = factor(cpu_all, flown_all);
   js << "}, \"cpu_s\": " << cpu_all << ", \"flown_s\": " << flown_all << ", \"realtime_factor_per_core\": " << factor_all
      << ", \"realtime_factor_by_row\": {";
   for (std::size_t ri = 0; ri < rows.size(); ++ri) {
     const auto& sp = speed[rows[ri].name];
-    js << (ri ? ", " : "") << '"' << rows[ri].name << "\": " << (sp.first > 0.0 ? sp.second / sp.first : 0.0);
+    js << (ri ? ", " : "") << '"' << rows[ri].name << "\": " << factor(sp.first, sp.second);
   }
   js << "}}\n";
   for (const auto& s : skipped) md << "\nSkipped: " << s << '\n';
@@ -330,7 +331,7 @@ int bench_accuracy(const std::vector<std::string>& args) {
   std::printf("\nspeed (simulated s per CPU s, one process per flight):");
   for (const auto& row : rows) {
     const auto& sp = speed[row.name];
-    if (sp.first > 0.0) std::printf(" %s %.1fx;", row.name.c_str(), sp.second / sp.first);
+    if (sp.first > 0.0) std::printf(" %s %.1fx;", row.name.c_str(), factor(sp.first, sp.second));
   }
   std::printf("\n  in all %.0f CPU s for %.0f s flown: %.2fx real time per core\n", cpu_all, flown_all, factor_all);
   std::printf("\n%zu flights, %zu failed, %.0f s; tables in %s/ape_table.{md,csv,json}\n", runs.size(), failed,
