@@ -102,7 +102,9 @@ Status policy_task(Stack& s, const FrameInfo&) {
   for (int i = 0; i < tasks::kCobsSamples; ++i) o.c_obs[static_cast<std::size_t>(i)] = r.c_obs[static_cast<std::size_t>(i)];
   o.c_obs_valid = s.obs.valid;
   o.pano_low_range_m = s.pano.low().data();
-  const Status st = s.policy.step(o, s.cfg.mpc.vehicle, s.cfg.static_weights, &s.weights);
+  const Status st = s.action_source.act != nullptr
+                        ? s.policy.step_from(s.action_source, o, s.cfg.mpc.vehicle, s.cfg.static_weights, &s.weights)
+                        : s.policy.step(o, s.cfg.mpc.vehicle, s.cfg.static_weights, &s.weights);
   return st == Status::kSkipped ? Status::kOk : st;  // no policy loaded: static weights, by design
 }
 

@@ -118,6 +118,7 @@ struct Stack {
   Sweep sweep{};
   Sfc sfc{};
   tasks::PolicyTask policy{};
+  tasks::ActionSource action_source{};  // training only: actions from the trainer (tools/train)
   Mpc mpc{};
   StackConfig cfg{};
   const ExecStatus* exec_status = nullptr;  // wired by the board once the executive exists

@@ -234,7 +234,13 @@ int run_sil(const SilConfig& cfg, std::string* error) {
   // The onboard stack (large: on the heap here, static on a flight board).
   auto stack = std::make_unique<Stack>();
   stack->configure(sc);
-  if (cfg.method == "aware") {
+  if (cfg.hooks != nullptr) {
+    stack->action_source.ctx = cfg.hooks;
+    stack->action_source.act = [](void* ctx, const tasks::policy::PolicyInput& in,
+                                  std::array<double, tasks::policy::kActions>* a) {
+      return static_cast<SilHooks*>(ctx)->act(in, a);
+    };
+  } else if (cfg.method == "aware") {
     const std::string file = cfg.policy_file.empty() ? std::string("models/policy/aware.int8") : cfg.policy_file;
     if (!std::filesystem::exists(file)) {
       *error = "method aware needs a trained int8 policy: " + file +
@@ -332,6 +338,7 @@ int run_sil(const SilConfig& cfg, std::string* error) {
   std::mt19937 nan_rng(cfg.seed);
   for (int f = 0; f < total; ++f) {
     major_ms_this_frame = 0.0;
+    bool recorded_now = false;
     // The IMU reaches the stack sample by sample (faults may withhold it).
     world.advance(on_step, &frame, [&](const sim::ImuSample& m) {
       if (in_fault("imu-gap", m.t_s, 0.3)) return;
@@ -344,6 +351,7 @@ int run_sil(const SilConfig& cfg, std::string* error) {
     if (have_scan && stack->lio_out.valid && stack->lio_out.stamp == to_ns(truth_at_scan.t_s) &&
         stack->lio_out.stamp > last_recorded) {
       last_recorded = stack->lio_out.stamp;
+      recorded_now = true;
       const auto& o = stack->lio_out;
       const Eigen::Isometry3d T_W_est = T_WL * iso(o.state.R_world_body, o.state.p_world_m);
       const Eigen::Isometry3d T_W_true = iso(truth_at_scan.q_world_body.toRotationMatrix(), truth_at_scan.p_world_m);
@@ -435,6 +443,21 @@ int run_sil(const SilConfig& cfg, std::string* error) {
       truth_at_scan = frame.truth.back();
       v_true_at_scan = world.vehicle().state().v_world_mps;
       have_scan = true;
+    }
+    if (cfg.hooks != nullptr) {
+      SilFrameSample hs;
+      hs.t_s = t_end;
+      hs.flying = frame.t0_s >= kHover_s;
+      hs.have_estimate = recorded_now;
+      if (recorded_now) {
+        hs.truth = gt.back();
+        hs.est = est.back();
+      }
+      hs.yaw_rate_rad_s = qs.w_body_rps.z();
+      hs.clearance_m = clearance;
+      hs.diverged = stack->lio.status().phase == tasks::LioPhase::kDiverged;
+      hs.frame = &frame;
+      if (!cfg.hooks->on_frame(hs)) break;
     }
     if (cfg.progress && f % 50 == 0) {
       std::fprintf(stderr, "\r%s %s seed %llu: %5.1f / %.0f s", cfg.scene.c_str(), cfg.method.c_str(),

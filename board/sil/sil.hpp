@@ -8,11 +8,34 @@
 #include <vector>
 
 #include "models/sensor.hpp"
+#include "tasks/policy/policy.hpp"
+#include "tools/sim/world.hpp"
 
 namespace aware::board {
 
 // How the executive's clock advances inside a frame (see SilClock in sil.cpp).
 enum class SilClockKind { kWall, kSim };
+
+// One LiDAR frame as the trainer sees it (tools/train).
+struct SilFrameSample {
+  double t_s = 0.0;                 // end of the frame just simulated
+  bool flying = false;              // after the initial hover
+  bool have_estimate = false;       // the LIO gave a new estimate this frame: truth and est hold it
+  sim::StampedPose truth{}, est{};  // at that scan's end, in the simulator's world
+  double yaw_rate_rad_s = 0.0;      // true, now
+  double clearance_m = 0.0;         // true vehicle to the map, now
+  bool diverged = false;            // the LIO reports divergence
+  const sim::Frame* frame = nullptr;  // the scan just rendered (sensor = body frame) and its truth
+};
+
+// Training hooks: with them the policy task takes its actions from act() (the trainer's float
+// network) and on_frame() sees every frame; on_frame() returning false ends the flight early.
+class SilHooks {
+ public:
+  virtual ~SilHooks() = default;
+  virtual bool act(const tasks::policy::PolicyInput& in, std::array<double, tasks::policy::kActions>* actions) = 0;
+  virtual bool on_frame(const SilFrameSample& s) = 0;
+};
 
 struct SilConfig {
   std::string scene = "tunnel";   // scene name or map:PATH
@@ -29,6 +52,7 @@ struct SilConfig {
   std::string path_file;          // expert path for a map (x y z per line) instead of planning one
   SilClockKind clock = SilClockKind::kWall;  // kSim: compute takes no simulated time (deterministic)
   bool progress = false;          // a progress line on stderr
+  SilHooks* hooks = nullptr;      // training (tools/train); method aware then needs no policy file
 };
 
 // Parses the CONTRACT.md flags of `aware sim`; false with a one-line *error (exit status 2).

@@ -36,6 +36,25 @@ Status PolicyTask::step(const policy::PolicyObservation& obs, const models::Vehi
   }
   const Status net_st = net_.infer(q_, input_, &actions_);
   ++stats_.inferences;
+  return apply_actions(enc_st == Status::kOk && net_st == Status::kOk ? Status::kOk : Status::kDegraded, model,
+                       fallback, out);
+}
+
+Status PolicyTask::step_from(const ActionSource& src, const policy::PolicyObservation& obs,
+                             const models::VehicleModel& model, const models::MpcWeights& fallback,
+                             models::MpcWeights* out) {
+  const Status enc_st = policy::encode_state(enc_, obs, &input_, &stats_.nonfinite_inputs);
+  if (src.act == nullptr || !src.act(src.ctx, input_, &actions_)) {
+    *out = fallback;
+    ++stats_.fallback_frames;
+    return Status::kSkipped;
+  }
+  ++stats_.inferences;
+  return apply_actions(enc_st, model, fallback, out);
+}
+
+Status PolicyTask::apply_actions(Status prior, const models::VehicleModel& model, const models::MpcWeights& fallback,
+                                 models::MpcWeights* out) {
   models::MpcWeights w{};
   const int corrected = weights_from_actions(actions_, model.weights_min, model.weights_max, &w);
   stats_.corrected_actions += static_cast<std::uint64_t>(corrected);
@@ -47,7 +66,7 @@ Status PolicyTask::step(const policy::PolicyObservation& obs, const models::Vehi
     return Status::kDegraded;
   }
   *out = w;
-  return enc_st == Status::kOk && net_st == Status::kOk && corrected == 0 ? Status::kOk : Status::kDegraded;
+  return prior == Status::kOk && corrected == 0 ? Status::kOk : Status::kDegraded;
 }
 
 }  // namespace aware::tasks

@@ -25,6 +25,14 @@ struct PolicyStats {
   const char* load_error = "";           // reason of the last failed load (static string)
 };
 
+// Where actions come from while training (tools/train): the trainer's float network, called with
+// the encoded state. A plain function pointer and context: no heap, no RTTI in the cycle. Returns
+// false when it has no action (the static weights are used).
+struct ActionSource {
+  bool (*act)(void* ctx, const policy::PolicyInput& in, std::array<double, policy::kActions>* actions) = nullptr;
+  void* ctx = nullptr;
+};
+
 class PolicyTask {
  public:
   // Decodes a policy file image; on failure keeps running on the static weights.
@@ -38,6 +46,10 @@ class PolicyTask {
   // replaced or actions clipped (weights still from the policy).
   Status step(const policy::PolicyObservation& obs, const models::VehicleModel& model,
               const models::MpcWeights& fallback, models::MpcWeights* out);
+
+  // As step(), with the actions from `src` instead of the int8 network (training).
+  Status step_from(const ActionSource& src, const policy::PolicyObservation& obs, const models::VehicleModel& model,
+                   const models::MpcWeights& fallback, models::MpcWeights* out);
 
   const PolicyStats& stats() const { return stats_; }
   const std::array<double, policy::kActions>& last_actions() const { return actions_; }
@@ -53,6 +65,9 @@ class PolicyTask {
   std::array<double, policy::kActions> actions_{};
   PolicyStats stats_{};
   bool loaded_ = false;
+
+  Status apply_actions(Status prior, const models::VehicleModel& model, const models::MpcWeights& fallback,
+                       models::MpcWeights* out);
 };
 
 }  // namespace aware::tasks

@@ -18,6 +18,7 @@ int cmd_render(const std::vector<std::string>& args);
 int cmd_sim(const std::vector<std::string>& args);
 int cmd_plot(const std::vector<std::string>& args);
 int cmd_quantize(const std::vector<std::string>& args);
+int cmd_train(const std::vector<std::string>& args);
 int cmd_can(const std::vector<std::string>& args);
 int cmd_hil_bridge(const std::vector<std::string>& args);
 int bench_policy(const std::vector<std::string>& args);

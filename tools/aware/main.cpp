@@ -24,7 +24,7 @@ const Command kCommands[] = {
      &aware::tools::cmd_sim, nullptr},
     {"bench", "micro and frame benchmarks (mpc, perception, policy, sim, lio, accuracy)",
      &aware::tools::cmd_bench, nullptr},
-    {"train", "train the policy with PPO", nullptr, "the trainer"},
+    {"train", "train the policy with PPO on closed-loop flights", &aware::tools::cmd_train, nullptr},
     {"quantize", "quantize a float policy checkpoint to the int8 policy file (GPTQ, calibration)",
      &aware::tools::cmd_quantize, nullptr},
     {"can", "watch or poke a CAN bus (udp multicast as python-can, or socketcan): dump, send",

@@ -1,0 +1,171 @@
+// `aware train`: PPO on closed-loop SIL flights (tools/train), writing the float checkpoint that
+// `aware quantize` turns into the flight stack's int8 policy.
+#include <cstdio>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "tools/aware/cli.hpp"
+#include "tools/aware/commands.hpp"
+#include "tools/train/trainer.hpp"
+
+namespace aware::tools {
+namespace {
+
+const char* kUsage =
+    "usage: aware train --out DIR [--steps N] [--envs K] [--episode-s S] [--scenes LIST] [--seed K]\n"
+    "                   [--scene-seeds N] [--scene-seed-base N] [--rollout N] [--batch N] [--epochs N]\n"
+    "                   [--lr START[,END]] [--gamma G] [--gae-lambda L] [--clip E] [--target-kl K]\n"
+    "                   [--vf-coef C] [--ent-coef C] [--log-std-init L] [--alpha ACC,EXP,SMOOTH]\n"
+    "                   [--rte-window FRAMES] [--sensor avia|mid70|mid360] [--checkpoint-every N]\n"
+    "                   [--calib-states N] [--resume] [--quiet]\n"
+    "  Trains the policy with PPO (paper, \"Training Implementation\"; the defaults are its\n"
+    "  hyperparameters: 3e6 steps, rollout 1024, batch 512, 8 epochs, Adam 3e-4 -> 1e-4, gamma 0.99,\n"
+    "  GAE 0.95, clip 0.2, KL 0.01, value 0.6, entropy 1e-4, 120 s episodes, rewards scaled online).\n"
+    "  K worker processes (default 2) each fly the whole onboard stack in the SIL simulator (simulated\n"
+    "  clock) with the expert pilot; the policy sets the MPC weights every LiDAR frame. Scenes: a\n"
+    "  comma-separated list of scene names or map:PATH (default: the eight procedural families),\n"
+    "  procedural seeds drawn from [base, base + N) (default [1000, 2000): the evaluation's seeds 1, 2,\n"
+    "  ... are never trained on). Reward: ACC exp(-300 RTE) + EXP sqrt(new voxels / scan voxels) +\n"
+    "  SMOOTH exp(-var(yaw rate)) (default 1, 0.3, 0.3).\n"
+    "  Writes DIR/policy.f32 and policy.f32.json (every --checkpoint-every updates and at the end),\n"
+    "  train_log.csv (one row per update), episodes.csv, calib.states (states for aware quantize\n"
+    "  --calib) and trainer.state (--resume continues from it, --steps is then the new total).\n"
+    "  Then: aware quantize --in DIR/policy.f32 --calib DIR/calib.states --out models/policy/aware.int8\n";
+
+bool parse_list(const std::string& s, std::vector<std::string>* out) {
+  std::stringstream ss(s);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    if (item.empty()) return false;
+    out->push_back(item);
+  }
+  return !out->empty();
+}
+
+}  // namespace
+
+int cmd_train(const std::vector<std::string>& args) {
+  train::TrainConfig cfg;
+  const char* cmd = "aware train";
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    if (a == "--help" || a == "-h") {
+      std::printf("%s", kUsage);
+      return 0;
+    }
+    if (a == "--resume") {
+      cfg.resume = true;
+      continue;
+    }
+    if (a == "--quiet") {
+      cfg.quiet = true;
+      continue;
+    }
+    if (i + 1 >= args.size()) {
+      std::fprintf(stderr, "%s: unknown flag or missing value '%s' (see --help)\n", cmd, a.c_str());
+      return 2;
+    }
+    const std::string& v = args[++i];
+    double x = 0.0;
+    auto num = [&](double lo, double hi) { return parse_number(cmd, a, v, lo, hi, &x); };
+    if (a == "--out") {
+      cfg.out_dir = v;
+    } else if (a == "--steps") {
+      if (!num(1, 1e10)) return 2;
+      cfg.total_steps = static_cast<long>(x);
+    } else if (a == "--envs") {
+      if (!num(1, 64)) return 2;
+      cfg.envs = static_cast<int>(x);
+    } else if (a == "--episode-s") {
+      if (!num(2, 3600)) return 2;
+      cfg.episode_s = x;
+    } else if (a == "--scenes") {
+      if (!parse_list(v, &cfg.scenes)) {
+        std::fprintf(stderr, "%s: --scenes must be a comma-separated list, got '%s'\n", cmd, v.c_str());
+        return 2;
+      }
+    } else if (a == "--seed") {
+      if (!num(0, 4e9)) return 2;
+      cfg.seed = static_cast<std::uint64_t>(x);
+    } else if (a == "--scene-seeds") {
+      if (!num(1, 1e6)) return 2;
+      cfg.scene_seeds = static_cast<int>(x);
+    } else if (a == "--scene-seed-base") {
+      if (!num(0, 1e12)) return 2;
+      cfg.scene_seed_base = static_cast<std::uint64_t>(x);
+    } else if (a == "--rollout") {
+      if (!num(2, 1e6)) return 2;
+      cfg.ppo.n_steps = static_cast<int>(x);
+    } else if (a == "--batch") {
+      if (!num(1, 1e6)) return 2;
+      cfg.ppo.batch = static_cast<int>(x);
+    } else if (a == "--epochs") {
+      if (!num(1, 1000)) return 2;
+      cfg.ppo.epochs = static_cast<int>(x);
+    } else if (a == "--lr") {
+      std::vector<std::string> p;
+      if (!parse_list(v, &p) || p.size() > 2 || !parse_number(cmd, a, p[0], 1e-8, 1, &cfg.ppo.lr_start)) return 2;
+      cfg.ppo.lr_end = cfg.ppo.lr_start;
+      if (p.size() == 2 && !parse_number(cmd, a, p[1], 0, 1, &cfg.ppo.lr_end)) return 2;
+    } else if (a == "--gamma") {
+      if (!num(0, 1)) return 2;
+      cfg.ppo.gamma = x;
+    } else if (a == "--gae-lambda") {
+      if (!num(0, 1)) return 2;
+      cfg.ppo.gae_lambda = x;
+    } else if (a == "--clip") {
+      if (!num(1e-3, 10)) return 2;
+      cfg.ppo.clip = x;
+    } else if (a == "--target-kl") {
+      if (!num(0, 100)) return 2;
+      cfg.ppo.target_kl = x;
+    } else if (a == "--vf-coef") {
+      if (!num(0, 100)) return 2;
+      cfg.ppo.vf_coef = x;
+    } else if (a == "--ent-coef") {
+      if (!num(0, 10)) return 2;
+      cfg.ppo.ent_coef = x;
+    } else if (a == "--log-std-init") {
+      if (!num(-10, 2)) return 2;
+      cfg.ppo.log_std_init = x;
+    } else if (a == "--alpha") {
+      std::vector<std::string> p;
+      if (!parse_list(v, &p) || p.size() != 3 || !parse_number(cmd, a, p[0], 0, 100, &cfg.reward.alpha_acc) ||
+          !parse_number(cmd, a, p[1], 0, 100, &cfg.reward.alpha_exp) ||
+          !parse_number(cmd, a, p[2], 0, 100, &cfg.reward.alpha_smooth)) {
+        std::fprintf(stderr, "%s: --alpha needs three weights ACC,EXP,SMOOTH, got '%s'\n", cmd, v.c_str());
+        return 2;
+      }
+    } else if (a == "--rte-window") {
+      if (!num(3, 10000)) return 2;
+      cfg.reward.rte_window_frames = static_cast<int>(x);
+    } else if (a == "--sensor") {
+      const models::LidarModel* s = sensor_by_name(v);
+      if (s == nullptr) {
+        std::fprintf(stderr, "%s: unknown sensor '%s' (avia, mid70, mid360)\n", cmd, v.c_str());
+        return 2;
+      }
+      cfg.sensor = *s;
+    } else if (a == "--checkpoint-every") {
+      if (!num(1, 1e6)) return 2;
+      cfg.checkpoint_every = static_cast<int>(x);
+    } else if (a == "--calib-states") {
+      if (!num(0, 100000)) return 2;
+      cfg.calib_states = static_cast<int>(x);
+    } else {
+      std::fprintf(stderr, "%s: unknown flag '%s' (see --help)\n", cmd, a.c_str());
+      return 2;
+    }
+  }
+  if (cfg.out_dir.empty()) {
+    std::fprintf(stderr, "%s: --out DIR is required (see --help)\n", cmd);
+    return 2;
+  }
+  std::string error;
+  const int rc = train::run_training(cfg, &error);
+  if (rc != 0) std::fprintf(stderr, "%s: %s\n", cmd, error.c_str());
+  return rc;
+}
+
+}  // namespace aware::tools

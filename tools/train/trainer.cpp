@@ -1,0 +1,681 @@
+#include "tools/train/trainer.hpp"
+
+#include <sys/mman.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <cstring>
+#include <ctime>
+#include <deque>
+#include <new>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <sstream>
+
+#include "board/sil/sil.hpp"
+#include "models/vehicle.hpp"
+#include "tasks/policy/mlp.hpp"
+#include "tools/quantize/states_io.hpp"
+#include "tools/sim/scenes.hpp"
+
+#ifdef EIGEN_RUNTIME_NO_MALLOC
+#include <Eigen/Core>
+#endif
+
+namespace aware::tools::train {
+namespace {
+
+namespace pol = tasks::policy;
+
+constexpr int kMaxEpisodes = 64;  // per worker and rollout
+
+struct EpisodeRecord {
+  std::int32_t scene = 0;
+  std::int32_t steps = 0;
+  std::uint64_t seed = 0;
+  double ret = 0.0;  // raw reward, summed
+  double ape_rmse_m = 0.0, lambda_obs_mean = 0.0, yaw_rate_abs_mean = 0.0, path_m = 0.0;
+  std::int32_t collisions = 0;
+  std::int32_t diverged = 0;
+};
+
+// What a worker reports with its rollout share (plain data in shared memory).
+struct SegHeader {
+  std::int32_t steps = 0;
+  float last_value = 0.0f;
+  std::int32_t episodes = 0;
+  std::int32_t calib = 0;
+  std::int64_t frames = 0;
+  double sum_acc = 0.0, sum_exp = 0.0, sum_smooth = 0.0, sum_rte = 0.0;
+  std::int32_t failed_flights = 0;
+  char last_error[200] = {};
+  EpisodeRecord ep[kMaxEpisodes];
+};
+
+std::size_t align64(std::size_t n) { return (n + 63) / 64 * 64; }
+
+// One worker's share of the shared memory.
+struct Segment {
+  SegHeader* h = nullptr;
+  float *pano = nullptr, *state = nullptr, *action = nullptr, *logp = nullptr, *value = nullptr, *reward = nullptr,
+        *bootstrap = nullptr, *calib_pano = nullptr, *calib_state = nullptr;
+  std::uint8_t* done = nullptr;
+};
+
+struct Layout {
+  int steps = 0, calib = 0;
+  std::size_t params_bytes = 0, segment_bytes = 0, total = 0;
+  std::size_t off[11] = {};
+  void plan(std::size_t params, int T, int C) {
+    steps = T;
+    calib = C;
+    params_bytes = align64(params * sizeof(float));
+    const std::size_t sizes[11] = {sizeof(SegHeader),
+                                   sizeof(float) * static_cast<std::size_t>(T) * pol::kPanoInputs,
+                                   sizeof(float) * static_cast<std::size_t>(T) * pol::kStateInputs,
+                                   sizeof(float) * static_cast<std::size_t>(T) * pol::kActions,
+                                   sizeof(float) * static_cast<std::size_t>(T),
+                                   sizeof(float) * static_cast<std::size_t>(T),
+                                   sizeof(float) * static_cast<std::size_t>(T),
+                                   sizeof(float) * static_cast<std::size_t>(T),
+                                   static_cast<std::size_t>(T),
+                                   sizeof(float) * static_cast<std::size_t>(C) * pol::kPanoInputs,
+                                   sizeof(float) * static_cast<std::size_t>(C) * pol::kStateInputs};
+    std::size_t o = 0;
+    for (int i = 0; i < 11; ++i) {
+      off[i] = o;
+      o += align64(sizes[i]);
+    }
+    segment_bytes = o;
+  }
+  Segment segment(std::uint8_t* base, int k) const {
+    std::uint8_t* s = base + params_bytes + segment_bytes * static_cast<std::size_t>(k);
+    Segment g;
+    g.h = reinterpret_cast<SegHeader*>(s + off[0]);
+    g.pano = reinterpret_cast<float*>(s + off[1]);
+    g.state = reinterpret_cast<float*>(s + off[2]);
+    g.action = reinterpret_cast<float*>(s + off[3]);
+    g.logp = reinterpret_cast<float*>(s + off[4]);
+    g.value = reinterpret_cast<float*>(s + off[5]);
+    g.reward = reinterpret_cast<float*>(s + off[6]);
+    g.bootstrap = reinterpret_cast<float*>(s + off[7]);
+    g.done = s + off[8];
+    g.calib_pano = reinterpret_cast<float*>(s + off[9]);
+    g.calib_state = reinterpret_cast<float*>(s + off[10]);
+    return g;
+  }
+};
+
+double json_number(const std::string& text, const std::string& key) {
+  const std::string k = "\"" + key + "\": ";
+  const auto p = text.find(k);
+  if (p == std::string::npos) return NAN;
+  const char* s = text.c_str() + p + k.size();
+  if (std::strncmp(s, "true", 4) == 0) return 1.0;
+  if (std::strncmp(s, "false", 5) == 0) return 0.0;
+  char* end = nullptr;
+  const double v = std::strtod(s, &end);
+  return end == s ? NAN : v;
+}
+
+std::string read_text(const std::string& path) {
+  std::ifstream f(path);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+const std::vector<std::string>& default_scenes() {
+  static const std::vector<std::string> s{"spine", "subway", "building", "tunnel-long",
+                                          "tunnel", "lava-tube", "forest", "karst-cave"};
+  return s;
+}
+
+// The worker: flies episodes and acts with its copy of the network.
+class Worker final : public board::SilHooks {
+ public:
+  Worker(const TrainConfig& cfg, const std::vector<std::string>& scenes, const Layout& lay, std::uint8_t* shm, int k,
+         int up_fd, int down_fd)
+      : cfg_(cfg), scenes_(scenes), lay_(lay), shm_(shm), k_(k), up_(up_fd), down_(down_fd), reward_(cfg.reward),
+        rng_(static_cast<std::uint32_t>(cfg.seed * 1000003u + static_cast<std::uint64_t>(k) * 7919u + 17u)) {
+    seg_ = lay.segment(shm, k);
+    std::mt19937 init_rng(1);
+    net_.init(NetDims{}, static_cast<float>(cfg.ppo.log_std_init), init_rng);
+    net_.unflatten(reinterpret_cast<const float*>(shm_));
+  }
+
+  [[noreturn]] void run() {
+    const std::string dir = cfg_.out_dir + "/workers/env" + std::to_string(k_);
+    std::uniform_int_distribution<std::size_t> pick_scene(0, scenes_.size() - 1);
+    std::uniform_int_distribution<int> pick_seed(0, std::max(0, cfg_.scene_seeds - 1));
+    for (;;) {
+      const std::size_t si = pick_scene(rng_);
+      const std::uint64_t seed = cfg_.scene_seed_base + static_cast<std::uint64_t>(pick_seed(rng_));
+      board::SilConfig sc;
+      sc.scene = scenes_[si];
+      sc.method = "aware";
+      sc.seed = seed;
+      sc.duration_s = cfg_.episode_s;
+      sc.out_dir = dir;
+      sc.sensor = cfg_.sensor;
+      sc.clock = board::SilClockKind::kSim;
+      sc.hooks = this;
+      reward_.reset();
+      flying_ = false;
+      terminated_ = false;
+      pending_ = false;
+      episode_return_ = 0.0;
+      episode_steps_ = 0;
+      std::string error;
+      const int rc = board::run_sil(sc, &error);
+      if (rc == 2) {  // bad scene or file: nothing was flown; say so and try another episode
+        ++seg_.h->failed_flights;
+        std::snprintf(seg_.h->last_error, sizeof(seg_.h->last_error), "%s", error.c_str());
+        if (seg_.h->failed_flights > 50) _exit(3);
+      }
+      if (pending_) {  // the episode's last transition
+        seg_.done[seg_.h->steps] = 1;
+        seg_.bootstrap[seg_.h->steps] = terminated_ ? 0.0f : seg_.value[seg_.h->steps];
+        pending_ = false;
+        ++seg_.h->steps;
+        ++episode_steps_;
+      }
+      if (rc != 2) record_episode(static_cast<int>(si), seed, dir);
+      if (seg_.h->steps >= lay_.steps) {
+        seg_.h->last_value = 0.0f;
+        sync();
+      }
+    }
+  }
+
+  bool act(const pol::PolicyInput& in, std::array<double, pol::kActions>* actions) override {
+    if (!flying_) return false;  // the hover for the LIO's initialisation: static weights, no step
+#ifdef EIGEN_RUNTIME_NO_MALLOC
+    // Training runs the float network inside the executive's cycle: allow Eigen's heap here only.
+    Eigen::internal::set_is_malloc_allowed(true);
+#endif
+    Mat<float> pano = Eigen::Map<const Mat<float>>(in.pano.data(), pol::kPanoInputs, 1);
+    Mat<float> state = Eigen::Map<const Mat<float>>(in.state.data(), pol::kStateInputs, 1);
+    Mat<float> mean, value;
+    net_.forward(pano, state, &mean, &value);
+    if (pending_) {
+      seg_.done[seg_.h->steps] = 0;
+      seg_.bootstrap[seg_.h->steps] = 0.0f;
+      ++seg_.h->steps;
+      ++episode_steps_;
+      pending_ = false;
+      if (seg_.h->steps >= lay_.steps) {
+        seg_.h->last_value = value(0, 0);
+        sync();
+        net_.forward(pano, state, &mean, &value);  // with the new weights
+      }
+    }
+    const int t = seg_.h->steps;
+    std::normal_distribution<float> n01(0.0f, 1.0f);
+    Vec<float> a(pol::kActions);
+    for (int j = 0; j < pol::kActions; ++j) a(j) = mean(j, 0) + std::exp(net_.log_std(j)) * n01(rng_);
+    std::copy(in.pano.begin(), in.pano.end(), seg_.pano + static_cast<std::size_t>(t) * pol::kPanoInputs);
+    std::copy(in.state.begin(), in.state.end(), seg_.state + static_cast<std::size_t>(t) * pol::kStateInputs);
+    for (int j = 0; j < pol::kActions; ++j) seg_.action[t * pol::kActions + j] = a(j);
+    seg_.logp[t] = gaussian_log_prob<float>(a, mean.col(0), net_.log_std);
+    seg_.value[t] = value(0, 0);
+    seg_.reward[t] = 0.0f;
+    pending_ = true;
+    // The environment takes the sample clipped to the action box (the log-probability is the
+    // unclipped sample's, as PPO implementations do).
+    for (int j = 0; j < pol::kActions; ++j) (*actions)[static_cast<std::size_t>(j)] = std::clamp(a(j), -1.0f, 1.0f);
+    if (++acts_ % 25 == 0 && seg_.h->calib < lay_.calib) {
+      const int c = seg_.h->calib++;
+      std::copy(in.pano.begin(), in.pano.end(), seg_.calib_pano + static_cast<std::size_t>(c) * pol::kPanoInputs);
+      std::copy(in.state.begin(), in.state.end(), seg_.calib_state + static_cast<std::size_t>(c) * pol::kStateInputs);
+    }
+#ifdef EIGEN_RUNTIME_NO_MALLOC
+    Eigen::internal::set_is_malloc_allowed(false);
+#endif
+    return true;
+  }
+
+  bool on_frame(const board::SilFrameSample& s) override {
+    if (!s.flying) return true;
+    flying_ = true;
+    const RewardParts r = reward_.frame(s.have_estimate, s.truth, s.est, s.diverged, &s.frame->truth, &s.frame->scan,
+                                        1.0 / cfg_.sensor.rate_hz, s.yaw_rate_rad_s);
+    if (pending_) {
+      seg_.reward[seg_.h->steps] += static_cast<float>(r.total);
+      episode_return_ += r.total;
+      seg_.h->sum_acc += r.acc;
+      seg_.h->sum_exp += r.exp;
+      seg_.h->sum_smooth += r.smooth;
+      seg_.h->sum_rte += r.rte_m;
+      ++seg_.h->frames;
+    }
+    if (s.diverged) {
+      terminated_ = true;
+      return false;
+    }
+    return true;
+  }
+
+ private:
+  void sync() {
+    const char f = 'F';
+    if (write(up_, &f, 1) != 1) _exit(4);
+    char c = 0;
+    if (read(down_, &c, 1) != 1 || c != 'G') _exit(0);  // 'S' or the trainer is gone
+    net_.unflatten(reinterpret_cast<const float*>(shm_));
+  }
+
+  void record_episode(int scene, std::uint64_t seed, const std::string& dir) {
+    if (seg_.h->episodes >= kMaxEpisodes) return;
+    EpisodeRecord& e = seg_.h->ep[seg_.h->episodes++];
+    const std::string m = read_text(dir + "/metrics.json");
+    e.scene = scene;
+    e.seed = seed;
+    e.steps = episode_steps_;
+    e.ret = episode_return_;
+    e.ape_rmse_m = json_number(m, "ape_rmse_m");
+    e.lambda_obs_mean = json_number(m, "lambda_obs_mean");
+    e.yaw_rate_abs_mean = json_number(m, "yaw_rate_abs_mean");
+    e.path_m = json_number(m, "path_length_m");
+    const double col = json_number(m, "collisions");
+    e.collisions = std::isfinite(col) ? static_cast<std::int32_t>(col) : -1;
+    e.diverged = terminated_ || json_number(m, "diverged") == 1.0 ? 1 : 0;
+  }
+
+  const TrainConfig& cfg_;
+  const std::vector<std::string>& scenes_;
+  const Layout& lay_;
+  std::uint8_t* shm_;
+  int k_, up_, down_;
+  Segment seg_;
+  ActorCritic<float> net_;
+  RewardTracker reward_;
+  std::mt19937 rng_;
+  bool flying_ = false, terminated_ = false, pending_ = false;
+  double episode_return_ = 0.0;
+  int episode_steps_ = 0;
+  long acts_ = 0;
+};
+
+// The float network as the flight stack's checkpoint (the actor and the shared encoder).
+void export_policy(ActorCritic<float>& net, pol::FloatPolicy* fp) {
+  auto copy = [](const Dense<float>& d, float* w, float* b) {
+    for (int o = 0; o < d.out(); ++o)
+      for (int i = 0; i < d.in(); ++i) w[static_cast<std::size_t>(o) * d.in() + i] = d.W(o, i);
+    for (int o = 0; o < d.out(); ++o) b[o] = d.b(o);
+  };
+  copy(net.enc, fp->enc.w.data(), fp->enc.b.data());
+  copy(net.actor[0], fp->l1.w.data(), fp->l1.b.data());
+  copy(net.actor[1], fp->l2.w.data(), fp->l2.b.data());
+  copy(net.actor[2], fp->l3.w.data(), fp->l3.b.data());
+  copy(net.actor[3], fp->out.w.data(), fp->out.b.data());
+}
+
+struct TrainerState {
+  long steps = 0, updates = 0, episodes = 0;
+  double wall_s = 0.0;
+};
+
+bool write_state(const std::string& path, ActorCritic<float>& net, Adam<float>& opt, const TrainerState& ts,
+                 RunningMeanStd& rms, std::string* error) {
+  const std::string tmp = path + ".tmp";
+  std::FILE* f = std::fopen(tmp.c_str(), "wb");
+  if (f == nullptr) {
+    *error = tmp + ": cannot write";
+    return false;
+  }
+  const std::int64_t n = net.param_count();
+  std::vector<float> buf(static_cast<std::size_t>(n));
+  const std::int64_t head[6] = {n, ts.steps, ts.updates, ts.episodes, opt.steps(), 0};
+  const double dh[4] = {rms.mean(), rms.m2(), rms.count(), ts.wall_s};
+  bool ok = std::fwrite("AWTRAIN1", 1, 8, f) == 8 && std::fwrite(head, sizeof head, 1, f) == 1 &&
+            std::fwrite(dh, sizeof dh, 1, f) == 1;
+  net.flatten(buf.data());
+  ok = ok && std::fwrite(buf.data(), sizeof(float), buf.size(), f) == buf.size();
+  for (auto* mv : {&opt.m(), &opt.v()})
+    for (const auto& v : *mv) ok = ok && std::fwrite(v.data(), sizeof(float), static_cast<std::size_t>(v.size()), f) == static_cast<std::size_t>(v.size());
+  ok = std::fclose(f) == 0 && ok;
+  if (!ok) {
+    *error = tmp + ": write failed";
+    return false;
+  }
+  std::filesystem::rename(tmp, path);
+  return true;
+}
+
+bool read_state(const std::string& path, ActorCritic<float>& net, Adam<float>& opt, TrainerState* ts,
+                RunningMeanStd& rms, std::string* error) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (f == nullptr) {
+    *error = path + ": cannot open (nothing to resume)";
+    return false;
+  }
+  char magic[8];
+  std::int64_t head[6];
+  double dh[4];
+  bool ok = std::fread(magic, 1, 8, f) == 8 && std::memcmp(magic, "AWTRAIN1", 8) == 0 &&
+            std::fread(head, sizeof head, 1, f) == 1 && std::fread(dh, sizeof dh, 1, f) == 1 &&
+            head[0] == net.param_count();
+  if (ok) {
+    std::vector<float> buf(static_cast<std::size_t>(head[0]));
+    ok = std::fread(buf.data(), sizeof(float), buf.size(), f) == buf.size();
+    if (ok) net.unflatten(buf.data());
+    for (auto* mv : {&opt.m(), &opt.v()})
+      for (auto& v : *mv) ok = ok && std::fread(v.data(), sizeof(float), static_cast<std::size_t>(v.size()), f) == static_cast<std::size_t>(v.size());
+  }
+  std::fclose(f);
+  if (!ok) {
+    *error = path + ": not a trainer state of this network (or truncated)";
+    return false;
+  }
+  ts->steps = head[1];
+  ts->updates = head[2];
+  ts->episodes = head[3];
+  opt.set_steps(head[4]);
+  rms.set(dh[0], dh[1], dh[2]);
+  ts->wall_s = dh[3];
+  return true;
+}
+
+std::string now_iso() {
+  const std::time_t t = std::time(nullptr);
+  char buf[32];
+  std::strftime(buf, sizeof(buf), "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
+  return buf;
+}
+
+bool write_checkpoint(const TrainConfig& cfg, const std::vector<std::string>& scenes, ActorCritic<float>& net,
+                      const TrainerState& ts, const UpdateStats& last, double recent_return, double recent_ape,
+                      std::string* error) {
+  auto fp = std::make_unique<pol::FloatPolicy>();
+  export_policy(net, fp.get());
+  const std::string path = cfg.out_dir + "/policy.f32";
+  if (!quantize::write_float_checkpoint(path + ".tmp", *fp, pol::StateEncoding{}, error)) return false;
+  std::filesystem::rename(path + ".tmp", path);
+  std::ofstream m(path + ".json");
+  const auto& p = cfg.ppo;
+  const auto& r = cfg.reward;
+  m << "{\"trainer\": \"aware train\", \"algorithm\": \"PPO\", \"written\": \"" << now_iso() << "\", \"steps\": "
+    << ts.steps << ", \"updates\": " << ts.updates << ", \"episodes\": " << ts.episodes
+    << ", \"wall_s\": " << ts.wall_s << ", \"total_steps_planned\": " << cfg.total_steps << ", \"envs\": " << cfg.envs
+    << ", \"episode_s\": " << cfg.episode_s << ", \"seed\": " << cfg.seed << ", \"scenes\": [";
+  for (std::size_t i = 0; i < scenes.size(); ++i) m << (i ? ", " : "") << '"' << scenes[i] << '"';
+  m << "], \"scene_seeds\": [" << cfg.scene_seed_base << ", " << cfg.scene_seed_base + cfg.scene_seeds
+    << "], \"sensor\": \"" << cfg.sensor.name << "\", \"ppo\": {\"n_steps\": " << p.n_steps << ", \"batch\": " << p.batch
+    << ", \"epochs\": " << p.epochs << ", \"gamma\": " << p.gamma << ", \"gae_lambda\": " << p.gae_lambda
+    << ", \"clip\": " << p.clip << ", \"target_kl\": " << p.target_kl << ", \"vf_coef\": " << p.vf_coef
+    << ", \"ent_coef\": " << p.ent_coef << ", \"lr_start\": " << p.lr_start << ", \"lr_end\": " << p.lr_end
+    << ", \"max_grad_norm\": " << p.max_grad_norm << ", \"log_std_init\": " << p.log_std_init
+    << "}, \"reward\": {\"alpha_acc\": " << r.alpha_acc << ", \"alpha_exp\": " << r.alpha_exp
+    << ", \"alpha_smooth\": " << r.alpha_smooth << ", \"rte_window_frames\": " << r.rte_window_frames
+    << ", \"rte_gain_1_m\": " << r.rte_gain_1_m << ", \"smooth_window_frames\": " << r.smooth_window_frames
+    << ", \"voxel_m\": " << r.voxel_m << "}, \"last_update\": {\"approx_kl\": " << last.approx_kl
+    << ", \"clip_frac\": " << last.clip_frac << ", \"entropy\": " << last.entropy
+    << ", \"explained_var\": " << last.explained_var << "}, \"recent_episode_return\": " << recent_return
+    << ", \"recent_episode_ape_rmse_m\": " << recent_ape << "}\n";
+  return true;
+}
+
+}  // namespace
+
+int run_training(const TrainConfig& cfg_in, std::string* error) {
+  TrainConfig cfg = cfg_in;
+  const std::vector<std::string> scenes = cfg.scenes.empty() ? default_scenes() : cfg.scenes;
+  for (const auto& s : scenes) {
+    if (s.rfind("map:", 0) == 0) {
+      if (!std::filesystem::exists(s.substr(4))) {
+        *error = s.substr(4) + ": no such map file";
+        return 2;
+      }
+    } else if (std::find(sim::scene_names().begin(), sim::scene_names().end(), s) == sim::scene_names().end()) {
+      *error = "unknown scene '" + s + "' (aware scenes lists them)";
+      return 2;
+    }
+  }
+  if (cfg.envs < 1 || cfg.ppo.n_steps < cfg.envs || cfg.ppo.batch < 1) {
+    *error = "need envs >= 1, rollout steps >= envs and a batch >= 1";
+    return 2;
+  }
+  std::error_code ec;
+  std::filesystem::create_directories(cfg.out_dir + "/workers", ec);
+  if (ec) {
+    *error = cfg.out_dir + ": cannot create the output directory";
+    return 2;
+  }
+  for (int k = 0; k < cfg.envs; ++k) std::filesystem::create_directories(cfg.out_dir + "/workers/env" + std::to_string(k), ec);
+
+  // The network, its optimiser and the trainer's state.
+  std::mt19937 rng(static_cast<std::uint32_t>(cfg.seed));
+  ActorCritic<float> net;
+  net.init(NetDims{}, static_cast<float>(cfg.ppo.log_std_init), rng);
+  Adam<float> opt;
+  opt.init(net.params());
+  TrainerState ts;
+  RewardScaler scaler(cfg.envs, cfg.ppo.gamma);
+  if (cfg.resume) {
+    if (!read_state(cfg.out_dir + "/trainer.state", net, opt, &ts, scaler.stats(), error)) return 2;
+  } else {
+    // Start from the static weights (the paper warms up from expert behaviour): the output bias
+    // puts the initial mean action at models::MpcWeights' defaults, which fly every scene.
+    const models::VehicleModel vm{};
+    const models::MpcWeights w{};
+    const double lo[5] = {vm.weights_min.lambda_p, vm.weights_min.lambda_v, vm.weights_min.lambda_a,
+                          vm.weights_min.lambda_yaw_rate, vm.weights_min.lambda_obs};
+    const double hi[5] = {vm.weights_max.lambda_p, vm.weights_max.lambda_v, vm.weights_max.lambda_a,
+                          vm.weights_max.lambda_yaw_rate, vm.weights_max.lambda_obs};
+    const double v[5] = {w.lambda_p, w.lambda_v, w.lambda_a, w.lambda_yaw_rate, w.lambda_obs};
+    for (int j = 0; j < pol::kActions; ++j) {
+      const double a = std::clamp(2.0 * (v[j] - lo[j]) / (hi[j] - lo[j]) - 1.0, -0.95, 0.95);
+      net.actor[3].b(j) = static_cast<float>(std::atanh(a));
+    }
+  }
+
+  // Shared memory: the weights, then one rollout segment per worker.
+  const int T = (cfg.ppo.n_steps + cfg.envs - 1) / cfg.envs;
+  const int C = (cfg.calib_states + cfg.envs - 1) / cfg.envs;
+  Layout lay;
+  lay.plan(static_cast<std::size_t>(net.param_count()), T, C);
+  lay.total = lay.params_bytes + lay.segment_bytes * static_cast<std::size_t>(cfg.envs);
+  void* mem = mmap(nullptr, lay.total, PROT_READ | PROT_WRITE, MAP_SHARED | MAP_ANONYMOUS, -1, 0);
+  if (mem == MAP_FAILED) {
+    *error = "cannot map the trainer's shared memory";
+    return 1;
+  }
+  auto* shm = static_cast<std::uint8_t*>(mem);
+  net.flatten(reinterpret_cast<float*>(shm));
+  for (int k = 0; k < cfg.envs; ++k) new (lay.segment(shm, k).h) SegHeader();
+
+  // The workers.
+  std::signal(SIGPIPE, SIG_IGN);
+  std::vector<int> up(static_cast<std::size_t>(cfg.envs)), down(static_cast<std::size_t>(cfg.envs));
+  std::vector<pid_t> pids;
+  std::fflush(nullptr);
+  for (int k = 0; k < cfg.envs; ++k) {
+    int u[2], d[2];
+    if (pipe(u) != 0 || pipe(d) != 0) {
+      *error = "cannot create the workers' pipes";
+      return 1;
+    }
+    const pid_t pid = fork();
+    if (pid == 0) {
+      close(u[0]);
+      close(d[1]);
+      for (int j = 0; j < k; ++j) {  // the earlier workers' pipe ends are not this one's
+        close(up[static_cast<std::size_t>(j)]);
+        close(down[static_cast<std::size_t>(j)]);
+      }
+      Worker w(cfg, scenes, lay, shm, k, u[1], d[0]);
+      w.run();
+    }
+    close(u[1]);
+    close(d[0]);
+    up[static_cast<std::size_t>(k)] = u[0];
+    down[static_cast<std::size_t>(k)] = d[1];
+    pids.push_back(pid);
+  }
+  auto stop_workers = [&](char c) {
+    for (int k = 0; k < cfg.envs; ++k) {
+      (void)!write(down[static_cast<std::size_t>(k)], &c, 1);
+      close(down[static_cast<std::size_t>(k)]);
+    }
+    for (const pid_t p : pids) waitpid(p, nullptr, 0);
+  };
+
+  const bool fresh_log = !cfg.resume || !std::filesystem::exists(cfg.out_dir + "/train_log.csv");
+  std::ofstream log(cfg.out_dir + "/train_log.csv", fresh_log ? std::ios::trunc : std::ios::app);
+  std::ofstream eplog(cfg.out_dir + "/episodes.csv", fresh_log ? std::ios::trunc : std::ios::app);
+  if (fresh_log) {
+    log << "update,steps,episodes,wall_s,steps_per_s,lr,ep_return_mean,ep_ape_rmse_mean,r_acc_mean,r_exp_mean,"
+           "r_smooth_mean,rte_mean_m,pg_loss,v_loss,entropy,approx_kl,clip_frac,explained_var,grad_norm,std_mean,"
+           "epochs_run,kl_stop\n";
+    eplog << "episode,update,worker,scene,seed,steps,return,ape_rmse_m,lambda_obs_mean,yaw_rate_abs_mean,path_m,"
+             "collisions,diverged\n";
+  }
+  // The calibration states the workers kept (every 25th they acted on), for aware quantize. Read
+  // while every worker waits for its go, so none is writing.
+  int calib_written = 0;
+  auto write_calib = [&](int* written) {
+    std::vector<pol::PolicyInput> calib;
+    for (int k = 0; k < cfg.envs; ++k) {
+      const Segment g = lay.segment(shm, k);
+      for (int c = 0; c < g.h->calib; ++c) {
+        pol::PolicyInput in;
+        std::copy(g.calib_pano + static_cast<std::size_t>(c) * pol::kPanoInputs,
+                  g.calib_pano + static_cast<std::size_t>(c + 1) * pol::kPanoInputs, in.pano.begin());
+        std::copy(g.calib_state + static_cast<std::size_t>(c) * pol::kStateInputs,
+                  g.calib_state + static_cast<std::size_t>(c + 1) * pol::kStateInputs, in.state.begin());
+        calib.push_back(in);
+      }
+    }
+    *written = static_cast<int>(calib.size());
+    return calib.empty() || quantize::write_states(cfg.out_dir + "/calib.states", calib, error);
+  };
+  const int N = T * cfg.envs;
+  Mat<float> pano(pol::kPanoInputs, N), state(pol::kStateInputs, N), action(pol::kActions, N);
+  Vec<float> logp(N), value(N), adv(N), ret(N);
+  std::vector<float> rew(static_cast<std::size_t>(T)), a(static_cast<std::size_t>(T)), r(static_cast<std::size_t>(T));
+  std::deque<double> recent_ret, recent_ape;
+  UpdateStats last;
+  const auto t_start = std::chrono::steady_clock::now();
+  const double wall0 = ts.wall_s;
+  int status = 0;
+  while (ts.steps < cfg.total_steps) {
+    // Wait for every worker's share.
+    bool lost = false;
+    for (int k = 0; k < cfg.envs; ++k) {
+      char c = 0;
+      if (read(up[static_cast<std::size_t>(k)], &c, 1) != 1) {
+        const Segment g = lay.segment(shm, k);
+        *error = "training worker " + std::to_string(k) + " stopped" +
+                 (g.h->last_error[0] ? std::string(": ") + g.h->last_error : std::string(""));
+        lost = true;
+      }
+    }
+    if (lost) {
+      status = 1;
+      break;
+    }
+    // Advantages per worker, then one batch.
+    double sum_acc = 0, sum_exp = 0, sum_smooth = 0, sum_rte = 0;
+    long frames = 0;
+    for (int k = 0; k < cfg.envs; ++k) {
+      const Segment g = lay.segment(shm, k);
+      for (int t = 0; t < T; ++t) {
+        rew[static_cast<std::size_t>(t)] =
+            static_cast<float>(scaler.scale(k, g.reward[t], g.done[t] != 0) + cfg.ppo.gamma * g.bootstrap[t]);
+      }
+      gae(rew.data(), g.value, g.done, T, g.h->last_value, cfg.ppo.gamma, cfg.ppo.gae_lambda, a.data(), r.data());
+      const int o = k * T;
+      pano.middleCols(o, T) = Eigen::Map<const Mat<float>>(g.pano, pol::kPanoInputs, T);
+      state.middleCols(o, T) = Eigen::Map<const Mat<float>>(g.state, pol::kStateInputs, T);
+      action.middleCols(o, T) = Eigen::Map<const Mat<float>>(g.action, pol::kActions, T);
+      logp.segment(o, T) = Eigen::Map<const Vec<float>>(g.logp, T);
+      value.segment(o, T) = Eigen::Map<const Vec<float>>(g.value, T);
+      adv.segment(o, T) = Eigen::Map<const Vec<float>>(a.data(), T);
+      ret.segment(o, T) = Eigen::Map<const Vec<float>>(r.data(), T);
+      sum_acc += g.h->sum_acc;
+      sum_exp += g.h->sum_exp;
+      sum_smooth += g.h->sum_smooth;
+      sum_rte += g.h->sum_rte;
+      frames += g.h->frames;
+      for (int e = 0; e < g.h->episodes; ++e) {
+        const EpisodeRecord& ep = g.h->ep[e];
+        ++ts.episodes;
+        eplog << ts.episodes << ',' << ts.updates + 1 << ',' << k << ',' << scenes[static_cast<std::size_t>(ep.scene)]
+              << ',' << ep.seed << ',' << ep.steps << ',' << ep.ret << ',' << ep.ape_rmse_m << ','
+              << ep.lambda_obs_mean << ',' << ep.yaw_rate_abs_mean << ',' << ep.path_m << ',' << ep.collisions << ','
+              << ep.diverged << '\n';
+        recent_ret.push_back(ep.ret / std::max(1, ep.steps));
+        if (std::isfinite(ep.ape_rmse_m)) recent_ape.push_back(ep.ape_rmse_m);
+        while (recent_ret.size() > 20) recent_ret.pop_front();
+        while (recent_ape.size() > 20) recent_ape.pop_front();
+      }
+    }
+    eplog.flush();
+    const double frac = std::min(1.0, static_cast<double>(ts.steps) / static_cast<double>(cfg.total_steps));
+    const double lr = cfg.ppo.lr_start + (cfg.ppo.lr_end - cfg.ppo.lr_start) * frac;
+    last = ppo_update(net, opt, pano, state, action, logp, adv, ret, value, cfg.ppo, lr, rng);
+    ts.steps += N;
+    ++ts.updates;
+    ts.wall_s = wall0 + std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+    auto mean_of = [](const std::deque<double>& d) {
+      double s = 0;
+      for (double v : d) s += v;
+      return d.empty() ? NAN : s / static_cast<double>(d.size());
+    };
+    const double f = frames > 0 ? 1.0 / static_cast<double>(frames) : 0.0;
+    const double sps = static_cast<double>(ts.steps) / std::max(1e-9, ts.wall_s);
+    log << ts.updates << ',' << ts.steps << ',' << ts.episodes << ',' << ts.wall_s << ',' << sps << ',' << lr << ','
+        << mean_of(recent_ret) << ',' << mean_of(recent_ape) << ',' << sum_acc * f << ',' << sum_exp * f << ','
+        << sum_smooth * f << ',' << sum_rte * f << ',' << last.pg_loss << ',' << last.v_loss << ',' << last.entropy
+        << ',' << last.approx_kl << ',' << last.clip_frac << ',' << last.explained_var << ',' << last.grad_norm << ','
+        << net.log_std.array().exp().mean() << ',' << last.epochs_run << ',' << (last.kl_stop ? 1 : 0) << '\n';
+    log.flush();
+    if (!cfg.quiet) {
+      std::printf("update %ld  steps %ld/%ld  episodes %ld  reward/step %.3f  ape %.3f m  r_acc %.3f r_exp %.3f "
+                  "r_smooth %.3f  kl %.4f clip %.2f ev %.2f std %.3f  %.1f steps/s\n",
+                  ts.updates, ts.steps, cfg.total_steps, ts.episodes, mean_of(recent_ret), mean_of(recent_ape),
+                  sum_acc * f, sum_exp * f, sum_smooth * f, last.approx_kl, last.clip_frac, last.explained_var,
+                  static_cast<double>(net.log_std.array().exp().mean()), sps);
+      std::fflush(stdout);
+    }
+    const bool done = ts.steps >= cfg.total_steps;
+    if (done || ts.updates % cfg.checkpoint_every == 0) {
+      if (!write_checkpoint(cfg, scenes, net, ts, last, mean_of(recent_ret), mean_of(recent_ape), error) ||
+          !write_state(cfg.out_dir + "/trainer.state", net, opt, ts, scaler.stats(), error) ||
+          !write_calib(&calib_written)) {
+        status = 1;
+        break;
+      }
+    }
+    if (done) break;
+    // Hand the new weights out and let the workers go on.
+    net.flatten(reinterpret_cast<float*>(shm));
+    for (int k = 0; k < cfg.envs; ++k) {
+      SegHeader* h = lay.segment(shm, k).h;
+      h->steps = 0;
+      h->episodes = 0;
+      h->frames = 0;
+      h->sum_acc = h->sum_exp = h->sum_smooth = h->sum_rte = 0.0;
+      const char c = 'G';
+      if (write(down[static_cast<std::size_t>(k)], &c, 1) != 1) {
+        *error = "training worker " + std::to_string(k) + " is gone";
+        status = 1;
+      }
+    }
+    if (status != 0) break;
+  }
+  stop_workers('S');
+  munmap(mem, lay.total);
+  if (status == 0 && !cfg.quiet) {
+    std::printf("wrote %s/policy.f32 (+ .json), train_log.csv, episodes.csv, calib.states (%d states), trainer.state\n",
+                cfg.out_dir.c_str(), calib_written);
+  }
+  return status;
+}
+
+}  // namespace aware::tools::train

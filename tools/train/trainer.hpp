@@ -1,0 +1,48 @@
+// `aware train`: PPO on closed-loop flights (paper, "Training Implementation"). Every environment
+// is a worker process flying the whole onboard stack in the SIL board (board/sil) with the
+// simulated clock; its policy task takes the actions from the worker's copy of the float actor
+// (board::SilHooks). The workers fill their share of the rollout in memory shared with the
+// trainer, which computes the advantages, updates the network and hands the new weights back.
+// Processes rather than threads: each stack's executive forbids heap allocation in its cycle
+// process-wide (Eigen's flag is global), and a worker that crashes cannot take the trainer down.
+//
+// Episodes: a scene drawn from the list, a procedural seed drawn from the training seeds (the
+// evaluation uses seeds 1, 2, ...; the training range starts at 1000, so evaluation scenes are
+// never trained on), the expert pilot, a fixed duration; an episode ends early when the LIO
+// diverges. Time-limit ends bootstrap from the value of the last state.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "models/sensor.hpp"
+#include "tools/train/ppo.hpp"
+#include "tools/train/reward.hpp"
+
+namespace aware::tools::train {
+
+struct TrainConfig {
+  std::string out_dir;
+  std::vector<std::string> scenes;  // empty: the eight procedural families
+  long total_steps = 3000000;       // the paper's 3e6
+  int envs = 2;
+  double episode_s = 120.0;         // the paper samples 120 s segments
+  std::uint64_t seed = 1;
+  std::uint64_t scene_seed_base = 1000;
+  int scene_seeds = 1000;           // training seeds: [base, base + n)
+  PpoConfig ppo{};
+  RewardConfig reward{};
+  models::LidarModel sensor = models::kAvia;
+  bool resume = false;              // continue from out_dir/trainer.state
+  int checkpoint_every = 5;         // updates
+  int calib_states = 1000;          // states kept for `aware quantize --calib`
+  bool quiet = false;
+};
+
+// Runs the training; returns the exit status (0, 2 with *error for bad input, 1 if it failed).
+// Writes out_dir/policy.f32 (+ .json manifest), train_log.csv, episodes.csv, calib.states,
+// trainer.state (to resume) and workers/envK/ (the last episode's flight files).
+int run_training(const TrainConfig& cfg, std::string* error);
+
+}  // namespace aware::tools::train
