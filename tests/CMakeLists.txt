@@ -71,7 +71,7 @@ aware_add_test(test_eval LABELS sim SOURCES sim/test_eval.cpp LIBS aware_eval)
 aware_add_test(test_sil LABELS sim SOURCES board/test_sil.cpp LIBS aware_board_sil aware_quantize)
 # The command line: a bad flag is exit status 2 with one line on stderr.
 add_test(NAME "aware_cli: bad flags exit with status 2"
-         COMMAND sh -c "for c in 'sim --bogus' 'scenes --bogus' 'render --scene moon --out /tmp/x.pcd' 'bench sim --frames 0' 'bench lio --bogus' 'bench policy --bogus' 'bench timing --frames 0' 'quantize --bogus' 'can load --bogus' 'can dump --can serial:x' 'can send --can udp 12345#00' 'quantize --in /nonexistent.f32 --out /tmp/x.int8 --synthetic 3' 'sim --scene tunnel --method aware --policy /nonexistent.int8 --duration 1 --out /tmp/aware_cli_x'; do $<TARGET_FILE:aware> $c 2>/dev/null; test $? -eq 2 || exit 1; done")
+         COMMAND sh -c "for c in 'sim --bogus' 'scenes --bogus' 'render --scene moon --out /tmp/x.pcd' 'bench sim --frames 0' 'bench lio --bogus' 'bench policy --bogus' 'bench timing --frames 0' 'quantize --bogus' 'train --bogus' 'train --out /tmp/aware_cli_t --scenes moon' 'train --out /tmp/aware_cli_t --alpha 1,2' 'can load --bogus' 'can dump --can serial:x' 'can send --can udp 12345#00' 'quantize --in /nonexistent.f32 --out /tmp/x.int8 --synthetic 3' 'sim --scene tunnel --method aware --policy /nonexistent.int8 --duration 1 --out /tmp/aware_cli_x'; do $<TARGET_FILE:aware> $c 2>/dev/null; test $? -eq 2 || exit 1; done")
 set_tests_properties("aware_cli: bad flags exit with status 2" PROPERTIES LABELS "sim;fault")
 
 aware_add_test(test_lio LABELS lio SOURCES tasks/lio/test_lio.cpp LIBS aware_eval)
@@ -82,6 +82,13 @@ if(NOT AWARE_SANITIZE)
   aware_add_test(test_lio_nomalloc LABELS lio nomalloc SOURCES tasks/lio/test_lio_nomalloc.cpp
                  LIBS aware_eval aware_alloc_counter)
 endif()
+
+# The PPO trainer: its pieces with known answers, and a short training run through the command
+# line that aware quantize and aware sim then use.
+aware_add_test(test_ppo LABELS policy SOURCES train/test_ppo.cpp LIBS aware_train)
+add_test(NAME "aware_train: a short run trains, resumes, quantizes and flies"
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/train/train_smoke.sh $<TARGET_FILE:aware> ${CMAKE_CURRENT_BINARY_DIR}/train_smoke)
+set_tests_properties("aware_train: a short run trains, resumes, quantizes and flies" PROPERTIES LABELS "policy;sim")
 
 aware_add_test(test_int8_kernels LABELS policy SOURCES tasks/policy/test_int8_kernels.cpp LIBS aware_tasks)
 aware_add_test(test_policy_mlp LABELS policy SOURCES tasks/policy/test_mlp.cpp LIBS aware_quantize)

@@ -1,0 +1,24 @@
+#!/bin/sh
+# aware train end to end: two updates on short flights, a resume that goes on counting, then the
+# checkpoint through aware quantize into a policy that aware sim flies.
+set -eu
+aware="$1"
+dir="$2"
+rm -rf "$dir"
+mkdir -p "$dir"
+common="--rollout 64 --batch 32 --epochs 2 --envs 2 --episode-s 6 --scenes spine,tunnel --checkpoint-every 1 --quiet"
+"$aware" train --out "$dir/run" --steps 128 $common
+for f in policy.f32 policy.f32.json train_log.csv episodes.csv calib.states trainer.state; do
+  test -s "$dir/run/$f" || { echo "missing $f"; exit 1; }
+done
+test "$(tail -n 1 "$dir/run/train_log.csv" | cut -d, -f2)" = 128
+"$aware" train --out "$dir/run" --steps 192 --resume $common
+test "$(tail -n 1 "$dir/run/train_log.csv" | cut -d, -f1,2)" = "3,192"
+grep -q '"steps": 192' "$dir/run/policy.f32.json"
+# Finite rewards and losses in every row.
+awk -F, 'NR > 1 { for (i = 9; i <= NF; i++) if ($i !~ /^-?[0-9.e+-]+$/) { print "bad field " i ": " $i; exit 1 } }' "$dir/run/train_log.csv"
+"$aware" quantize --in "$dir/run/policy.f32" --calib "$dir/run/calib.states" --synthetic 20 --out "$dir/aware.int8" > "$dir/quantize.txt"
+"$aware" sim --scene spine --method aware --policy "$dir/aware.int8" --seed 1 --duration 4 --clock sim --out "$dir/fly"
+grep -q '"policy_inferences": [1-9]' "$dir/fly/metrics.json"
+grep -q '"diverged": false' "$dir/fly/metrics.json"
+echo "train smoke: ok"
