@@ -1,6 +1,6 @@
 #!/bin/sh
 # aware train end to end: two updates on short flights, a resume that goes on counting, then the
-# checkpoint through aware quantize into a policy that aware sim flies.
+# checkpoint through aware quantize into a policy that aware sim flies; the training plot.
 set -eu
 aware="$1"
 dir="$2"
@@ -17,6 +17,8 @@ test "$(tail -n 1 "$dir/run/train_log.csv" | cut -d, -f1,2)" = "3,192"
 grep -q '"steps": 192' "$dir/run/policy.f32.json"
 # Finite rewards and losses in every row.
 awk -F, 'NR > 1 { for (i = 9; i <= NF; i++) if ($i !~ /^-?[0-9.e+-]+$/) { print "bad field " i ": " $i; exit 1 } }' "$dir/run/train_log.csv"
+"$aware" plot training "$dir/run" > /dev/null
+test -s "$dir/run/training.png"
 "$aware" quantize --in "$dir/run/policy.f32" --calib "$dir/run/calib.states" --synthetic 20 --out "$dir/aware.int8" > "$dir/quantize.txt"
 "$aware" sim --scene spine --method aware --policy "$dir/aware.int8" --seed 1 --duration 4 --clock sim --out "$dir/fly"
 grep -q '"policy_inferences": [1-9]' "$dir/fly/metrics.json"

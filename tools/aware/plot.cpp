@@ -1,4 +1,4 @@
-// `aware plot flight DIR... | accuracy DIR`: PNG plots by tools/plots/aware_plots.py (Debian's
+// `aware plot flight DIR... | accuracy DIR | training DIR`: PNG plots by tools/plots/aware_plots.py (Debian's
 // python3-matplotlib).
 #include <sys/wait.h>
 #include <unistd.h>
@@ -20,11 +20,13 @@ int cmd_plot(const std::vector<std::string>& args) {
     std::printf("usage: aware plot flight DIR [DIR ...]   trajectory (estimate vs ground truth), per-frame APE,\n"
                 "                                        yaw rate and lambda_obs over time, into each DIR\n"
                 "       aware plot accuracy DIR           APE box plots per method (log scale) and the CDF of\n"
-                "                                        per-frame error over an `aware bench accuracy` DIR\n");
+                "                                        per-frame error over an `aware bench accuracy` DIR\n"
+                "       aware plot training DIR           reward terms, episode APE by scene, KL, clip fraction\n"
+                "                                        and explained variance over an `aware train` DIR\n");
     return args.empty() ? 2 : 0;
   }
-  if (args[0] != "flight" && args[0] != "accuracy") {
-    std::fprintf(stderr, "aware plot: unknown kind '%s' (flight, accuracy)\n", args[0].c_str());
+  if (args[0] != "flight" && args[0] != "accuracy" && args[0] != "training") {
+    std::fprintf(stderr, "aware plot: unknown kind '%s' (flight, accuracy, training)\n", args[0].c_str());
     return 2;
   }
   for (std::size_t i = 1; i < args.size(); ++i) {

@@ -5,6 +5,8 @@
                                         yaw rate and lambda_obs over time -> DIR/*.png
   aware_plots.py accuracy DIR           over an `aware bench accuracy` output: APE box plots per method
                                         (log scale) and the CDF of per-frame error -> DIR/*.png
+  aware_plots.py training DIR           over an `aware train` output: reward terms, episode APE, KL,
+                                        explained variance and the policy's spread per update -> DIR/training.png
 """
 import glob
 import json
@@ -112,8 +114,59 @@ def plot_accuracy(root):
     return [os.path.join(root, "ape_boxplot.png"), os.path.join(root, "ape_cdf.png")]
 
 
+def read_csv(path):
+    with open(path) as f:
+        head = f.readline().strip().split(",")
+        rows = [line.strip().split(",") for line in f if line.strip()]
+    return head, rows
+
+
+def plot_training(root):
+    head, rows = read_csv(os.path.join(root, "train_log.csv"))
+    if not rows:
+        raise ValueError("%s/train_log.csv has no updates yet" % root)
+    col = {h: np.array([float(r[i]) for r in rows]) for i, h in enumerate(head)}
+    steps = col["steps"]
+    fig, axes = plt.subplots(2, 2, figsize=(12, 8))
+    ax = axes[0][0]
+    for k in ("r_acc_mean", "r_exp_mean", "r_smooth_mean"):
+        ax.plot(steps, col[k], label=k.replace("_mean", ""))
+    ax.set_title("reward terms per frame (rollout mean)")
+    ax.legend()
+    ax = axes[0][1]
+    eh, er = read_csv(os.path.join(root, "episodes.csv"))
+    if er:
+        ei = {h: i for i, h in enumerate(eh)}
+        upd = np.array([float(r[ei["update"]]) for r in er])
+        step_of = dict(zip(col["update"], steps))
+        x = np.array([step_of.get(u, np.nan) for u in upd])
+        for scene in sorted(set(r[ei["scene"]] for r in er)):
+            sel = [i for i, r in enumerate(er) if r[ei["scene"]] == scene]
+            ape = np.array([float(er[i][ei["ape_rmse_m"]]) for i in sel])
+            ax.plot(x[sel], ape, "o", ms=3, label=scene)
+        ax.set_yscale("log")
+        ax.legend(fontsize=7)
+    ax.set_title("episode APE rmse (m) by scene")
+    ax = axes[1][0]
+    ax.plot(steps, col["approx_kl"], label="approx KL")
+    ax.plot(steps, col["clip_frac"], label="clip fraction")
+    ax.plot(steps, col["std_mean"], label="policy std")
+    ax.legend()
+    ax.set_xlabel("steps")
+    ax = axes[1][1]
+    ax.plot(steps, col["explained_var"], label="explained variance")
+    ax.plot(steps, col["ep_return_mean"], label="reward per step (last 20 episodes)")
+    ax.set_ylim(-1.5, 1.5)
+    ax.legend()
+    ax.set_xlabel("steps")
+    out = os.path.join(root, "training.png")
+    fig.savefig(out, dpi=100, bbox_inches="tight")
+    plt.close(fig)
+    return [out]
+
+
 def main(argv):
-    if len(argv) < 3 or argv[1] not in ("flight", "accuracy"):
+    if len(argv) < 3 or argv[1] not in ("flight", "accuracy", "training"):
         print(__doc__, file=sys.stderr)
         return 2
     out = []
@@ -121,6 +174,8 @@ def main(argv):
         if argv[1] == "flight":
             for d in argv[2:]:
                 out += plot_flight(d)
+        elif argv[1] == "training":
+            out += plot_training(argv[2])
         else:
             out += plot_accuracy(argv[2])
     except (OSError, ValueError, KeyError) as e:
