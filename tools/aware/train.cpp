@@ -26,7 +26,7 @@ const char* kUsage =
     "  clock) with the expert pilot; the policy sets the MPC weights every LiDAR frame. Scenes: a\n"
     "  comma-separated list of scene names or map:PATH (default: the eight procedural families),\n"
     "  procedural seeds drawn from [base, base + N) (default [1000, 2000): the evaluation's seeds 1, 2,\n"
-    "  ... are never trained on). Reward: ACC exp(-300 RTE) + EXP sqrt(new voxels / scan voxels) +\n"
+    "  ... are never trained on; a map's planned path is flown only in its first half). Reward: ACC exp(-300 RTE) + EXP sqrt(new voxels / scan voxels) +\n"
     "  SMOOTH exp(-var(yaw rate)) (default 1, 0.3, 0.3).\n"
     "  Writes DIR/policy.f32 and policy.f32.json (every --checkpoint-every updates and at the end),\n"
     "  train_log.csv (one row per update), episodes.csv, calib.states (states for aware quantize\n"

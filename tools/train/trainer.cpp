@@ -20,6 +20,7 @@
 #include "models/vehicle.hpp"
 #include "tasks/policy/mlp.hpp"
 #include "tools/quantize/states_io.hpp"
+#include "tools/sim/planner.hpp"
 #include "tools/sim/scenes.hpp"
 
 #ifdef EIGEN_RUNTIME_NO_MALLOC
@@ -138,9 +139,9 @@ const std::vector<std::string>& default_scenes() {
 // The worker: flies episodes and acts with its copy of the network.
 class Worker final : public board::SilHooks {
  public:
-  Worker(const TrainConfig& cfg, const std::vector<std::string>& scenes, const Layout& lay, std::uint8_t* shm, int k,
-         int up_fd, int down_fd)
-      : cfg_(cfg), scenes_(scenes), lay_(lay), shm_(shm), k_(k), up_(up_fd), down_(down_fd), reward_(cfg.reward),
+  Worker(const TrainConfig& cfg, const std::vector<std::string>& scenes, const std::vector<std::string>& path_files,
+         const Layout& lay, std::uint8_t* shm, int k, int up_fd, int down_fd)
+      : cfg_(cfg), scenes_(scenes), path_files_(path_files), lay_(lay), shm_(shm), k_(k), up_(up_fd), down_(down_fd), reward_(cfg.reward),
         rng_(static_cast<std::uint32_t>(cfg.seed * 1000003u + static_cast<std::uint64_t>(k) * 7919u + 17u)) {
     seg_ = lay.segment(shm, k);
     std::mt19937 init_rng(1);
@@ -157,6 +158,7 @@ class Worker final : public board::SilHooks {
       const std::uint64_t seed = cfg_.scene_seed_base + static_cast<std::uint64_t>(pick_seed(rng_));
       board::SilConfig sc;
       sc.scene = scenes_[si];
+      sc.path_file = path_files_[si];
       sc.method = "aware";
       sc.seed = seed;
       sc.duration_s = cfg_.episode_s;
@@ -288,6 +290,7 @@ class Worker final : public board::SilHooks {
 
   const TrainConfig& cfg_;
   const std::vector<std::string>& scenes_;
+  const std::vector<std::string>& path_files_;
   const Layout& lay_;
   std::uint8_t* shm_;
   int k_, up_, down_;
@@ -425,12 +428,37 @@ bool write_checkpoint(const TrainConfig& cfg, const std::vector<std::string>& sc
 int run_training(const TrainConfig& cfg_in, std::string* error) {
   TrainConfig cfg = cfg_in;
   const std::vector<std::string> scenes = cfg.scenes.empty() ? default_scenes() : cfg.scenes;
-  for (const auto& s : scenes) {
+  std::error_code ec;
+  std::filesystem::create_directories(cfg.out_dir + "/workers", ec);
+  if (ec) {
+    *error = cfg.out_dir + ": cannot create the output directory";
+    return 2;
+  }
+  // Maps: the expert path is planned once here (the workers read it from a file), and only its
+  // first half is flown in training, as the paper splits its expert trajectories; the second
+  // half is left for evaluation.
+  std::vector<std::string> path_files(scenes.size());
+  for (std::size_t i = 0; i < scenes.size(); ++i) {
+    const std::string& s = scenes[i];
     if (s.rfind("map:", 0) == 0) {
-      if (!std::filesystem::exists(s.substr(4))) {
-        *error = s.substr(4) + ": no such map file";
+      sim::Scene sc;
+      if (!sim::open_scene(s, sim::SceneOptions{}, "", &sc, error)) return 2;
+      double total = 0.0;
+      for (std::size_t k = 1; k < sc.path.size(); ++k) total += (sc.path[k] - sc.path[k - 1]).norm();
+      const std::string pf = cfg.out_dir + "/workers/map" + std::to_string(i) + ".path.txt";
+      std::ofstream f(pf);
+      f << "# the first half of the expert path planned through " << s.substr(4) << " (training split)\n";
+      double along = 0.0;
+      for (std::size_t k = 0; k < sc.path.size(); ++k) {
+        if (k > 0) along += (sc.path[k] - sc.path[k - 1]).norm();
+        if (k >= 2 && along > 0.5 * total) break;
+        f << sc.path[k].x() << ' ' << sc.path[k].y() << ' ' << sc.path[k].z() << '\n';
+      }
+      if (!f) {
+        *error = pf + ": cannot write";
         return 2;
       }
+      path_files[i] = pf;
     } else if (std::find(sim::scene_names().begin(), sim::scene_names().end(), s) == sim::scene_names().end()) {
       *error = "unknown scene '" + s + "' (aware scenes lists them)";
       return 2;
@@ -438,12 +466,6 @@ int run_training(const TrainConfig& cfg_in, std::string* error) {
   }
   if (cfg.envs < 1 || cfg.ppo.n_steps < cfg.envs || cfg.ppo.batch < 1) {
     *error = "need envs >= 1, rollout steps >= envs and a batch >= 1";
-    return 2;
-  }
-  std::error_code ec;
-  std::filesystem::create_directories(cfg.out_dir + "/workers", ec);
-  if (ec) {
-    *error = cfg.out_dir + ": cannot create the output directory";
     return 2;
   }
   for (int k = 0; k < cfg.envs; ++k) std::filesystem::create_directories(cfg.out_dir + "/workers/env" + std::to_string(k), ec);
@@ -508,7 +530,7 @@ int run_training(const TrainConfig& cfg_in, std::string* error) {
         close(up[static_cast<std::size_t>(j)]);
         close(down[static_cast<std::size_t>(j)]);
       }
-      Worker w(cfg, scenes, lay, shm, k, u[1], d[0]);
+      Worker w(cfg, scenes, path_files, lay, shm, k, u[1], d[0]);
       w.run();
     }
     close(u[1]);

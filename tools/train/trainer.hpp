@@ -8,7 +8,7 @@
 //
 // Episodes: a scene drawn from the list, a procedural seed drawn from the training seeds (the
 // evaluation uses seeds 1, 2, ...; the training range starts at 1000, so evaluation scenes are
-// never trained on), the expert pilot, a fixed duration; an episode ends early when the LIO
+// never trained on; for a map, the first half of its planned path), the expert pilot, a fixed duration; an episode ends early when the LIO
 // diverges. Time-limit ends bootstrap from the value of the last state.
 #pragma once
 
