@@ -245,8 +245,12 @@ int run_hil(const HilConfig& cfg, HilReport* rep, char* why, std::size_t why_len
       st.exec_mode = static_cast<std::uint8_t>(exec.status().mode);
       st.safe_action = static_cast<std::uint8_t>(s.stack.health.action);
       st.lio_phase = static_cast<std::uint8_t>(s.stack.lio.status().phase);
+      const std::uint32_t hf = s.stack.health.flags;  // the health task's view of the input streams
       st.flags = static_cast<std::uint8_t>((o.valid ? mc::kStatusOdometryValid : 0) |
                                            (s.stack.policy.loaded() ? mc::kStatusPolicyLoaded : 0) |
+                                           ((hf & tasks::kPilotStale) ? mc::kStatusPilotStale : 0) |
+                                           ((hf & tasks::kImuStale) ? mc::kStatusImuStale : 0) |
+                                           ((hf & tasks::kScanStale) ? mc::kStatusLidarStale : 0) |
                                            (s.stack.mpc.status().corridor_violated ? mc::kStatusCorridorViolated : 0));
       st.deadline_misses = static_cast<std::uint32_t>(exec.status().deadline_misses);
       st.frames = static_cast<std::uint32_t>(exec.status().major_frames);

@@ -97,6 +97,7 @@ def main():
         assert not hil["diverged"] and hil["collisions"] == 0
         assert hil["ape_rmse_m"] < 0.5
         assert hil["status_not_nominal"] > 0, "the 2 s pilot loss did not show as a safe action in STATUS"
+        assert hil["status_pilot_stale"] > 0, "the 2 s pilot loss did not set the pilot-stale flag in STATUS"
     return 0
 
 

@@ -139,7 +139,8 @@ int run_bridge(const BridgeConfig& cfg, std::string* error) {
   bool have_sp = false;
   mc::SetpointMsg last_sp;
   std::map<std::uint64_t, Eigen::Isometry3d> est_by_stamp;  // executive estimates (L frame)
-  std::uint64_t setpoints_rx = 0, setpoints_hold = 0, estimates_rx = 0, status_rx = 0, malformed = 0, status_unsafe = 0;
+  std::uint64_t setpoints_rx = 0, setpoints_hold = 0, estimates_rx = 0, status_rx = 0, malformed = 0, status_unsafe = 0,
+                status_pilot_stale = 0;
   std::vector<double> frame_ms, decision_ms;
   mc::StatusMsg last_status;
   std::uint8_t imu_seq = 0, pilot_seq = 0;
@@ -174,6 +175,7 @@ int run_bridge(const BridgeConfig& cfg, std::string* error) {
         if (mc::decode(f.data.data(), f.len, &last_status) == Status::kOk) {
           ++status_rx;
           if (last_status.safe_action != 0 || last_status.exec_mode != 0) ++status_unsafe;
+          if (last_status.flags & mc::kStatusPilotStale) ++status_pilot_stale;
         }
       } else if (f.id == mc::kTiming.id) {
         mc::TimingMsg m;
@@ -368,7 +370,8 @@ int run_bridge(const BridgeConfig& cfg, std::string* error) {
     << ", \"yaw_rate_abs_mean\": " << jnum(frames ? yaw_rate_abs / frames : 0.0)
     << ", \"diverged\": " << (!ape_ok || last_status.lio_phase == 2 ? "true" : "false")
     << ", \"estimates_rx\": " << estimates_rx << ", \"setpoints_rx\": " << setpoints_rx
-    << ", \"setpoints_hold\": " << setpoints_hold << ", \"status_not_nominal\": " << status_unsafe << ", \"status_rx\": " << status_rx
+    << ", \"setpoints_hold\": " << setpoints_hold << ", \"status_not_nominal\": " << status_unsafe
+    << ", \"status_pilot_stale\": " << status_pilot_stale << ", \"status_rx\": " << status_rx
     << ", \"malformed_rx\": " << malformed + bs.rx_malformed << ", \"sectors_tx\": " << sectors_tx
     << ", \"lidar_frames_tx\": " << lidar_frames_tx << ", \"lidar_points_tx\": " << points_tx
     << ", \"frames_dropped\": " << bus.dropped << ", \"frames_duplicated\": " << bus.duplicated
