@@ -140,9 +140,13 @@ const std::vector<std::string>& default_scenes() {
 class Worker final : public board::SilHooks {
  public:
   Worker(const TrainConfig& cfg, const std::vector<std::string>& scenes, const std::vector<std::string>& path_files,
-         const Layout& lay, std::uint8_t* shm, int k, int up_fd, int down_fd)
-      : cfg_(cfg), scenes_(scenes), path_files_(path_files), lay_(lay), shm_(shm), k_(k), up_(up_fd), down_(down_fd), reward_(cfg.reward),
-        rng_(static_cast<std::uint32_t>(cfg.seed * 1000003u + static_cast<std::uint64_t>(k) * 7919u + 17u)) {
+         const Layout& lay, std::uint8_t* shm, int k, int up_fd, int down_fd, std::uint64_t steps_done)
+      : cfg_(cfg), scenes_(scenes), path_files_(path_files), lay_(lay), shm_(shm), k_(k), up_(up_fd), down_(down_fd), reward_(cfg.reward) {
+    // A resumed run draws new episodes, not the first run's again.
+    std::seed_seq seq{static_cast<std::uint32_t>(cfg.seed), static_cast<std::uint32_t>(cfg.seed >> 32),
+                      static_cast<std::uint32_t>(k), static_cast<std::uint32_t>(steps_done),
+                      static_cast<std::uint32_t>(steps_done >> 32)};
+    rng_.seed(seq);
     seg_ = lay.segment(shm, k);
     std::mt19937 init_rng(1);
     net_.init(NetDims{}, static_cast<float>(cfg.ppo.log_std_init), init_rng);
@@ -530,7 +534,7 @@ int run_training(const TrainConfig& cfg_in, std::string* error) {
         close(up[static_cast<std::size_t>(j)]);
         close(down[static_cast<std::size_t>(j)]);
       }
-      Worker w(cfg, scenes, path_files, lay, shm, k, u[1], d[0]);
+      Worker w(cfg, scenes, path_files, lay, shm, k, u[1], d[0], static_cast<std::uint64_t>(ts.steps));
       w.run();
     }
     close(u[1]);
