@@ -90,6 +90,12 @@ add_test(NAME "aware_train: a short run trains, resumes, quantizes and flies"
          COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/train/train_smoke.sh $<TARGET_FILE:aware> ${CMAKE_CURRENT_BINARY_DIR}/train_smoke)
 set_tests_properties("aware_train: a short run trains, resumes, quantizes and flies" PROPERTIES LABELS "policy;sim")
 
+# The shipped policy decodes with this build's network and flies.
+add_test(NAME "aware_sim: the shipped policy models/policy/aware.int8 loads and flies"
+         COMMAND sh -c "$<TARGET_FILE:aware> sim --scene building --method aware --seed 3 --duration 5 --clock sim --out ${CMAKE_CURRENT_BINARY_DIR}/shipped_policy > /dev/null && grep -q '\"policy_inferences\": [1-9]' ${CMAKE_CURRENT_BINARY_DIR}/shipped_policy/metrics.json && grep -q '\"diverged\": false' ${CMAKE_CURRENT_BINARY_DIR}/shipped_policy/metrics.json"
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties("aware_sim: the shipped policy models/policy/aware.int8 loads and flies" PROPERTIES LABELS "policy;sim")
+
 aware_add_test(test_int8_kernels LABELS policy SOURCES tasks/policy/test_int8_kernels.cpp LIBS aware_tasks)
 aware_add_test(test_policy_mlp LABELS policy SOURCES tasks/policy/test_mlp.cpp LIBS aware_quantize)
 aware_add_test(test_policy_task LABELS policy fault SOURCES tasks/policy/test_policy_task.cpp LIBS aware_quantize)
