@@ -2,10 +2,23 @@
 
 namespace aware::tasks {
 
+namespace {
+std::array<double, 5> as_array(const models::MpcWeights& w) {
+  return {w.lambda_p, w.lambda_v, w.lambda_a, w.lambda_yaw_rate, w.lambda_obs};
+}
+}  // namespace
+
+std::array<double, 5> actions_from_weights(const models::MpcWeights& w, const models::MpcWeights& w_min,
+                                           const models::MpcWeights& w_max) {
+  const auto v = as_array(w), lo = as_array(w_min), hi = as_array(w_max);
+  std::array<double, 5> a{};
+  for (std::size_t i = 0; i < 5; ++i) a[i] = std::clamp(2.0 * (v[i] - lo[i]) / (hi[i] - lo[i]) - 1.0, -1.0, 1.0);
+  return a;
+}
+
 int weights_from_actions(const std::array<double, 5>& actions, const models::MpcWeights& w_min,
                          const models::MpcWeights& w_max, models::MpcWeights* out) {
-  const double lo[5] = {w_min.lambda_p, w_min.lambda_v, w_min.lambda_a, w_min.lambda_yaw_rate, w_min.lambda_obs};
-  const double hi[5] = {w_max.lambda_p, w_max.lambda_v, w_max.lambda_a, w_max.lambda_yaw_rate, w_max.lambda_obs};
+  const auto lo = as_array(w_min), hi = as_array(w_max);
   double w[5];
   int corrected = 0;
   for (int i = 0; i < 5; ++i) {
@@ -18,7 +31,7 @@ int weights_from_actions(const std::array<double, 5>& actions, const models::Mpc
       ++corrected;
     }
     // Paper, "Action Space": W = W_min + (a + 1)/2 (W_max - W_min), element-wise.
-    w[i] = lo[i] + 0.5 * (a + 1.0) * (hi[i] - lo[i]);
+    w[i] = lo[static_cast<std::size_t>(i)] + 0.5 * (a + 1.0) * (hi[static_cast<std::size_t>(i)] - lo[static_cast<std::size_t>(i)]);
   }
   *out = models::MpcWeights{w[0], w[1], w[2], w[3], w[4]};
   return corrected;

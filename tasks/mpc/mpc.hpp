@@ -112,6 +112,10 @@ struct MpcStatus {
 int weights_from_actions(const std::array<double, 5>& actions, const models::MpcWeights& w_min,
                          const models::MpcWeights& w_max, models::MpcWeights* out);
 
+// The inverse: the actions that give `w` (each clamped to [-1, 1]); the trainer starts from it.
+std::array<double, 5> actions_from_weights(const models::MpcWeights& w, const models::MpcWeights& w_min,
+                                           const models::MpcWeights& w_max);
+
 struct MpcConfig {
   models::VehicleModel vehicle{};
   mpc::QpSettings qp{};

@@ -18,6 +18,7 @@
 
 #include "board/sil/sil.hpp"
 #include "models/vehicle.hpp"
+#include "tasks/mpc/mpc.hpp"
 #include "tasks/policy/mlp.hpp"
 #include "tools/quantize/states_io.hpp"
 #include "tools/sim/planner.hpp"
@@ -128,12 +129,6 @@ std::string read_text(const std::string& path) {
   std::stringstream ss;
   ss << f.rdbuf();
   return ss.str();
-}
-
-const std::vector<std::string>& default_scenes() {
-  static const std::vector<std::string> s{"spine", "subway", "building", "tunnel-long",
-                                          "tunnel", "lava-tube", "forest", "karst-cave"};
-  return s;
 }
 
 // The worker: flies episodes and acts with its copy of the network.
@@ -431,7 +426,7 @@ bool write_checkpoint(const TrainConfig& cfg, const std::vector<std::string>& sc
 
 int run_training(const TrainConfig& cfg_in, std::string* error) {
   TrainConfig cfg = cfg_in;
-  const std::vector<std::string> scenes = cfg.scenes.empty() ? default_scenes() : cfg.scenes;
+  const std::vector<std::string> scenes = cfg.scenes.empty() ? sim::scene_names() : cfg.scenes;
   std::error_code ec;
   std::filesystem::create_directories(cfg.out_dir + "/workers", ec);
   if (ec) {
@@ -488,16 +483,9 @@ int run_training(const TrainConfig& cfg_in, std::string* error) {
     // Start from the static weights (the paper warms up from expert behaviour): the output bias
     // puts the initial mean action at models::MpcWeights' defaults, which fly every scene.
     const models::VehicleModel vm{};
-    const models::MpcWeights w{};
-    const double lo[5] = {vm.weights_min.lambda_p, vm.weights_min.lambda_v, vm.weights_min.lambda_a,
-                          vm.weights_min.lambda_yaw_rate, vm.weights_min.lambda_obs};
-    const double hi[5] = {vm.weights_max.lambda_p, vm.weights_max.lambda_v, vm.weights_max.lambda_a,
-                          vm.weights_max.lambda_yaw_rate, vm.weights_max.lambda_obs};
-    const double v[5] = {w.lambda_p, w.lambda_v, w.lambda_a, w.lambda_yaw_rate, w.lambda_obs};
-    for (int j = 0; j < pol::kActions; ++j) {
-      const double a = std::clamp(2.0 * (v[j] - lo[j]) / (hi[j] - lo[j]) - 1.0, -0.95, 0.95);
-      net.actor[3].b(j) = static_cast<float>(std::atanh(a));
-    }
+    const auto a0 = tasks::actions_from_weights(models::MpcWeights{}, vm.weights_min, vm.weights_max);
+    for (int j = 0; j < pol::kActions; ++j)
+      net.actor[3].b(j) = static_cast<float>(std::atanh(std::clamp(a0[static_cast<std::size_t>(j)], -0.95, 0.95)));
   }
 
   // Shared memory: the weights, then one rollout segment per worker.

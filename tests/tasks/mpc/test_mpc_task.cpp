@@ -34,6 +34,9 @@ TEST_CASE("policy actions map to weights by the paper's linear scaling", "[mpc]"
   CHECK(weights_from_actions({0, 0.5, 0, 0, 0}, lo, hi, &w) == 0);
   CHECK(w.lambda_p == 6.0);
   CHECK(w.lambda_v == 9.5);
+  const auto a = actions_from_weights(w, lo, hi);  // and back
+  CHECK(a[0] == Approx(0.0).margin(1e-12));
+  CHECK(a[1] == Approx(0.5));
   CHECK(weights_from_actions({std::nan(""), 3.0, -7.0, 0, 0}, lo, hi, &w) == 3);  // replaced or clipped
   CHECK(w.lambda_p == 6.0);
   CHECK(w.lambda_v == 12.0);
