@@ -1,4 +1,4 @@
-add_library(aware_hal STATIC linux/monotonic_clock.cpp)
+add_library(aware_hal STATIC linux/monotonic_clock.cpp linux/static_memory.cpp)
 target_link_libraries(aware_hal PUBLIC aware_core)
 
 # CAN: SocketCAN and UDP multicast (python-can's wire format, msgpack-cxx from Debian's

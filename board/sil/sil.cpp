@@ -9,6 +9,7 @@
 #include <memory>
 
 #include "board/common/stack.hpp"
+#include "hal/linux/static_memory.hpp"
 #include "tools/quantize/states_io.hpp"
 #include "tools/eval/trajectory_eval.hpp"
 #include "tools/sim/planner.hpp"
@@ -231,8 +232,13 @@ int run_sil(const SilConfig& cfg, std::string* error) {
   sim::ExpertPilot expert(scene.path, sim::PilotConfig{.seed = cfg.seed});
   sim::WallPushPilot wall(index, 1.0);
 
-  // The onboard stack (large: on the heap here, static on a flight board).
-  auto stack = std::make_unique<Stack>();
+  // The onboard stack (large: mapped once here, in huge pages where the kernel has them; static on
+  // a flight board).
+  hal::StaticBox<Stack> stack;
+  if (!stack) {
+    *error = "cannot map memory for the onboard stack";
+    return 2;
+  }
   stack->configure(sc);
   if (cfg.hooks != nullptr) {
     stack->action_source.ctx = cfg.hooks;

@@ -123,6 +123,8 @@ class LioTask {
   void propagate_to(double t_s);
   void predict(const Vec3& gyro, const Vec3& accel, double dt);
   Status update();
+  void fit_plane(const Vec3f& pw, const typename VoxelMap<MapVoxels, PerVoxel>::Probe& probe, int kp, float max_d2,
+                 std::size_t i);
   // Deskew (FAST-LIO2's motion compensation): a point taken at t in node k's interval lands in the
   // scan-end body frame at R1^T (R_k Exp(w_k dt) p + p_k + v_k dt + a_k dt^2 / 2 - p1). The node
   // terms are composed with (R1, p1) once per scan, so a point costs one small rotation.

@@ -267,6 +267,38 @@ Vec3 LioTask<S, V, K, I>::deskew(double t_s, const Vec3& p_body, std::size_t* cu
   return n.R_end_node * rotated + n.p_end_m + n.v_end_m_s * dt + n.half_a_end_m_s2 * (dt * dt);
 }
 
+// The plane through the k nearest map points of registration point i (at pw in the world), as
+// n.x + d = 0 with a unit normal; plane_ok_[i] says whether there is one.
+template <std::size_t S, std::size_t V, int K, std::size_t I>
+void LioTask<S, V, K, I>::fit_plane(const Vec3f& pw, const typename VoxelMap<V, K>::Probe& probe, int kp, float max_d2,
+                                    std::size_t i) {
+  plane_ok_[i] = 0;
+  Vec3f nb[8];
+  float d2[8];
+  if (map_.knn(pw, probe, kp, max_d2, nb, d2) < kp) return;
+  // Plane n.x + 1 = 0 through the neighbours (least squares, 3x3 normal equations by the
+  // adjugate), then unit normal and offset.
+  Mat3 AtA = Mat3::Zero();
+  Vec3 Atb = Vec3::Zero();
+  for (int j = 0; j < kp; ++j) {
+    const Vec3 q = nb[j].cast<double>();
+    AtA += q * q.transpose();
+    Atb -= q;
+  }
+  const double det = AtA.determinant();
+  if (!(std::fabs(det) > 1e-12)) return;
+  const Vec3 nraw = AtA.inverse() * Atb;
+  const double norm = nraw.norm();
+  if (!std::isfinite(norm) || norm < 1e-9) return;
+  const Vec3 n = nraw / norm;
+  const double d = 1.0 / norm;
+  for (int j = 0; j < kp; ++j)
+    if (std::fabs(n.dot(nb[j].cast<double>()) + d) > cfg_.plane_thickness_m) return;
+  plane_n_[i] = n.cast<float>();
+  plane_d_[i] = static_cast<float>(d);
+  plane_ok_[i] = 1;
+}
+
 template <std::size_t S, std::size_t V, int K, std::size_t I>
 Status LioTask<S, V, K, I>::update() {
   const LioState x_prop = x_;
@@ -294,37 +326,31 @@ Status LioTask<S, V, K, I>::update() {
     // Correspondences (k nearest map points and their plane) are searched in the first iteration
     // and again only after a large step; small steps reuse them (as FAST-LIO2 does).
     const bool search = it == 0 || last_step > 0.02;
-    for (std::size_t i = 0; i < reg_n_; ++i) {
-      const Vec3f pw = Rf * reg_[i] + pf;
-      if (search) {
-        plane_ok_[i] = 0;
-        Vec3f nb[8];
-        float d2[8];
-        if (map_.knn(pw, kp, max_d2, nb, d2) < kp) continue;
-        // Plane n.x + 1 = 0 through the neighbours (least squares, 3x3 normal equations by the
-        // adjugate), then unit normal and offset.
-        Mat3 AtA = Mat3::Zero();
-        Vec3 Atb = Vec3::Zero();
-        for (int j = 0; j < kp; ++j) {
-          const Vec3 q = nb[j].cast<double>();
-          AtA += q * q.transpose();
-          Atb -= q;
-        }
-        const double det = AtA.determinant();
-        if (!(std::fabs(det) > 1e-12)) continue;
-        const Vec3 nraw = AtA.inverse() * Atb;
-        const double norm = nraw.norm();
-        if (!std::isfinite(norm) || norm < 1e-9) continue;
-        const Vec3 n = nraw / norm;
-        const double d = 1.0 / norm;
-        bool flat = true;
-        for (int j = 0; j < kp && flat; ++j) flat = std::fabs(n.dot(nb[j].cast<double>()) + d) <= cfg_.plane_thickness_m;
-        if (!flat) continue;
-        plane_n_[i] = n.cast<float>();
-        plane_d_[i] = static_cast<float>(d);
-        plane_ok_[i] = 1;
+    if (search) {
+      // Software-pipelined so that the cache misses of many points overlap instead of following one
+      // another: point i + kAhead's table slots are prefetched, point i + kAhead / 2 finds its
+      // voxels (and prefetches them) while point i is searched and fitted.
+      constexpr std::size_t kAhead = 16, kRing = 32;  // kRing: a power of two > kAhead
+      typename VoxelMap<V, K>::Probe probes[kRing];
+      Vec3f pws[kRing];
+      const std::size_t n = reg_n_;
+      for (std::size_t j = 0; j < std::min(kAhead, n); ++j) {
+        pws[j] = Rf * reg_[j] + pf;
+        map_.prefetch(pws[j]);
       }
+      for (std::size_t j = 0; j < std::min(kAhead / 2, n); ++j) map_.resolve(pws[j], &probes[j]);
+      for (std::size_t i = 0; i < n; ++i) {
+        if (const std::size_t j = i + kAhead; j < n) {
+          pws[j % kRing] = Rf * reg_[j] + pf;
+          map_.prefetch(pws[j % kRing]);
+        }
+        if (const std::size_t j = i + kAhead / 2; j < n) map_.resolve(pws[j % kRing], &probes[j % kRing]);
+        fit_plane(pws[i % kRing], probes[i % kRing], kp, max_d2, i);
+      }
+    }
+    for (std::size_t i = 0; i < reg_n_; ++i) {
       if (!plane_ok_[i]) continue;
+      const Vec3f pw = Rf * reg_[i] + pf;
       const Vec3f nf = plane_n_[i];
       const Vec3 n = nf.cast<double>();
       const Vec3f rb = reg_[i];

@@ -83,25 +83,58 @@ class VoxelMap {
     return true;
   }
 
-  // Up to k nearest points within sqrt(max_d2) among the query's voxel and its six face
-  // neighbours, nearest first. Returns how many were found. A query does not count as use (as in
-  // Faster-LIO's iVox): the scan's points are inserted after it, which refreshes the same voxels.
-  int knn(const Vec3f& p, int k, float max_d2, Vec3f* out, float* out_d2) const {
-    int n = 0;
-    const int ix = static_cast<int>(std::floor(p.x() * inv_)), iy = static_cast<int>(std::floor(p.y() * inv_)),
-              iz = static_cast<int>(std::floor(p.z() * inv_));
-    // Distance from p to each face of its voxel (a neighbour's points are at least that far). Once
-    // k points are nearer than a face, its neighbour cannot change the result and is not looked
-    // up: most lookups are cache misses. The margin covers the rounding of the voxel index.
+  // The voxels a k-nearest query may read: the query's voxel and its six face neighbours, with
+  // the distance from the query to each face (a neighbour's points are at least that far).
+  struct Probe {
+    std::uint32_t voxel[7];
+    float face[7];
+  };
+  // Batched queries hide the memory latency (the map is tens of MiB, read at random): prefetch()
+  // the table slots of a batch of queries, then resolve() each (finds the voxels and prefetches
+  // them), then knn() each. A single query may call them back to back.
+  void prefetch(const Vec3f& p) const {
+    int ix, iy, iz;
+    index_of(p, &ix, &iy, &iz);
+    const auto slot = [&](int dx, int dy, int dz) { return &slots_[home(pack(ix + dx, iy + dy, iz + dz))]; };
+    prefetch_line(slot(0, 0, 0));
+    prefetch_line(slot(1, 0, 0));
+    prefetch_line(slot(-1, 0, 0));
+    prefetch_line(slot(0, 1, 0));
+    prefetch_line(slot(0, -1, 0));
+    prefetch_line(slot(0, 0, 1));
+    prefetch_line(slot(0, 0, -1));
+  }
+  void resolve(const Vec3f& p, Probe* probe) const {
+    int ix, iy, iz;
+    index_of(p, &ix, &iy, &iz);
     const float lo_x = p.x() - static_cast<float>(ix) * voxel_m_, lo_y = p.y() - static_cast<float>(iy) * voxel_m_,
                 lo_z = p.z() - static_cast<float>(iz) * voxel_m_;
     const float face[7] = {0.0f, voxel_m_ - lo_x, lo_x, voxel_m_ - lo_y, lo_y, voxel_m_ - lo_z, lo_z};
     for (int o = 0; o < 7; ++o) {
+      const std::uint32_t v = find(pack(ix + kFaceOffsets[o][0], iy + kFaceOffsets[o][1], iz + kFaceOffsets[o][2]));
+      probe->voxel[o] = v;
+      probe->face[o] = face[o];
+      if (v != kNone) {
+        const char* line = reinterpret_cast<const char*>(&voxels_[v]);
+        prefetch_line(line);
+        prefetch_line(line + 64);
+      }
+    }
+  }
+
+  // Up to k nearest points within sqrt(max_d2) among the probe's voxels, nearest first. Returns how
+  // many were found. A query does not count as use (as in Faster-LIO's iVox): the scan's points are
+  // inserted after it, which refreshes the same voxels.
+  int knn(const Vec3f& p, const Probe& probe, int k, float max_d2, Vec3f* out, float* out_d2) const {
+    int n = 0;
+    for (int o = 0; o < 7; ++o) {
+      // Once k points are nearer than a face, its neighbour cannot change the result and is not
+      // read. The margin covers the rounding of the voxel index.
       if (n == k) {
-        const float f = face[o] - 1e-3f;
+        const float f = probe.face[o] - 1e-3f;
         if (f > 0.0f && f * f > out_d2[k - 1]) continue;
       }
-      const std::uint32_t v = find(pack(ix + kFaceOffsets[o][0], iy + kFaceOffsets[o][1], iz + kFaceOffsets[o][2]));
+      const std::uint32_t v = probe.voxel[o];
       if (v == kNone) continue;
       const Voxel& vox = voxels_[v];
       for (int i = 0; i < vox.n; ++i) {
@@ -119,6 +152,11 @@ class VoxelMap {
       }
     }
     return n;
+  }
+  int knn(const Vec3f& p, int k, float max_d2, Vec3f* out, float* out_d2) const {
+    Probe probe;
+    resolve(p, &probe);
+    return knn(p, probe, k, max_d2, out, out_d2);
   }
 
   // Calls f(point) for every stored point in the voxels that overlap the cube centre +- half_m.
@@ -160,6 +198,17 @@ class VoxelMap {
   static std::int64_t pack(int x, int y, int z) {
     return (static_cast<std::int64_t>(x) & 0x1FFFFF) | ((static_cast<std::int64_t>(y) & 0x1FFFFF) << 21) |
            ((static_cast<std::int64_t>(z) & 0x1FFFFF) << 42);
+  }
+  // GCC 12 takes a function whose only effect is __builtin_prefetch for a pure one and deletes the
+  // calls to it (prefetch() vanished from the LIO update): the empty volatile asm says it has an effect.
+  static void prefetch_line(const void* p) {
+    __builtin_prefetch(p);
+    asm volatile("" : : "r"(p));
+  }
+  void index_of(const Vec3f& p, int* ix, int* iy, int* iz) const {
+    *ix = static_cast<int>(std::floor(p.x() * inv_));
+    *iy = static_cast<int>(std::floor(p.y() * inv_));
+    *iz = static_cast<int>(std::floor(p.z() * inv_));
   }
   std::int64_t key_of(const Vec3f& p) const {
     return pack(static_cast<int>(std::floor(p.x() * inv_)), static_cast<int>(std::floor(p.y() * inv_)),

@@ -1,5 +1,8 @@
 // `aware`: the command-line front end of the tools (simulation, benchmarks, training, plots).
+#include <unistd.h>
+
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <string>
 #include <vector>
@@ -41,9 +44,35 @@ void usage(FILE* out) {
   }
 }
 
+// The simulator and the trainer build large scenes, renderer tables and rollout buffers with
+// malloc and read them at random: in 4 KiB pages that is a TLB miss on most reads and a page fault
+// for every 4 KiB touched at start-up. glibc (2.35 and later) backs its heap with transparent huge
+// pages when the tunable glibc.malloc.hugetlb=1 is set before the process starts, so the front end
+// sets it and starts itself again, once. Measured on 30 s flights: forest 7-13 % less CPU time, building 2 %.
+// AWARE_MALLOC_HUGETLB=0 keeps the process as it was started.
+void restart_with_huge_page_heap(char** argv) {
+  const char* off = std::getenv("AWARE_MALLOC_HUGETLB");
+  if (off != nullptr && std::strcmp(off, "0") == 0) return;
+  const char* tunables = std::getenv("GLIBC_TUNABLES");
+  if (tunables != nullptr && std::strstr(tunables, "glibc.malloc.hugetlb") != nullptr) return;
+  std::string value = tunables != nullptr && *tunables != '\0' ? std::string(tunables) + ":" : std::string();
+  value += "glibc.malloc.hugetlb=1";
+  if (setenv("GLIBC_TUNABLES", value.c_str(), 1) != 0) return;
+  // The resolved path, not /proc/self/exe: the process keeps its name ("aware", not "exe").
+  char self[4096];
+  const ssize_t n = readlink("/proc/self/exe", self, sizeof(self) - 1);
+  if (n > 0) {
+    self[n] = '\0';
+    execv(self, argv);  // returns only on failure: carry on as started
+  }
+  unsetenv("GLIBC_TUNABLES");
+  if (tunables != nullptr) setenv("GLIBC_TUNABLES", tunables, 1);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  restart_with_huge_page_heap(argv);
   if (argc < 2) {
     usage(stderr);
     return 2;
