@@ -167,8 +167,15 @@ class LioTask {
     return n;
   }
   static constexpr std::size_t kFilter = filter_size();
-  std::array<std::int64_t, kFilter> fkey_{};
-  std::array<std::uint32_t, kFilter> fslot_{};
+  // A slot is in use when its generation is this scan's: nothing is cleared between scans, and a
+  // probe reads one cache line.
+  struct FilterSlot {
+    std::int64_t key = 0;
+    std::uint32_t gen = 0;
+    std::uint32_t cell = 0;
+  };
+  std::array<FilterSlot, kFilter> ftab_{};
+  std::uint32_t fgen_ = 0;
   std::array<Vec3f, MaxScan> fsum_{};
   std::array<int, MaxScan> fcount_{};
   // Per-point plane data of the last iteration.

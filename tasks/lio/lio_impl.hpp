@@ -444,8 +444,10 @@ Status LioTask<S, V, K, I>::process_scan(TimeNs scan_start, DurationNs duration,
   const Vec3 p1 = x_.p_world_m;
   // Deskew every valid point into the body frame at the scan end; filter for registration.
   const float inv = 1.0f / cfg_.scan_voxel_m;
-  fslot_.fill(0xFFFFFFFFu);  // an empty slot's key is never read
-  std::size_t cells = 0;
+  if (++fgen_ == 0) {  // the generation wrapped (after 2^32 scans): clear once
+    ftab_.fill(FilterSlot{});
+    fgen_ = 1;
+  }
   std::size_t cursor = 0;
   if (cfg_.deskew) prepare_deskew(R1, p1);
   for (std::size_t i = 0; i < n; ++i) {
@@ -458,18 +460,32 @@ Status LioTask<S, V, K, I>::process_scan(TimeNs scan_start, DurationNs duration,
     if (cfg_.deskew) pb = deskew(t0 + tp.dt_s, pb, &cursor);
     const Vec3f q = pb.cast<float>();
     if (out->deskewed.push_back(PointXYZ{q.x(), q.y(), q.z()}) != Status::kOk) continue;
-    const std::int64_t key = lio_detail::voxel_key(q, inv);
-    std::size_t s = hash_slot(static_cast<std::uint64_t>(key), std::countr_zero(kFilter));
-    while (fslot_[s] != 0xFFFFFFFFu && fkey_[s] != key) s = (s + 1) & (kFilter - 1);
-    if (fslot_[s] == 0xFFFFFFFFu) {
-      fkey_[s] = key;
-      fslot_[s] = static_cast<std::uint32_t>(cells);
+  }
+  // The voxel filter, a second pass so that the table slot of the point kAhead on is prefetched
+  // (the table is 1 MiB, read at random).
+  constexpr std::size_t kAhead = 16;
+  constexpr int kBits = std::countr_zero(kFilter);
+  const PointXYZ* dp = out->deskewed.begin();
+  const std::size_t nd = out->deskewed.size();
+  const auto key_of = [&](const PointXYZ& p) { return lio_detail::voxel_key(Vec3f(p.x, p.y, p.z), inv); };
+  std::size_t cells = 0;
+  for (std::size_t i = 0; i < nd; ++i) {
+    if (i + kAhead < nd) {
+      const void* line = &ftab_[hash_slot(static_cast<std::uint64_t>(key_of(dp[i + kAhead])), kBits)];
+      __builtin_prefetch(line);
+    }
+    const Vec3f q(dp[i].x, dp[i].y, dp[i].z);
+    const std::int64_t key = key_of(dp[i]);
+    std::size_t s = hash_slot(static_cast<std::uint64_t>(key), kBits);
+    while (ftab_[s].gen == fgen_ && ftab_[s].key != key) s = (s + 1) & (kFilter - 1);
+    if (ftab_[s].gen != fgen_) {
+      ftab_[s] = FilterSlot{key, fgen_, static_cast<std::uint32_t>(cells)};
       fsum_[cells] = Vec3f::Zero();
       fcount_[cells] = 0;
       ++cells;
     }
-    fsum_[fslot_[s]] += q;
-    ++fcount_[fslot_[s]];
+    fsum_[ftab_[s].cell] += q;
+    ++fcount_[ftab_[s].cell];
   }
   status_.scan_points = static_cast<int>(out->deskewed.size());
   reg_n_ = cells;
@@ -504,7 +520,13 @@ Status LioTask<S, V, K, I>::process_scan(TimeNs scan_start, DurationNs duration,
   if (st == Status::kOk && reg_n_ > 0) {
     const Mat3f Rf = x_.R_world_body.cast<float>();
     const Vec3f pf = x_.p_world_m.cast<float>();
-    for (std::size_t i = 0; i < reg_n_; ++i) map_.insert(Rf * reg_[i] + pf);
+    // Pipelined as the search (kAhead as the filter's); an insertion may
+    // move table slots, so the look-ahead only prefetches and each insertion finds its voxel again.
+    for (std::size_t i = 0; i < reg_n_; ++i) {
+      if (i + kAhead < reg_n_) map_.prefetch_slot(Rf * reg_[i + kAhead] + pf);
+      if (i + kAhead / 2 < reg_n_) map_.prefetch_voxel(Rf * reg_[i + kAhead / 2] + pf);
+      map_.insert(Rf * reg_[i] + pf);
+    }
     map_empty_ = false;
   }
   status_.map_voxels = map_.voxels();

@@ -122,6 +122,16 @@ class VoxelMap {
     }
   }
 
+  // The same for a batch of insertions: the slot of p's voxel, then (once that is in) the voxel.
+  void prefetch_slot(const Vec3f& p) const { prefetch_line(&slots_[home(key_of(p))]); }
+  void prefetch_voxel(const Vec3f& p) const {
+    const std::uint32_t v = find(key_of(p));
+    if (v == kNone) return;
+    const char* line = reinterpret_cast<const char*>(&voxels_[v]);
+    prefetch_line(line);
+    prefetch_line(line + 64);
+  }
+
   // Up to k nearest points within sqrt(max_d2) among the probe's voxels, nearest first. Returns how
   // many were found. A query does not count as use (as in Faster-LIO's iVox): the scan's points are
   // inserted after it, which refreshes the same voxels.
