@@ -25,6 +25,7 @@ aware_add_test(test_perf_counter LABELS unit timing SOURCES core/test_perf_count
 aware_add_test(test_scheduling LABELS unit SOURCES core/test_scheduling.cpp LIBS aware_test_support)
 aware_add_test(test_deadline LABELS timing SOURCES core/test_deadline.cpp LIBS aware_test_support)
 aware_add_test(test_clocks LABELS unit SOURCES hal/test_clocks.cpp LIBS aware_hal)
+aware_add_test(test_static_memory LABELS unit SOURCES hal/test_static_memory.cpp LIBS aware_hal)
 aware_add_test(test_health LABELS unit fault SOURCES tasks/health/test_health.cpp LIBS aware_tasks)
 aware_add_test(test_board_stack LABELS unit SOURCES board/test_stack.cpp LIBS aware_board_common)
 

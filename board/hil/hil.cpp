@@ -12,6 +12,7 @@
 #include "board/common/stack.hpp"
 #include "hal/can/open_bus.hpp"
 #include "hal/linux/monotonic_clock.hpp"
+#include "hal/linux/static_memory.hpp"
 #include "models/can/typed.hpp"
 
 namespace aware::board {
@@ -22,7 +23,8 @@ namespace mc = models::can;
 std::atomic<bool> g_stop{false};
 void on_signal(int) { g_stop = true; }
 
-// Everything large lives here, statically (as on a flight computer).
+// Everything large lives here, in one region mapped before the first cycle (huge pages where the
+// kernel has them: the LIO map is read at random) and never freed while the board runs.
 struct HilState {
   Stack stack;
   hal::CanBusStorage bus_storage;
@@ -35,7 +37,6 @@ struct HilState {
   std::uint64_t scan_start_us = 0;
   double scan_duration_s = 0.1;
 };
-HilState g_state;
 
 // The rig stamps IMU samples and scans on its own clock. Its time is mapped onto ours by an
 // offset: the smallest (our clock - stamp) seen over the IMU samples so far, i.e. the stamp plus
@@ -109,7 +110,12 @@ void close_scan(HilState& s, StackExecutive& exec, HilReport* rep) {
 
 int run_hil(const HilConfig& cfg, HilReport* rep, char* why, std::size_t why_len) {
   *rep = HilReport{};
-  HilState& s = g_state;
+  static hal::StaticBox<HilState> state;
+  if (!state) {
+    std::snprintf(why, why_len, "cannot map %zu bytes for the onboard state", sizeof(HilState));
+    return 2;
+  }
+  HilState& s = *state;
   StackConfig sc;
   sc.sensor = cfg.sensor;
   if (!configure_method(cfg, &sc, why, why_len)) return 2;
