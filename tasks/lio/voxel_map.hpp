@@ -114,11 +114,7 @@ class VoxelMap {
       const std::uint32_t v = find(pack(ix + kFaceOffsets[o][0], iy + kFaceOffsets[o][1], iz + kFaceOffsets[o][2]));
       probe->voxel[o] = v;
       probe->face[o] = face[o];
-      if (v != kNone) {
-        const char* line = reinterpret_cast<const char*>(&voxels_[v]);
-        prefetch_line(line);
-        prefetch_line(line + 64);
-      }
+      if (v != kNone) prefetch_voxel_lines(v);
     }
   }
 
@@ -126,10 +122,7 @@ class VoxelMap {
   void prefetch_slot(const Vec3f& p) const { prefetch_line(&slots_[home(key_of(p))]); }
   void prefetch_voxel(const Vec3f& p) const {
     const std::uint32_t v = find(key_of(p));
-    if (v == kNone) return;
-    const char* line = reinterpret_cast<const char*>(&voxels_[v]);
-    prefetch_line(line);
-    prefetch_line(line + 64);
+    if (v != kNone) prefetch_voxel_lines(v);
   }
 
   // Up to k nearest points within sqrt(max_d2) among the probe's voxels, nearest first. Returns how
@@ -215,14 +208,20 @@ class VoxelMap {
     __builtin_prefetch(p);
     asm volatile("" : : "r"(p));
   }
+  void prefetch_voxel_lines(std::uint32_t v) const {  // a voxel spans two cache lines
+    const char* line = reinterpret_cast<const char*>(&voxels_[v]);
+    prefetch_line(line);
+    prefetch_line(line + 64);
+  }
   void index_of(const Vec3f& p, int* ix, int* iy, int* iz) const {
     *ix = static_cast<int>(std::floor(p.x() * inv_));
     *iy = static_cast<int>(std::floor(p.y() * inv_));
     *iz = static_cast<int>(std::floor(p.z() * inv_));
   }
   std::int64_t key_of(const Vec3f& p) const {
-    return pack(static_cast<int>(std::floor(p.x() * inv_)), static_cast<int>(std::floor(p.y() * inv_)),
-                static_cast<int>(std::floor(p.z() * inv_)));
+    int ix, iy, iz;
+    index_of(p, &ix, &iy, &iz);
+    return pack(ix, iy, iz);
   }
   static std::size_t home(std::int64_t key) { return hash_slot(static_cast<std::uint64_t>(key), std::countr_zero(kTable)); }
   std::uint32_t find(std::int64_t key) const {

@@ -21,8 +21,8 @@ int weights_from_actions(const std::array<double, 5>& actions, const models::Mpc
   const auto lo = as_array(w_min), hi = as_array(w_max);
   double w[5];
   int corrected = 0;
-  for (int i = 0; i < 5; ++i) {
-    double a = actions[static_cast<std::size_t>(i)];
+  for (std::size_t i = 0; i < 5; ++i) {
+    double a = actions[i];
     if (std::isnan(a)) {
       a = 0.0;
       ++corrected;
@@ -31,7 +31,7 @@ int weights_from_actions(const std::array<double, 5>& actions, const models::Mpc
       ++corrected;
     }
     // Paper, "Action Space": W = W_min + (a + 1)/2 (W_max - W_min), element-wise.
-    w[i] = lo[static_cast<std::size_t>(i)] + 0.5 * (a + 1.0) * (hi[static_cast<std::size_t>(i)] - lo[static_cast<std::size_t>(i)]);
+    w[i] = lo[i] + 0.5 * (a + 1.0) * (hi[i] - lo[i]);
   }
   *out = models::MpcWeights{w[0], w[1], w[2], w[3], w[4]};
   return corrected;
