@@ -1,11 +1,10 @@
-add_library(aware_board_common STATIC common/stack.cpp)
+add_library(aware_board_common STATIC common/stack.cpp common/options.cpp)
 target_link_libraries(aware_board_common PUBLIC aware_tasks aware_hal)
 
-# SIL: the stack in lockstep with the simulator (a host board; it may use the tools' libraries).
-add_library(aware_board_sil STATIC sil/sil.cpp)
-target_link_libraries(aware_board_sil PUBLIC aware_board_common aware_sim aware_eval aware_quantize)
-add_executable(aware-sil sil/main.cpp)
-target_link_libraries(aware-sil PRIVATE aware_board_sil)
+# SIL: the stack on a lockstep clock that a simulator sets (tools/sil flies it; board/ never
+# depends on tools/).
+add_library(aware_board_sil STATIC sil/sil_board.cpp)
+target_link_libraries(aware_board_sil PUBLIC aware_board_common)
 
 # HIL: the executive alone, every input and output over CAN (udp multicast or SocketCAN).
 add_library(aware_board_hil STATIC hil/hil.cpp)

@@ -2,6 +2,7 @@
 // timestamp can never be added to another timestamp by mistake.
 #pragma once
 
+#include <compare>
 #include <cstdint>
 
 namespace aware {
@@ -24,12 +25,8 @@ struct DurationNs {
   friend constexpr DurationNs operator-(DurationNs a, DurationNs b) { return DurationNs{a.ns - b.ns}; }
   friend constexpr DurationNs operator*(DurationNs a, std::int64_t k) { return DurationNs{a.ns * k}; }
   friend constexpr std::int64_t operator/(DurationNs a, DurationNs b) { return a.ns / b.ns; }
-  friend constexpr bool operator==(DurationNs a, DurationNs b) { return a.ns == b.ns; }
-  friend constexpr bool operator!=(DurationNs a, DurationNs b) { return a.ns != b.ns; }
-  friend constexpr bool operator<(DurationNs a, DurationNs b) { return a.ns < b.ns; }
-  friend constexpr bool operator<=(DurationNs a, DurationNs b) { return a.ns <= b.ns; }
-  friend constexpr bool operator>(DurationNs a, DurationNs b) { return a.ns > b.ns; }
-  friend constexpr bool operator>=(DurationNs a, DurationNs b) { return a.ns >= b.ns; }
+  friend constexpr bool operator==(DurationNs, DurationNs) = default;
+  friend constexpr auto operator<=>(DurationNs, DurationNs) = default;
 };
 
 // An instant on one clock's time line (monotonic on boards, simulated in SIL and tests).
@@ -44,12 +41,8 @@ struct TimeNs {
   friend constexpr TimeNs operator+(TimeNs t, DurationNs d) { return TimeNs{t.ns + d.ns}; }
   friend constexpr TimeNs operator-(TimeNs t, DurationNs d) { return TimeNs{t.ns - d.ns}; }
   friend constexpr DurationNs operator-(TimeNs a, TimeNs b) { return DurationNs{a.ns - b.ns}; }
-  friend constexpr bool operator==(TimeNs a, TimeNs b) { return a.ns == b.ns; }
-  friend constexpr bool operator!=(TimeNs a, TimeNs b) { return a.ns != b.ns; }
-  friend constexpr bool operator<(TimeNs a, TimeNs b) { return a.ns < b.ns; }
-  friend constexpr bool operator<=(TimeNs a, TimeNs b) { return a.ns <= b.ns; }
-  friend constexpr bool operator>(TimeNs a, TimeNs b) { return a.ns > b.ns; }
-  friend constexpr bool operator>=(TimeNs a, TimeNs b) { return a.ns >= b.ns; }
+  friend constexpr bool operator==(TimeNs, TimeNs) = default;
+  friend constexpr auto operator<=>(TimeNs, TimeNs) = default;
 };
 
 namespace literals {

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cmath>
+#include <initializer_list>
 
 namespace aware::models {
 
@@ -37,5 +38,18 @@ inline constexpr LidarModel kMid70{"mid70", FovShape::kCircular, deg(70.4), deg(
 // Livox Mid-360: 360 x 59 deg (-7 to +52 deg), 200k points/s, 70 m, 2 cm; minimum range 0.1 m.
 inline constexpr LidarModel kMid360{"mid360", FovShape::kRectangular, deg(360.0), deg(-7.0), deg(52.0),
                                     200000.0, 10.0, 0.1, 70.0, 0.02};
+
+// Sensor by name (avia, mid70, mid360); nullptr for anything else. Every front end parses with it.
+inline const LidarModel* sensor_by_name(const char* name) {
+  if (name == nullptr) return nullptr;
+  for (const LidarModel* m : {&kAvia, &kMid70, &kMid360}) {
+    const char* a = m->name;
+    const char* b = name;
+    while (*a != '\0' && *a == *b) ++a, ++b;
+    if (*a == '\0' && *b == '\0') return m;
+  }
+  return nullptr;
+}
+inline constexpr const char* kSensorNames = "avia, mid70, mid360";
 
 }  // namespace aware::models

@@ -69,7 +69,7 @@ if(EXISTS "${AWARE_SHARED_DIR}/maps/mine_drift_jinchuan.pcd")
 endif()
 
 aware_add_test(test_eval LABELS sim SOURCES sim/test_eval.cpp LIBS aware_eval)
-aware_add_test(test_sil LABELS sim SOURCES board/test_sil.cpp LIBS aware_board_sil aware_quantize)
+aware_add_test(test_sil LABELS sim SOURCES board/test_sil.cpp LIBS aware_sil_flight aware_quantize)
 # The command line: a bad flag is exit status 2 with one line on stderr.
 add_test(NAME "aware_cli: bad flags exit with status 2"
          COMMAND sh -c "for c in 'sim --bogus' 'scenes --bogus' 'render --scene moon --out /tmp/x.pcd' 'bench sim --frames 0' 'bench lio --bogus' 'bench policy --bogus' 'bench timing --frames 0' 'quantize --bogus' 'train --bogus' 'train --out /tmp/aware_cli_t --scenes moon' 'train --out /tmp/aware_cli_t --alpha 1,2' 'can load --bogus' 'can dump --can serial:x' 'can send --can udp 12345#00' 'quantize --in /nonexistent.f32 --out /tmp/x.int8 --synthetic 3' 'sim --scene tunnel --method aware --policy /nonexistent.int8 --duration 1 --out /tmp/aware_cli_x'; do $<TARGET_FILE:aware> $c 2>/dev/null; test $? -eq 2 || exit 1; done")

@@ -4,11 +4,15 @@
 #pragma once
 
 #include <array>
+#include <type_traits>
+#include <utility>
 
 #include "board/common/config.hpp"
+#include "board/common/topic.hpp"
 #include "core/executive.hpp"
 #include "core/fixed_vector.hpp"
 #include "core/ring_buffer.hpp"
+#include "models/messages.hpp"
 #include "models/sensor.hpp"
 #include "models/vehicle.hpp"
 #include "tasks/health/health.hpp"
@@ -19,6 +23,7 @@
 #include "tasks/output/output.hpp"
 #include "tasks/panorama/panorama.hpp"
 #include "tasks/policy/policy.hpp"
+#include "tasks/sfc/obstacles.hpp"
 #include "tasks/sfc/sfc.hpp"
 
 namespace aware::board {
@@ -32,29 +37,12 @@ using Sfc = tasks::SfcBuilder<Capacity::kCorridorHalfspaces, Capacity::kSfcPoint
 using Lio = tasks::LioTask<Capacity::kScanPoints, Capacity::kLioMapVoxels, Capacity::kLioPointsPerVoxel,
                            Capacity::kImuRing>;
 
-// A raw scan as the LiDAR delivers it: body-frame points with their times after the scan start.
-struct RawScanTopic {
-  FixedVector<tasks::TimedPoint, Capacity::kScanPoints> points;
-  TimeNs start;
-  DurationNs duration = DurationNs::from_ms(100);
-  bool fresh = false;  // set by the board, cleared by the LIO task
-};
-
-// One deskewed scan in the body frame at its end time, and the pose increment since the last one.
-struct ScanTopic {
-  FixedVector<tasks::PointXYZ, Capacity::kScanPoints> points;
-  Mat3 R_curr_prev = Mat3::Identity();
-  Vec3 t_curr_prev = Vec3::Zero();
-  TimeNs stamp;
-  bool fresh = false;  // set by the board, cleared by the perception task
-};
-
-// A virtual wall where the pilot pushes into space no scan has shown: a point and the direction
-// it blocks (world frame).
-struct UnseenWall {
-  Vec3 point = Vec3::Zero();
-  Vec3 normal = Vec3::UnitX();
-};
+using Obstacles = tasks::SfcObstacles<Capacity::kScanBlockPoints, Capacity::kSfcMapPoints, Capacity::kUnseenAnchors,
+                                      Capacity::kUnseenPatchHalf>;
+using LioMap = std::remove_cvref_t<decltype(std::declval<const Lio&>().map())>;
+using RawScanMsg = msg::RawScan<Capacity::kScanPoints>;
+using ScanMsg = msg::DeskewedScan<Capacity::kScanPoints>;
+using CorridorMsg = msg::SafeCorridor<Capacity::kCorridorHalfspaces>;
 
 struct StackConfig {
   models::LidarModel sensor = models::kAvia;
@@ -69,101 +57,128 @@ struct StackConfig {
   tasks::ObservabilityConfig observability{};
   tasks::MpcConfig mpc{};
   tasks::SfcConfig sfc{};
-  // Unseen space is not free: when the panorama has no return within a few degrees of the pilot's
-  // intended direction, the corridor gets a virtual obstacle this far along it.
-  double unseen_obstacle_m = 1.2;
-  // The LIO map keeps a few points per 0.5 m voxel, so the surface can lie this much nearer than
-  // its nearest sample (a trunk beside the path: 0.53 m to the nearest sample, 0.22 m to the
-  // bark): the corridor takes map points this much nearer to the vehicle.
-  double sfc_map_gap_m = 0.3;
-  // Back away from obstacles inside the margin (as ArduPilot's AVOID_BACKUP_SPD): the pilot's
-  // velocity gets the corridor's backup vector times this gain, at most backup_speed. The corridor
-  // alone only stops the vehicle going deeper; without this it stayed wherever the pilot's line
-  // had taken it (0.45 m from the walls of a narrow map instead of 0.55 m). 0 turns it off.
-  double sfc_backup_gain_1_s = 1.0;
-  double sfc_backup_speed_m_s = 0.5;
   tasks::HealthConfig health{};
 };
 
-struct Stack {
-  // Inputs (written by the board).
-  RingBuffer<tasks::ImuSample, Capacity::kImuRing> imu_in{};
-  RawScanTopic raw_scan{};
-  ScanTopic scan{};  // deskewed scan: from the LIO task (or the board when onboard_lio is off)
-  tasks::VehicleState state{};
-  Mat3 R_world_body = Mat3::Identity();  // attitude from the odometry (the ScanBlock is in the body frame)
-  tasks::PilotCommand pilot{};
-  tasks::InputStamps inputs{};
-  // Outputs and topics between tasks.
-  tasks::HealthTopic health{};
-  models::MpcWeights weights{};
-  tasks::ObsQuadratic obs{};
-  tasks::Corridor<Capacity::kCorridorHalfspaces> corridor{};
-  Plan plan{};
-  TimeNs plan_stamp;          // the state time the plan starts from
-  tasks::Setpoint setpoint{};  // what goes to the flight controller (output task, minor frames)
-  tasks::OutputStats output_stats{};
-  std::uint64_t imu_overflows = 0;  // IMU samples dropped because the ring was full
-  // Task states: every byte is here, sized by the board configuration.
+// Written by the board between frames.
+struct StackInputs {
+  RingBuffer<msg::ImuSample, Capacity::kImuRing> imu{};  // -> ingest
+  std::uint64_t imu_overflows = 0;                       // samples dropped because the ring was full
+  Topic<RawScanMsg> raw_scan;                            // -> lio
+  Topic<msg::PilotCommand> pilot;                        // -> policy, sfc, mpc
+  msg::InputStamps stamps{};                             // -> health (the scan's comes from topics.scan)
+};
+
+// Between the tasks (kTopicTable names every producer and consumer).
+struct StackTopics {
+  Topic<ScanMsg> scan;                                // lio (or the board without onboard LIO) -> panorama
+  Topic<msg::Odometry> odometry;                      // lio -> sfc, mpc, board
+  Topic<msg::VehicleState> state;                     // lio -> policy, sfc, mpc
+  Topic<View<LioMap>> lio_map;                        // lio -> sfc
+  Topic<View<Block>> scan_block;                      // panorama -> sfc
+  Topic<View<Pano>> panorama;                         // panorama -> observability, policy, sfc
+  Topic<msg::ObservabilityResult> observability;      // observability -> policy, board
+  Topic<msg::ObsQuadratic> obs;                       // observability -> policy, mpc
+  Topic<models::MpcWeights> weights;                  // policy -> mpc
+  Topic<CorridorMsg> corridor;                        // sfc -> mpc
+  Topic<Plan> plan;                                   // mpc -> output (stamp: the state time it starts from)
+  Topic<msg::Setpoint> setpoint;                      // output -> lio (the flown state), board
+  Topic<msg::HealthTopic> health;                     // health -> mpc, board
+};
+
+// Task states: every byte is here, sized by the board configuration.
+struct StackTasks {
+  tasks::Ingest ingest{};
   Lio lio{};
   Lio::Output lio_out{};
-  // Corridor input (body frame, SoA): the ScanBlock, map points near the vehicle, a virtual point.
-  std::array<float, Capacity::kSfcPoints> sfc_x{}, sfc_y{}, sfc_z{};
-  std::uint64_t sfc_unseen = 0, sfc_map_points_dropped = 0;
-  Vec3 sfc_backup_world_m_s = Vec3::Zero();  // added to the pilot's velocity for the MPC
-  std::uint64_t sfc_backup_frames = 0;       // frames that backed away from an obstacle
-  FixedVector<UnseenWall, Capacity::kUnseenAnchors> unseen_anchors;  // virtual walls for unseen space
+  Reader lio_scans;  // raw_scan
   Block block{};
   Pano pano{};
+  Reader panorama_scans;  // scan
   Sweep sweep{};
-  Sfc sfc{};
   tasks::PolicyTask policy{};
   tasks::ActionSource action_source{};  // training only: actions from the trainer (tools/train)
+  Sfc sfc{};
+  Obstacles obstacles{};
   Mpc mpc{};
-  StackConfig cfg{};
+};
+
+struct StackDiagnostics {
+  tasks::OutputStats output{};
+  std::uint64_t backup_frames = 0;          // frames whose corridor backed away from an obstacle
   const ExecStatus* exec_status = nullptr;  // wired by the board once the executive exists
+};
+
+struct Stack {
+  StackConfig cfg{};
+  StackInputs in{};
+  StackTopics topics{};
+  StackTasks tasks{};
+  StackDiagnostics diag{};
   TimeNs start;
 
   void configure(const StackConfig& c);
 };
 
+// Every topic, its producer and its consumers by row name (a test checks them against kTaskTable).
+inline constexpr std::array<TopicSpec, 16> kTopicTable{{
+    {"imu", "board", "ingest"},
+    {"raw_scan", "board", "lio"},
+    {"pilot", "board", "policy,sfc,mpc"},
+    {"stamps", "board", "health"},
+    {"scan", "lio", "panorama,health"},
+    {"odometry", "lio", "sfc,mpc,board"},
+    {"state", "lio", "policy,sfc,mpc"},
+    {"lio_map", "lio", "sfc"},
+    {"scan_block", "panorama", "sfc"},
+    {"panorama", "panorama", "observability,policy,sfc"},
+    {"observability", "observability", "policy,board"},
+    {"obs", "observability", "policy,mpc"},
+    {"weights", "policy", "mpc"},
+    {"corridor", "sfc", "mpc"},
+    {"plan", "mpc", "output"},
+    {"setpoint", "output", "lio,board"},
+}};
+
 // Loads a policy file (models/policy/*.int8) into the stack's policy task. Reads into a static
 // buffer (init time only). On failure the stack keeps the static weights and `why` says why.
 Status load_policy_file(Stack& s, const char* path, const char** why);
 
-Status ingest_task(Stack& s, const FrameInfo& f);
-Status lio_task(Stack& s, const FrameInfo& f);
-Status output_task(Stack& s, const FrameInfo& f);
-Status health_task(Stack& s, const FrameInfo& f);
-Status perception_task(Stack& s, const FrameInfo& f);
-Status observability_task(Stack& s, const FrameInfo& f);
-Status policy_task(Stack& s, const FrameInfo& f);
-Status sfc_task(Stack& s, const FrameInfo& f);
-Status mpc_task(Stack& s, const FrameInfo& f);
-Status mpc_shift(Stack& s, const FrameInfo& f);
+// The rows: each reads its input topics, runs its task's step and publishes its outputs.
+Status ingest_row(Stack& s, const FrameInfo& f);
+Status lio_row(Stack& s, const FrameInfo& f);
+Status output_row(Stack& s, const FrameInfo& f);
+Status health_row(Stack& s, const FrameInfo& f);
+Status panorama_row(Stack& s, const FrameInfo& f);
+Status observability_row(Stack& s, const FrameInfo& f);
+Status policy_row(Stack& s, const FrameInfo& f);
+Status sfc_row(Stack& s, const FrameInfo& f);
+Status mpc_row(Stack& s, const FrameInfo& f);
+Status mpc_shift_row(Stack& s, const FrameInfo& f);
 
 // The task table (ArduPilot-style rows): name, entry, group, rate divider, budget, priority,
 // overrun policy and fallback. Budgets from the benchmarks, with margin: LIO p99 about 7 ms
-// (`aware bench lio`), perception p99 2.7 ms and the sweep 0.3 ms (`aware bench perception`), the
+// (`aware bench lio`), panorama p99 2.7 ms and the sweep 0.3 ms (`aware bench perception`), the
 // corridor 1 ms and the MPC 0.85 ms max (`aware bench mpc`), the policy 0.1 ms (`aware bench
 // policy`). A skipped corridor keeps the last one; a skipped policy keeps the last weights.
 inline constexpr std::array<TaskSpec<Stack>, 9> kTaskTable{{
-    {.name = "ingest", .entry = &ingest_task, .group = Group::kMinor, .budget_us = 100, .priority = 10},
-    {.name = "output", .entry = &output_task, .group = Group::kMinor, .budget_us = 50, .priority = 20},
-    {.name = "health", .entry = &health_task, .group = Group::kMinor, .divider = 2, .budget_us = 50, .priority = 50},
-    {.name = "lio", .entry = &lio_task, .group = Group::kMajor, .budget_us = 12000, .priority = 10},
-    {.name = "perception", .entry = &perception_task, .group = Group::kMajor, .budget_us = 4000, .priority = 20},
-    {.name = "observability", .entry = &observability_task, .group = Group::kMajor, .budget_us = 600,
+    {.name = "ingest", .entry = &ingest_row, .group = Group::kMinor, .budget_us = 100, .priority = 10},
+    {.name = "output", .entry = &output_row, .group = Group::kMinor, .budget_us = 50, .priority = 20},
+    {.name = "health", .entry = &health_row, .group = Group::kMinor, .divider = 2, .budget_us = 50, .priority = 50},
+    {.name = "lio", .entry = &lio_row, .group = Group::kMajor, .budget_us = 12000, .priority = 10},
+    {.name = "panorama", .entry = &panorama_row, .group = Group::kMajor, .budget_us = 4000, .priority = 20},
+    {.name = "observability", .entry = &observability_row, .group = Group::kMajor, .budget_us = 600,
      .priority = 30, .policy = OverrunPolicy::kOptional},
-    {.name = "policy", .entry = &policy_task, .group = Group::kMajor, .budget_us = 300, .priority = 35,
+    {.name = "policy", .entry = &policy_row, .group = Group::kMajor, .budget_us = 300, .priority = 35,
      .policy = OverrunPolicy::kOptional},
-    {.name = "sfc", .entry = &sfc_task, .group = Group::kMajor, .budget_us = 1500, .priority = 40,
+    {.name = "sfc", .entry = &sfc_row, .group = Group::kMajor, .budget_us = 1500, .priority = 40,
      .policy = OverrunPolicy::kOptional},
-    {.name = "mpc", .entry = &mpc_task, .group = Group::kMajor, .budget_us = 1500, .priority = 50,
-     .policy = OverrunPolicy::kReusable, .fallback = &mpc_shift},
+    {.name = "mpc", .entry = &mpc_row, .group = Group::kMajor, .budget_us = 1500, .priority = 50,
+     .policy = OverrunPolicy::kReusable, .fallback = &mpc_shift_row},
 }};
 static_assert(validate_table(kTaskTable) == Status::kOk, "task table is malformed");
 static_assert(group_budget_us(kTaskTable, Group::kMajor) < 100000, "major budgets exceed the LiDAR frame");
+static_assert(topics_match_rows(kTopicTable, kTaskTable), "a topic names a producer or consumer that is not a row");
 
 using StackExecutive = Executive<Stack, kTaskTable.size()>;
 

@@ -154,14 +154,12 @@ int main(int argc, char** argv) {
   cfg.can = kv["can"].c_str();
   cfg.method = kv["method"].c_str();
   cfg.policy_file = kv["policy"].c_str();
-  const std::string s = kv["sensor"];
-  if (s == "avia") cfg.sensor = aware::models::kAvia;
-  else if (s == "mid70") cfg.sensor = aware::models::kMid70;
-  else if (s == "mid360") cfg.sensor = aware::models::kMid360;
-  else {
-    std::fprintf(stderr, "aware-fc: unknown sensor '%s' (avia, mid70, mid360)\n", s.c_str());
+  const aware::models::LidarModel* sensor = aware::models::sensor_by_name(kv["sensor"].c_str());
+  if (sensor == nullptr) {
+    std::fprintf(stderr, "aware-fc: unknown sensor '%s' (%s)\n", kv["sensor"].c_str(), aware::models::kSensorNames);
     return 2;
   }
+  cfg.sensor = *sensor;
   cfg.duration_s = duration;
   cfg.rig_timeout_s = rig_timeout > 0 ? rig_timeout : 1e9;
   cfg.periodic = true;

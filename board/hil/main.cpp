@@ -35,14 +35,12 @@ int main(int argc, char** argv) {
     } else if (v && a == "--policy") {
       cfg.policy_file = argv[++i];
     } else if (v && a == "--sensor") {
-      const std::string s = argv[++i];
-      if (s == "avia") cfg.sensor = aware::models::kAvia;
-      else if (s == "mid70") cfg.sensor = aware::models::kMid70;
-      else if (s == "mid360") cfg.sensor = aware::models::kMid360;
-      else {
-        std::fprintf(stderr, "aware-hil: unknown sensor '%s' (avia, mid70, mid360)\n", s.c_str());
+      const aware::models::LidarModel* s = aware::models::sensor_by_name(argv[++i]);
+      if (s == nullptr) {
+        std::fprintf(stderr, "aware-hil: unknown sensor '%s' (%s)\n", argv[i], aware::models::kSensorNames);
         return 2;
       }
+      cfg.sensor = *s;
     } else if (v && (a == "--duration" || a == "--rig-timeout")) {
       const double x = std::strtod(argv[++i], &end);
       if (*end != '\0' || !(x >= 0 && x < 1e7)) {

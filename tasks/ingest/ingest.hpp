@@ -9,21 +9,12 @@
 #include "core/math.hpp"
 #include "core/status.hpp"
 #include "core/time.hpp"
+#include "models/messages.hpp"
 
 namespace aware::tasks {
 
-struct ImuSample {
-  TimeNs stamp;
-  Vec3 gyro_rad_s = Vec3::Zero();    // body angular rate
-  Vec3 accel_m_s2 = Vec3::Zero();    // specific force, body frame (hover reads +g up)
-};
-
-// One LiDAR return in the body frame (the LiDAR is mounted at the body origin) and its time after
-// the scan start.
-struct TimedPoint {
-  float x_m = 0.0f, y_m = 0.0f, z_m = 0.0f;
-  float dt_s = 0.0f;
-};
+using msg::ImuSample;
+using msg::TimedPoint;
 
 struct IngestConfig {
   double max_gyro_rad_s = 35.0;      // BMI088 full scale is 2000 deg/s
@@ -89,5 +80,16 @@ class Ingest {
   TimeNs last_imu_{};
   bool have_last_ = false;
 };
+
+// The ingest task's frame: drains the board's IMU queue, checks every sample and hands each
+// accepted one to `sink(sample, after_gap)` (the LIO). Rejections are counted in the checker.
+template <class Queue, class Sink>
+void ingest_imu(Queue& queue, Ingest& check, Sink&& sink) {
+  ImuSample m;
+  while (queue.pop_front(&m) == Status::kOk) {
+    const Status st = check.check_imu(m);
+    if (st == Status::kOk || st == Status::kTimeout) sink(m, st == Status::kTimeout);
+  }
+}
 
 }  // namespace aware::tasks

@@ -16,11 +16,13 @@
 #include "core/math.hpp"
 #include "core/status.hpp"
 #include "core/time.hpp"
+#include "models/messages.hpp"
 #include "tasks/ingest/ingest.hpp"
 #include "tasks/lio/voxel_map.hpp"
-#include "tasks/panorama/panorama.hpp"
 
 namespace aware::tasks {
+
+using msg::PointXYZ;
 
 struct LioConfig {
   // Registration points: one centroid per voxel of the scan. 0.4 m by measurement (`aware bench lio
@@ -91,6 +93,20 @@ struct LioOutput {
   bool valid = false;
 };
 
+// The messages of one output: the estimate, and the deskewed scan with its pose increment.
+template <std::size_t MaxScan>
+msg::Odometry odometry_of(const LioOutput<MaxScan>& o) {
+  return msg::Odometry{o.stamp, o.state.R_world_body, o.state.p_world_m, o.state.v_world_m_s, o.pose_covariance, o.valid};
+}
+template <std::size_t MaxScan, std::size_t MaxOut>
+void deskewed_scan_of(const LioOutput<MaxScan>& o, msg::DeskewedScan<MaxOut>* out) {
+  out->points.clear();
+  for (const auto& q : o.deskewed) (void)out->points.push_back(q);
+  out->R_curr_prev = o.R_curr_prev;
+  out->t_curr_prev = o.t_curr_prev;
+  out->stamp = o.stamp;
+}
+
 template <std::size_t MaxScan, std::size_t MapVoxels, int PerVoxel, std::size_t MaxImu>
 class LioTask {
  public:
@@ -103,6 +119,8 @@ class LioTask {
 
   // IMU samples in time order (checked by ingest; rejected ones are counted and dropped).
   Status add_imu(const ImuSample& s);
+  // A sample the ingest task has checked already (tasks/ingest); `gap`: it follows a gap.
+  Status add_checked_imu(const ImuSample& s, bool gap);
   // One scan [scan_start, scan_start + duration] with per-point times; propagates with the IMU up to
   // the scan end, deskews, registers and updates the map. kEmpty / kDegraded / kNotFinite etc.
   // describe what happened; the output always holds the best state (never NaN).

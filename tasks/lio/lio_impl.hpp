@@ -137,7 +137,13 @@ Status LioTask<S, V, K, I>::add_imu(const ImuSample& s) {
     ++status_.imu_rejected;
     return st;
   }
-  if (st == Status::kTimeout) ++status_.imu_gaps;
+  return add_checked_imu(s, st == Status::kTimeout);
+}
+
+template <std::size_t S, std::size_t V, int K, std::size_t I>
+Status LioTask<S, V, K, I>::add_checked_imu(const ImuSample& s, bool gap) {
+  const Status st = gap ? Status::kTimeout : Status::kOk;
+  if (gap) ++status_.imu_gaps;
   const double t = s.stamp.to_s();
   if (status_.phase == LioPhase::kInitialising) {
     if (init_start_s_ < 0.0 || st == Status::kTimeout) {

@@ -10,11 +10,13 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 
 #include "core/fixed_vector.hpp"
 #include "core/math.hpp"
 #include "core/status.hpp"
+#include "models/messages.hpp"
 #include "models/vehicle.hpp"
 #include "tasks/mpc/chain_integrator.hpp"
 #include "tasks/mpc/riccati_ipm.hpp"
@@ -27,35 +29,29 @@ enum class YawMode : std::uint8_t {
   kManual,         // the pilot's yaw-rate stick (the pilot takes yaw back with a mode switch)
 };
 
-struct PilotCommand {
-  Vec3 vel_world_m_s = Vec3::Zero();  // world frame
-  double yaw_rate_rad_s = 0.0;        // used in YawMode::kManual
-};
+using msg::Corridor;
+using msg::Halfspace;
+using msg::MpcPlan;
+using msg::ObsQuadratic;
+using msg::PilotCommand;
+using msg::PlanSource;
+using msg::VehicleState;
 
-// J_obs(psi) ~ 1/2 h d^2 + g d + c, d = psi - psi_now (paper's quadratic approximation).
-struct ObsQuadratic {
-  double h = 0.0;
-  double g = 0.0;
-  double c = 0.0;
-  bool valid = false;
-};
-
-struct Halfspace {
-  Vec3 n = Vec3::UnitX();  // n . p <= d, world frame
-  double d = 0.0;
-};
-
-template <int NG>
-using Corridor = FixedVector<Halfspace, NG>;
-
-struct VehicleState {
-  Vec3 p_world_m = Vec3::Zero();
-  Vec3 v_world_m_s = Vec3::Zero();
-  Vec3 a_world_m_s2 = Vec3::Zero();
-  double yaw_rad = 0.0;
-  Vec3 jerk_prev_m_s3 = Vec3::Zero();  // the last applied inputs (for the increment cost)
-  double yaw_rate_prev_rad_s = 0.0;
-};
+// The MPC's initial state from a new estimate: pose, velocity and heading from the odometry; the
+// acceleration and the last inputs from what is being flown (the setpoint stream), kept from
+// before while there is no valid setpoint yet.
+inline void update_vehicle_state(const msg::Odometry& odom, const msg::Setpoint& flown, VehicleState* s) {
+  s->R_world_body = odom.R_world_body;
+  s->p_world_m = odom.p_world_m;
+  s->v_world_m_s = odom.v_world_m_s;
+  const Vec3 x = odom.R_world_body.col(0);
+  s->yaw_rad = std::atan2(x.y(), x.x());
+  if (flown.valid) {
+    s->a_world_m_s2 = flown.a_world_m_s2;
+    s->jerk_prev_m_s3 = flown.jerk_world_m_s3;
+    s->yaw_rate_prev_rad_s = flown.yaw_rate_rad_s;
+  }
+}
 
 template <int NG>
 struct MpcInput {
@@ -67,29 +63,6 @@ struct MpcInput {
   YawMode yaw_mode = YawMode::kObservability;
   double fixed_yaw_rate_rad_s = 0.0;  // for YawMode::kFixedRate
   bool hold = false;                  // safe action: hold position, yaw rate to zero
-};
-
-enum class PlanSource : std::uint8_t { kSolved, kShifted, kBraking };
-
-constexpr const char* to_string(PlanSource s) {
-  switch (s) {
-    case PlanSource::kSolved: return "solved";
-    case PlanSource::kShifted: return "shifted";
-    case PlanSource::kBraking: return "braking";
-  }
-  return "unknown";
-}
-
-template <int N>
-struct MpcPlan {
-  static constexpr int kSteps = N;
-  double dt_s = 0.1;
-  std::array<Vec3, N + 1> p{}, v{}, a{};
-  std::array<double, N + 1> yaw{};
-  std::array<Vec3, N> jerk{};
-  std::array<double, N> yaw_rate{};
-  PlanSource source = PlanSource::kBraking;
-  bool valid = false;
 };
 
 struct MpcStatus {

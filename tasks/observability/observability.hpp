@@ -15,6 +15,7 @@
 
 #include "core/math.hpp"
 #include "core/status.hpp"
+#include "models/messages.hpp"
 #include "models/sensor.hpp"
 
 namespace aware::tasks {
@@ -30,21 +31,10 @@ struct ObservabilityConfig {
   double h_min = 1e-6;                              // the fitted curvature is clamped to this (convex)
 };
 
+using msg::kCobsSamples;
+using msg::ObservabilityResult;
 // Offsets of the c_obs samples from the current yaw (policy state).
-inline constexpr int kCobsSamples = 8;
 inline constexpr std::array<double, kCobsSamples> kCobsOffsetsDeg{0, 30, 60, 90, 180, -90, -60, -30};
-
-struct ObservabilityResult {
-  double h = 0.0, g = 0.0, c = 0.0;  // J_obs(d) ~ 1/2 h d^2 + g d + c, d = yaw offset (rad)
-  bool fit_valid = false;
-  bool clamped = false;              // the landscape was concave here; h was clamped
-  double best_yaw_body_rad = 0.0;    // global minimum of the sweep, wrapped to [-pi, pi)
-  double best_j = 0.0;
-  double j_current = 0.0;            // at the current heading (offset 0)
-  std::array<double, kCobsSamples> c_obs{};
-  int informative_pixels = 0;        // pixels with a normal inside the sensor's elevation band
-  Status status = Status::kOk;
-};
 
 // Upper triangle of J J' (21 numbers), padded to 24 for vector width.
 using InfoVec = Eigen::Matrix<double, 24, 1>;

@@ -9,20 +9,12 @@
 #include "core/math.hpp"
 #include "core/status.hpp"
 #include "core/time.hpp"
-#include "tasks/mpc/mpc.hpp"
+#include "models/messages.hpp"
 
 namespace aware::tasks {
 
-struct Setpoint {
-  TimeNs stamp;
-  Vec3 p_world_m = Vec3::Zero();
-  Vec3 v_world_m_s = Vec3::Zero();
-  Vec3 a_world_m_s2 = Vec3::Zero();
-  Vec3 jerk_world_m_s3 = Vec3::Zero();
-  double yaw_rad = 0.0;
-  double yaw_rate_rad_s = 0.0;
-  bool valid = false;
-};
+using msg::MpcPlan;
+using msg::Setpoint;
 
 struct OutputStats {
   std::uint64_t published = 0, held = 0, rejected = 0;

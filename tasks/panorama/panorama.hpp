@@ -20,12 +20,11 @@
 
 #include "core/math.hpp"
 #include "core/status.hpp"
+#include "models/messages.hpp"
 
 namespace aware::tasks {
 
-struct PointXYZ {
-  float x = 0.0f, y = 0.0f, z = 0.0f;
-};
+using msg::PointXYZ;
 
 struct ScanBlockConfig {
   float voxel_m = 0.15f;    // one point per voxel (the newest)

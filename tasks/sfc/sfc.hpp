@@ -14,15 +14,30 @@
 
 #include "core/math.hpp"
 #include "core/status.hpp"
-#include "tasks/mpc/mpc.hpp"
+#include "models/messages.hpp"
 
 namespace aware::tasks {
+
+using msg::Corridor;
+using msg::Halfspace;
 
 struct SfcConfig {
   double vehicle_radius_m = 0.25;
   double margin_m = 0.3;          // safety margin on top of the radius
   double local_range_m = 4.0;     // half-size of the segment-aligned box around the seed
   double max_seed_length_m = 6.0;  // a reference that leaves the map is clipped to this
+  // Obstacles (tasks/sfc/obstacles.hpp). Unseen space is not free: when the panorama has no return
+  // within a few degrees of the pilot's intended direction, a virtual wall stands this far along it.
+  double unseen_obstacle_m = 1.2;
+  // The LIO map keeps a few points per 0.5 m voxel, so the surface can lie this much nearer than
+  // its nearest sample (a trunk beside the path: 0.53 m to the nearest sample, 0.22 m to the
+  // bark): map points are taken this much nearer to the vehicle.
+  double map_gap_m = 0.3;
+  // Back away from obstacles inside the margin (as ArduPilot's AVOID_BACKUP_SPD): the pilot's
+  // velocity gets the builder's backup vector times this gain, at most backup_speed_m_s. The
+  // corridor alone only stops the vehicle going deeper. 0 turns it off.
+  double backup_gain_1_s = 1.0;
+  double backup_speed_m_s = 0.5;
 };
 
 struct SfcStats {

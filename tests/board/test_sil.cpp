@@ -6,7 +6,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "board/sil/sil.hpp"
+#include "tools/sil/flight.hpp"
 #include "tools/quantize/quantize.hpp"
 #include "tools/quantize/states_io.hpp"
 #include "tasks/sfc/sfc.hpp"
@@ -30,18 +30,18 @@ double field(const std::string& json, const std::string& key) {
   return std::strtod(json.c_str() + at + key.size() + 4, nullptr);
 }
 
-board::SilConfig flight(const std::string& method, const std::string& fault, double seconds) {
-  board::SilConfig c;
+sil::SilConfig flight(const std::string& method, const std::string& fault, double seconds) {
+  sil::SilConfig c;
   c.scene = "tunnel";
   c.method = method;
   c.fault = fault;
   c.duration_s = seconds;
-  c.clock = board::SilClockKind::kSim;  // the same flight on any machine, sanitizers included
+  c.clock = sil::SilClockKind::kSim;  // the same flight on any machine, sanitizers included
   c.out_dir = "/tmp/aware_test_sil_" + method.substr(0, method.find(':')) + (fault.empty() ? "" : "_" + fault);
   return c;
 }
 
-void check_outputs(const board::SilConfig& c) {
+void check_outputs(const sil::SilConfig& c) {
   const std::string m = slurp(c.out_dir + "/metrics.json");
   INFO(m);
   for (const char* k : {"ape_rmse_m", "ape_max_m", "drift_rate_pct", "min_clearance_m", "frame_ms_p99",
@@ -72,10 +72,10 @@ constexpr double kScale = 1.0;
 
 TEST_CASE("a short closed-loop flight per method completes with finite metrics", "[sim][sil]") {
   for (const char* method : {"fixed-slow", "fixed-fast", "static:500"}) {
-    const board::SilConfig c = flight(method, "", 8.0 * kScale);
+    const sil::SilConfig c = flight(method, "", 8.0 * kScale);
     std::string error;
     INFO(method << ": " << error);
-    REQUIRE(board::run_sil(c, &error) == 0);
+    REQUIRE(sil::run_sil(c, &error) == 0);
     check_outputs(c);
     const std::string m = slurp(c.out_dir + "/metrics.json");
     if (std::string(method) == "fixed-fast") CHECK(field(m, "yaw_rate_abs_mean") > 5.0);
@@ -85,13 +85,13 @@ TEST_CASE("a short closed-loop flight per method completes with finite metrics",
 }
 
 TEST_CASE("with the simulated clock a flight is reproducible to the last digit", "[sim][sil]") {
-  board::SilConfig a = flight("static:500", "", 3.0);
+  sil::SilConfig a = flight("static:500", "", 3.0);
   a.out_dir = "/tmp/aware_test_sil_repro_a";  // its own directories: ctest runs the others in parallel
-  board::SilConfig b = a;
+  sil::SilConfig b = a;
   b.out_dir = "/tmp/aware_test_sil_repro_b";
   std::string error;
-  REQUIRE(board::run_sil(a, &error) == 0);
-  REQUIRE(board::run_sil(b, &error) == 0);
+  REQUIRE(sil::run_sil(a, &error) == 0);
+  REQUIRE(sil::run_sil(b, &error) == 0);
   const std::string est = slurp(a.out_dir + "/est.tum");
   CHECK(est.size() > 100);
   CHECK(est == slurp(b.out_dir + "/est.tum"));
@@ -101,10 +101,10 @@ TEST_CASE("with the simulated clock a flight is reproducible to the last digit",
 
 TEST_CASE("every fault is survived with a status and finite outputs", "[sim][sil][fault]") {
   for (const char* fault : {"lidar-dropout", "imu-gap", "nan-points", "clock-jump", "overrun", "pilot-loss"}) {
-    const board::SilConfig c = flight("static:500", fault, 10.0 * kScale);
+    const sil::SilConfig c = flight("static:500", fault, 10.0 * kScale);
     std::string error;
     INFO(fault << ": " << error);
-    REQUIRE(board::run_sil(c, &error) == 0);
+    REQUIRE(sil::run_sil(c, &error) == 0);
     check_outputs(c);
     const std::string m = slurp(c.out_dir + "/metrics.json");
     if (std::string(fault) == "nan-points") CHECK(field(m, "points_rejected") > 1000);
@@ -113,21 +113,21 @@ TEST_CASE("every fault is survived with a status and finite outputs", "[sim][sil
 }
 
 TEST_CASE("bad flags, scenes, files and methods are refused with one line", "[sim][sil][fault]") {
-  board::SilConfig c;
+  sil::SilConfig c;
   std::string error;
   bool help = false;
-  CHECK_FALSE(board::parse_sil_args({"--scene", "tunnel"}, &c, &error, &help));
+  CHECK_FALSE(sil::parse_sil_args({"--scene", "tunnel"}, &c, &error, &help));
   CHECK(error == "--out DIR is required");
-  CHECK_FALSE(board::parse_sil_args({"--duration", "abc", "--out", "/tmp/x"}, &c, &error, &help));
-  CHECK_FALSE(board::parse_sil_args({"--sensor", "velodyne", "--out", "/tmp/x"}, &c, &error, &help));
-  CHECK_FALSE(board::parse_sil_args({"--fault", "meteor", "--out", "/tmp/x"}, &c, &error, &help));
-  CHECK_FALSE(board::parse_sil_args({"--wat"}, &c, &error, &help));
-  CHECK_FALSE(board::parse_sil_args({"--clock", "sundial", "--out", "/tmp/x"}, &c, &error, &help));
+  CHECK_FALSE(sil::parse_sil_args({"--duration", "abc", "--out", "/tmp/x"}, &c, &error, &help));
+  CHECK_FALSE(sil::parse_sil_args({"--sensor", "velodyne", "--out", "/tmp/x"}, &c, &error, &help));
+  CHECK_FALSE(sil::parse_sil_args({"--fault", "meteor", "--out", "/tmp/x"}, &c, &error, &help));
+  CHECK_FALSE(sil::parse_sil_args({"--wat"}, &c, &error, &help));
+  CHECK_FALSE(sil::parse_sil_args({"--clock", "sundial", "--out", "/tmp/x"}, &c, &error, &help));
   CHECK(error == "unknown clock 'sundial' (wall, sim)");
-  REQUIRE(board::parse_sil_args({"--clock", "sim", "--out", "/tmp/x"}, &c, &error, &help));
-  CHECK(c.clock == board::SilClockKind::kSim);
-  c = board::SilConfig{};
-  REQUIRE(board::parse_sil_args({"--out", "/tmp/aware_test_sil_bad"}, &c, &error, &help));
+  REQUIRE(sil::parse_sil_args({"--clock", "sim", "--out", "/tmp/x"}, &c, &error, &help));
+  CHECK(c.clock == sil::SilClockKind::kSim);
+  c = sil::SilConfig{};
+  REQUIRE(sil::parse_sil_args({"--out", "/tmp/aware_test_sil_bad"}, &c, &error, &help));
   c.duration_s = 2.0;
   for (const auto& [scene, method] : std::vector<std::pair<std::string, std::string>>{
            {"moon", "static:500"}, {"map:/nonexistent.pcd", "static:500"}, {"tunnel", "static:-5"},
@@ -135,7 +135,7 @@ TEST_CASE("bad flags, scenes, files and methods are refused with one line", "[si
     c.scene = scene;
     c.method = method;
     error.clear();
-    CHECK(board::run_sil(c, &error) == 2);
+    CHECK(sil::run_sil(c, &error) == 2);
     CHECK_FALSE(error.empty());
     CHECK(error.find('\n') == std::string::npos);
   }
@@ -144,11 +144,11 @@ TEST_CASE("bad flags, scenes, files and methods are refused with one line", "[si
 TEST_CASE("method aware flies a policy file calibrated on states recorded in flight", "[sim][sil][policy]") {
   namespace q = aware::tools::quantize;
   // 1. Record the encoded states of a static flight.
-  board::SilConfig rec = flight("static:500", "", 5.0 * kScale);
+  sil::SilConfig rec = flight("static:500", "", 5.0 * kScale);
   rec.out_dir = "/tmp/aware_test_sil_record";
   rec.record_states = rec.out_dir + ".states";
   std::string error;
-  REQUIRE(board::run_sil(rec, &error) == 0);
+  REQUIRE(sil::run_sil(rec, &error) == 0);
   std::vector<tasks::policy::PolicyInput> states;
   REQUIRE(q::read_states(rec.record_states, &states, &error));
   CHECK(field(slurp(rec.out_dir + "/metrics.json"), "states_recorded") == static_cast<double>(states.size()));
@@ -165,10 +165,10 @@ TEST_CASE("method aware flies a policy file calibrated on states recorded in fli
   const std::string file = "/tmp/aware_test_sil_policy.int8";
   REQUIRE(q::write_quant_policy(file, *qp, tasks::policy::StateEncoding{}, &error));
   // 3. Fly it: the weights come from the network every frame.
-  board::SilConfig c = flight("aware", "", 5.0 * kScale);
+  sil::SilConfig c = flight("aware", "", 5.0 * kScale);
   c.policy_file = file;
   INFO(error);
-  REQUIRE(board::run_sil(c, &error) == 0);
+  REQUIRE(sil::run_sil(c, &error) == 0);
   check_outputs(c);
   const std::string m = slurp(c.out_dir + "/metrics.json");
   CHECK(field(m, "policy_inferences") > 20);
@@ -182,20 +182,20 @@ TEST_CASE("method aware flies a policy file calibrated on states recorded in fli
     f.put('\x5a');
   }
   error.clear();
-  CHECK(board::run_sil(c, &error) == 2);
+  CHECK(sil::run_sil(c, &error) == 2);
   CHECK(error.find("checksum") != std::string::npos);
 }
 
 // The pilot keeps pushing toward the nearest wall; the corridor must hold in every scene: no
 // collision, and the vehicle's surface stays the corridor margin (0.3 m) away from the map.
 static void wall_push(const char* scene) {
-  board::SilConfig c = flight("static:500", "", 12.0 * kScale);
+  sil::SilConfig c = flight("static:500", "", 12.0 * kScale);
   c.scene = scene;
   c.pilot = "wall-push";
   c.out_dir = std::string("/tmp/aware_test_sil_wallpush_") + scene;
   std::string error;
   INFO(scene << ": " << error);
-  REQUIRE(board::run_sil(c, &error) == 0);
+  REQUIRE(sil::run_sil(c, &error) == 0);
   const std::string m = slurp(c.out_dir + "/metrics.json");
   INFO(m);
   CHECK(field(m, "collisions") == 0);

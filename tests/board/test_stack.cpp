@@ -1,5 +1,5 @@
 // The board's stack end to end on the simulated clock: scans in, plan out, through the real
-// task table (perception, observability, MPC, health).
+// task table (panorama, observability, MPC, health).
 #include <catch2/catch.hpp>
 
 #include "board/common/stack.hpp"
@@ -29,11 +29,11 @@ void load_scan(board::Stack* s, TimeNs t);
 void fly(board::StackExecutive* exec, hal::SimClock* clock, board::Stack* stack, int ticks, bool pilot_link) {
   for (int i = 0; i < ticks; ++i) {
     clock->advance(board::kExecConfig.minor_period);
-    stack->inputs.imu = stack->inputs.scan = clock->now();
-    stack->inputs.imu_seen = stack->inputs.scan_seen = true;
+    stack->in.stamps.imu = clock->now();
+    stack->in.stamps.imu_seen = true;
     if (pilot_link) {
-      stack->inputs.pilot = clock->now();
-      stack->inputs.pilot_seen = true;
+      stack->in.stamps.pilot = clock->now();
+      stack->in.stamps.pilot_seen = true;
     }
     if ((i + 1) % 20 == 0) {
       load_scan(stack, clock->now());
@@ -43,14 +43,15 @@ void fly(board::StackExecutive* exec, hal::SimClock* clock, board::Stack* stack,
   }
 }
 
-void load_scan(board::Stack* s, TimeNs t) {
-  s->scan.points.clear();
+void load_scan(board::Stack* s, TimeNs t) {  // as an external estimator would publish it
+  auto& scan = s->topics.scan.edit();
+  scan.points.clear();
   const auto& pts = room();
-  for (std::size_t i = 0; i < pts.size() && !s->scan.points.full(); i += 3) (void)s->scan.points.push_back(pts[i]);
-  s->scan.R_curr_prev.setIdentity();
-  s->scan.t_curr_prev.setZero();
-  s->scan.stamp = t;
-  s->scan.fresh = true;
+  for (std::size_t i = 0; i < pts.size() && !scan.points.full(); i += 3) (void)scan.points.push_back(pts[i]);
+  scan.R_curr_prev.setIdentity();
+  scan.t_curr_prev.setZero();
+  scan.stamp = t;
+  s->topics.scan.publish(t);
 }
 // A board in miniature: clock, stack and executive wired as a board wires them. Large: static.
 struct Rig {
@@ -61,7 +62,7 @@ struct Rig {
     board::StackConfig cfg;
     cfg.onboard_lio = false;  // the test writes the deskewed scan itself
     stack.configure(cfg);
-    stack.exec_status = &exec.status();
+    stack.diag.exec_status = &exec.status();
     stack.start = clock.now();
   }
 };
@@ -70,26 +71,26 @@ struct Rig {
 TEST_CASE("the board's stack turns scans into a plan through its task table", "[unit]") {
   static Rig rig;
   auto& [clock, stack, exec] = rig;
-  stack.pilot.vel_world_m_s = Vec3(1.0, 0, 0);
+  stack.in.pilot.edit().vel_world_m_s = Vec3(1.0, 0, 0);
   fly(&exec, &clock, &stack, 200, true);  // 1 s: 10 scans
   CHECK(exec.status().scan_frames == 10);
   CHECK(exec.status().task_errors == 0);
-  CHECK(exec.task_perf(static_cast<std::size_t>(exec.find("perception"))).count() == 10);
-  CHECK(stack.block.size() > 1000);
-  CHECK(stack.pano.stats().normal_pixels > 500);
-  CHECK(stack.obs.valid);
-  REQUIRE(stack.plan.valid);
-  CHECK(stack.plan.source == tasks::PlanSource::kSolved);
-  CHECK(stack.plan.v[board::Capacity::kMpcHorizon].x() > 0.5);  // follows the pilot
-  CHECK(stack.health.action == tasks::SafeAction::kNone);
+  CHECK(exec.task_perf(static_cast<std::size_t>(exec.find("panorama"))).count() == 10);
+  CHECK(stack.tasks.block.size() > 1000);
+  CHECK(stack.tasks.pano.stats().normal_pixels > 500);
+  CHECK(stack.topics.obs.get().valid);
+  REQUIRE(stack.topics.plan.get().valid);
+  CHECK(stack.topics.plan.get().source == tasks::PlanSource::kSolved);
+  CHECK(stack.topics.plan.get().v[board::Capacity::kMpcHorizon].x() > 0.5);  // follows the pilot
+  CHECK(stack.topics.health.get().action == tasks::SafeAction::kNone);
 }
 
 TEST_CASE("the stack holds position when the pilot link is lost", "[unit][fault]") {
   static Rig rig;
   auto& [clock, stack, exec] = rig;
-  stack.pilot.vel_world_m_s = Vec3(2.0, 0, 0);
-  stack.state.p_world_m = Vec3(1, 2, 3);
+  stack.in.pilot.edit().vel_world_m_s = Vec3(2.0, 0, 0);
+  stack.topics.state.edit().p_world_m = Vec3(1, 2, 3);
   fly(&exec, &clock, &stack, 200, false);  // pilot never heard from: after 0.5 s the health task holds
-  CHECK(stack.health.action == tasks::SafeAction::kHoldPosition);
-  CHECK((stack.plan.p[board::Capacity::kMpcHorizon] - Vec3(1, 2, 3)).norm() < 0.05);
+  CHECK(stack.topics.health.get().action == tasks::SafeAction::kHoldPosition);
+  CHECK((stack.topics.plan.get().p[board::Capacity::kMpcHorizon] - Vec3(1, 2, 3)).norm() < 0.05);
 }

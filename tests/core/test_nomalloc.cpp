@@ -40,8 +40,8 @@ Status ingest(Rep& r, const FrameInfo& f) {
   const double t = f.due.to_s();
   ImuSample s{f.due, Vec3(0.01 * std::sin(t), 0.02, 0.3), Vec3(0.0, 0.1 * std::cos(t), 9.81)};
   (void)r.imu.push_overwrite(s);
-  r.stack.inputs.imu = f.due;
-  r.stack.inputs.imu_seen = true;
+  r.stack.in.stamps.imu = f.due;
+  r.stack.in.stamps.imu_seen = true;
   return Status::kOk;
 }
 
@@ -90,7 +90,7 @@ Status plan(Rep& r, const FrameInfo&) {
   return Status::kOk;
 }
 
-Status health(Rep& r, const FrameInfo& f) { return board::health_task(r.stack, f); }
+Status health(Rep& r, const FrameInfo& f) { return board::health_row(r.stack, f); }
 
 constexpr std::array<TaskSpec<Rep>, 5> kTable{{
     {.name = "ingest", .entry = &ingest, .group = Group::kMinor, .budget_us = 100, .priority = 0},
@@ -108,7 +108,7 @@ TEST_CASE("zero heap allocations over 10,000 frames of a representative task set
   static Rep rep;
   rep.clock = &clock;
   static Executive<Rep, 5> exec(kTable, board::kExecConfig, clock);
-  rep.stack.exec_status = &exec.status();
+  rep.stack.diag.exec_status = &exec.status();
 
   // The counter must see allocations at all, or a zero below would prove nothing.
   aware::test::reset_alloc_counts();
@@ -173,7 +173,7 @@ TEST_CASE("zero heap allocations in the board's real stack over 1,000 LiDAR fram
   static board::Stack stack;
   stack.configure(board::StackConfig{});
   static board::StackExecutive exec(board::kTaskTable, board::kExecConfig, clock);
-  stack.exec_status = &exec.status();
+  stack.diag.exec_status = &exec.status();
   // Scan points prepared before counting (tools may allocate; the cycle may not).
   std::vector<tasks::PointXYZ> scan;
   for (int i = 0; i < 20000; ++i) {
@@ -181,29 +181,30 @@ TEST_CASE("zero heap allocations in the board's real stack over 1,000 LiDAR fram
     const double r = 4.0 + std::sin(3.0 * a);
     scan.push_back({static_cast<float>(r * std::cos(a)), static_cast<float>(r * std::sin(a)), static_cast<float>(r * e)});
   }
-  stack.pilot.vel_world_m_s = Vec3(0.5, 0.2, 0.0);
+  stack.in.pilot.edit().vel_world_m_s = Vec3(0.5, 0.2, 0.0);
   aware::test::reset_alloc_counts();
   for (int frame = 0; frame < 1000; ++frame) {
     for (int tick = 0; tick < 20; ++tick) {
       clock.advance(board::kExecConfig.minor_period);
-      stack.inputs.imu = stack.inputs.scan = stack.inputs.pilot = clock.now();
-      stack.inputs.imu_seen = stack.inputs.scan_seen = stack.inputs.pilot_seen = true;
+      stack.in.stamps.imu = stack.in.stamps.pilot = clock.now();
+      stack.in.stamps.imu_seen = stack.in.stamps.pilot_seen = true;
       if (tick == 19) {
-        stack.scan.points.clear();
-        for (const auto& p : scan) (void)stack.scan.points.push_back(p);
-        stack.scan.R_curr_prev = Eigen::AngleAxisd(0.05, Vec3::UnitZ()).toRotationMatrix();
-        stack.scan.fresh = true;
+        auto& msg = stack.topics.scan.edit();
+        msg.points.clear();
+        for (const auto& p : scan) (void)msg.points.push_back(p);
+        msg.R_curr_prev = Eigen::AngleAxisd(0.05, Vec3::UnitZ()).toRotationMatrix();
+        stack.topics.scan.publish(clock.now());
         exec.notify_scan();
       }
       exec.poll(stack);
     }
-    stack.state.p_world_m = stack.plan.p[1];
-    stack.state.v_world_m_s = stack.plan.v[1];
+    stack.topics.state.edit().p_world_m = stack.topics.plan.get().p[1];
+    stack.topics.state.edit().v_world_m_s = stack.topics.plan.get().v[1];
   }
   const auto counts = aware::test::alloc_counts();
   CHECK(counts.in_cycle == 0);
   CHECK(counts.total == 0);
   CHECK(exec.status().scan_frames == 1000);
   CHECK(exec.status().task_errors == 0);
-  CHECK(stack.plan.valid);
+  CHECK(stack.topics.plan.get().valid);
 }

@@ -13,9 +13,7 @@
 namespace aware::tools {
 
 // Sensor by name (avia, mid70, mid360); nullptr for anything else.
-inline const models::LidarModel* sensor_by_name(const std::string& s) {
-  return s == "avia" ? &models::kAvia : s == "mid70" ? &models::kMid70 : s == "mid360" ? &models::kMid360 : nullptr;
-}
+inline const models::LidarModel* sensor_by_name(const std::string& s) { return models::sensor_by_name(s.c_str()); }
 
 // Parses a number option; prints "CMD: --NAME must be ..." and returns false when out of range.
 inline bool parse_number(const char* cmd, const std::string& name, const std::string& text, double lo, double hi,

@@ -1,24 +1,24 @@
 // `aware sim`: one closed-loop flight (the SIL board's run, see board/sil).
 #include <cstdio>
 
-#include "board/sil/sil.hpp"
+#include "tools/sil/flight.hpp"
 #include "tools/aware/commands.hpp"
 
 namespace aware::tools {
 
 int cmd_sim(const std::vector<std::string>& args) {
-  board::SilConfig cfg;
+  sil::SilConfig cfg;
   std::string error;
   bool help = false;
-  if (!board::parse_sil_args(args, &cfg, &error, &help)) {
+  if (!sil::parse_sil_args(args, &cfg, &error, &help)) {
     std::fprintf(stderr, "aware sim: %s\n", error.c_str());
     return 2;
   }
   if (help) {
-    std::printf("%s", board::sil_usage());
+    std::printf("%s", sil::sil_usage());
     return 0;
   }
-  const int rc = board::run_sil(cfg, &error);
+  const int rc = sil::run_sil(cfg, &error);
   if (rc != 0) std::fprintf(stderr, "aware sim: %s\n", error.c_str());
   return rc;
 }

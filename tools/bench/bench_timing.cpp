@@ -10,7 +10,7 @@
 
 #include <unistd.h>
 
-#include "board/sil/sil.hpp"
+#include "tools/sil/flight.hpp"
 #include "tools/alloc/alloc_counter.hpp"
 #include "tools/aware/cli.hpp"
 #include "tools/aware/commands.hpp"
@@ -20,7 +20,7 @@ namespace aware::tools {
 int bench_timing(const std::vector<std::string>& args) {
   double frames = 600;
   bool json = false;
-  board::SilConfig cfg;
+  sil::SilConfig cfg;
   cfg.scene = "tunnel";
   cfg.method = "static:500";
   for (std::size_t i = 0; i < args.size(); ++i) {
@@ -66,7 +66,7 @@ int bench_timing(const std::vector<std::string>& args) {
   cfg.out_dir = "/tmp/aware_bench_timing_" + std::to_string(::getpid());
   std::string error;
   test::reset_alloc_counts();
-  const int rc = board::run_sil(cfg, &error);
+  const int rc = sil::run_sil(cfg, &error);
   const test::AllocCounts allocs = test::alloc_counts();
   if (rc == 2) {
     std::fprintf(stderr, "aware bench timing: %s\n", error.c_str());

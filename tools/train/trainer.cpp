@@ -16,7 +16,7 @@
 #include <memory>
 #include <sstream>
 
-#include "board/sil/sil.hpp"
+#include "tools/sil/flight.hpp"
 #include "models/vehicle.hpp"
 #include "tasks/mpc/mpc.hpp"
 #include "tasks/policy/mlp.hpp"
@@ -132,7 +132,7 @@ std::string read_text(const std::string& path) {
 }
 
 // The worker: flies episodes and acts with its copy of the network.
-class Worker final : public board::SilHooks {
+class Worker final : public sil::SilHooks {
  public:
   Worker(const TrainConfig& cfg, const std::vector<std::string>& scenes, const std::vector<std::string>& path_files,
          const Layout& lay, std::uint8_t* shm, int k, int up_fd, int down_fd, std::uint64_t steps_done)
@@ -155,7 +155,7 @@ class Worker final : public board::SilHooks {
     for (;;) {
       const std::size_t si = pick_scene(rng_);
       const std::uint64_t seed = cfg_.scene_seed_base + static_cast<std::uint64_t>(pick_seed(rng_));
-      board::SilConfig sc;
+      sil::SilConfig sc;
       sc.scene = scenes_[si];
       sc.path_file = path_files_[si];
       sc.method = "aware";
@@ -163,7 +163,7 @@ class Worker final : public board::SilHooks {
       sc.duration_s = cfg_.episode_s;
       sc.out_dir = dir;
       sc.sensor = cfg_.sensor;
-      sc.clock = board::SilClockKind::kSim;
+      sc.clock = sil::SilClockKind::kSim;
       sc.hooks = this;
       reward_.reset();
       flying_ = false;
@@ -172,7 +172,7 @@ class Worker final : public board::SilHooks {
       episode_return_ = 0.0;
       episode_steps_ = 0;
       std::string error;
-      const int rc = board::run_sil(sc, &error);
+      const int rc = sil::run_sil(sc, &error);
       if (rc == 2) {  // bad scene or file: nothing was flown; say so and try another episode
         ++seg_.h->failed_flights;
         std::snprintf(seg_.h->last_error, sizeof(seg_.h->last_error), "%s", error.c_str());
@@ -240,7 +240,7 @@ class Worker final : public board::SilHooks {
     return true;
   }
 
-  bool on_frame(const board::SilFrameSample& s) override {
+  bool on_frame(const sil::SilFrameSample& s) override {
     if (!s.flying) return true;
     flying_ = true;
     const RewardParts r = reward_.frame(s.have_estimate, s.truth, s.est, s.diverged, &s.frame->truth, &s.frame->scan,

@@ -1,7 +1,7 @@
 // `aware train`: PPO on closed-loop flights (paper, "Training Implementation"). Every environment
 // is a worker process flying the whole onboard stack in the SIL board (board/sil) with the
 // simulated clock; its policy task takes the actions from the worker's copy of the float actor
-// (board::SilHooks). The workers fill their share of the rollout in memory shared with the
+// (sil::SilHooks). The workers fill their share of the rollout in memory shared with the
 // trainer, which computes the advantages, updates the network and hands the new weights back.
 // Processes rather than threads: each stack's executive forbids heap allocation in its cycle
 // process-wide (Eigen's flag is global), and a worker that crashes cannot take the trainer down.

@@ -3,21 +3,21 @@
 #include <string>
 #include <vector>
 
-#include "board/sil/sil.hpp"
+#include "tools/sil/flight.hpp"
 
 int main(int argc, char** argv) {
-  aware::board::SilConfig cfg;
+  aware::sil::SilConfig cfg;
   std::string error;
   bool help = false;
-  if (!aware::board::parse_sil_args(std::vector<std::string>(argv + 1, argv + argc), &cfg, &error, &help)) {
+  if (!aware::sil::parse_sil_args(std::vector<std::string>(argv + 1, argv + argc), &cfg, &error, &help)) {
     std::fprintf(stderr, "aware-sil: %s\n", error.c_str());
     return 2;
   }
   if (help) {
-    std::printf("%s", aware::board::sil_usage());
+    std::printf("%s", aware::sil::sil_usage());
     return 0;
   }
-  const int rc = aware::board::run_sil(cfg, &error);
+  const int rc = aware::sil::run_sil(cfg, &error);
   if (rc != 0) std::fprintf(stderr, "aware-sil: %s\n", error.c_str());
   return rc;
 }

@@ -1,7 +1,7 @@
-// The SIL board: the onboard stack and its executive, in lockstep with the simulator (tools/sim).
-// The simulator's IMU and LiDAR go in through the stack's input topics, the output task's
-// setpoints come back to the simulated flight controller, and the flight is evaluated against
-// ground truth. `aware-sil` and `aware sim` both run this.
+// A closed-loop SIL flight: the simulated world (tools/sim) around the SIL board (board/sil). The
+// simulator's IMU and LiDAR go in through the board's inputs, the output task's setpoints come
+// back to the simulated flight controller, and the flight is evaluated against ground truth.
+// `aware-sil` and `aware sim` both run this.
 #pragma once
 
 #include <string>
@@ -11,7 +11,7 @@
 #include "tasks/policy/policy.hpp"
 #include "tools/sim/world.hpp"
 
-namespace aware::board {
+namespace aware::sil {
 
 // How the executive's clock advances inside a frame (see SilClock in sil.cpp).
 enum class SilClockKind { kWall, kSim };
@@ -63,4 +63,4 @@ const char* sil_usage();
 // process exit status: 0, or 2 with *error for bad input (files, methods), 1 if the run failed.
 int run_sil(const SilConfig& cfg, std::string* error);
 
-}  // namespace aware::board
+}  // namespace aware::sil

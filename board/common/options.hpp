@@ -1,0 +1,21 @@
+// What every front end (aware sim, aware-sil, aware-hil, aware-fc) parses the same way: the
+// method names of the paper's comparison, mapped onto the stack's configuration.
+#pragma once
+
+#include <cstddef>
+
+#include "board/common/stack.hpp"
+
+namespace aware::board {
+
+inline constexpr const char* kMethodNames = "fixed-slow, fixed-fast, static:LAMBDA, aware";
+inline constexpr const char* kDefaultPolicyFile = "models/policy/aware.int8";
+
+// fixed-slow (1 rad/s) and fixed-fast (8 rad/s) yaw at a constant rate; static:LAMBDA fixes
+// lambda_obs (in [0, 100000]); aware lets the policy set the weights. False with a one-line reason.
+bool configure_method(const char* method, StackConfig* sc, char* why, std::size_t why_len);
+
+// The method flies a policy file (aware).
+bool method_uses_policy(const char* method);
+
+}  // namespace aware::board

@@ -1,0 +1,179 @@
+// The corridor's obstacles, gathered every frame in the body frame (SoA): the ScanBlock (recent,
+// dense), the LIO map's points around the vehicle (walls seen earlier that left the ScanBlock) and
+// virtual walls where the pilot pushes into space no scan has shown. The ScanBlock, the map and the
+// panorama are template parameters: the sfc task reads them through the board's topics and never
+// includes their folders.
+#pragma once
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+
+#include "core/fixed_vector.hpp"
+#include "core/math.hpp"
+#include "tasks/sfc/sfc.hpp"
+
+namespace aware::tasks {
+
+// A virtual wall: a point and the direction it blocks (world frame).
+struct UnseenWall {
+  Vec3 point = Vec3::Zero();
+  Vec3 normal = Vec3::UnitX();
+};
+
+struct ObstacleStats {
+  std::size_t points = 0;                 // this frame: block + map + virtual
+  std::uint64_t unseen_walls_added = 0;   // virtual walls raised so far
+  std::uint64_t map_points_dropped = 0;   // map points beyond the capacity, so far
+};
+
+// BlockPoints: the ScanBlock's capacity; MapPoints: at most this many map points a frame;
+// MaxWalls virtual walls of (2 PatchHalf + 1)^2 points each, PatchSpacing apart.
+template <std::size_t BlockPoints, std::size_t MapPoints, std::size_t MaxWalls, int PatchHalf>
+class SfcObstacles {
+ public:
+  static constexpr std::size_t kWallPoints = (2 * PatchHalf + 1) * (2 * PatchHalf + 1);
+  static constexpr std::size_t kCapacity = BlockPoints + MapPoints + MaxWalls * kWallPoints;
+  static constexpr double kPatchSpacing_m = 0.4;
+
+  void configure(const SfcConfig& cfg) { cfg_ = cfg; }
+
+  // Starts a frame with the ScanBlock's points (its to_body() writes the SoA arrays).
+  template <class Block>
+  void begin(const Block& block) {
+    n_ = block.size();
+    block.to_body(x_.data(), y_.data(), z_.data());
+  }
+
+  // The map's points within reach of the corridor, pulled SfcConfig::map_gap_m toward the vehicle
+  // (the map keeps a few points per voxel: the surface may lie that much nearer).
+  template <class Map>
+  void add_map_points(const Map& map, const Mat3& R_world_body, const Vec3& p_world_m) {
+    const Mat3f Rt = R_world_body.transpose().cast<float>();
+    const Vec3f p = p_world_m.cast<float>();
+    const std::size_t cap = n_ + MapPoints;
+    const float half =
+        static_cast<float>(cfg_.local_range_m + cfg_.vehicle_radius_m + cfg_.margin_m + cfg_.map_gap_m);
+    const auto gap = static_cast<float>(cfg_.map_gap_m);
+    map.for_each_near(p, half, [&](const Vec3f& q) {
+      if (n_ >= cap) {
+        ++stats_.map_points_dropped;
+        return;
+      }
+      Vec3f b = Rt * (q - p);
+      const float r = b.norm();
+      b *= r > gap ? (r - gap) / r : 0.0f;  // at most onto the vehicle: the corridor then shrinks
+      push(b.x(), b.y(), b.z());
+    });
+  }
+
+  // Unseen space in the direction the pilot wants to go gets a virtual wall SfcConfig::
+  // unseen_obstacle_m ahead, kept in the world frame (pushing on does not move it along) until its
+  // direction has been seen, passed or left far behind. Then every wall goes in as a square patch
+  // across its direction, so the vehicle cannot slide around it.
+  template <class Pano>
+  void add_unseen_walls(const Pano& pano, const Mat3& R_world_body, const Vec3& p_world_m, const Vec3& ref_end_world) {
+    const Mat3& R = R_world_body;
+    std::size_t kept = 0;
+    for (std::size_t i = 0; i < walls_.size(); ++i) {
+      const UnseenWall& w = walls_[i];
+      const Vec3 rel = w.point - p_world_m;
+      if (rel.norm() > 2.0 * cfg_.unseen_obstacle_m + cfg_.local_range_m || w.normal.dot(rel) <= 0.0 ||
+          seen_towards(pano, R.transpose() * w.normal)) {
+        continue;
+      }
+      walls_[kept++] = w;
+    }
+    (void)walls_.resize_down(kept);
+    const Vec3 dir = R.transpose() * (ref_end_world - p_world_m);
+    if (dir.norm() > 0.3 && cfg_.unseen_obstacle_m > 0.0 && !seen_towards(pano, dir.normalized())) {
+      const Vec3 u_world = R * dir.normalized();
+      bool covered = false;  // a virtual wall already stands across this direction
+      for (const auto& w : walls_) covered = covered || w.normal.dot(u_world) > std::cos(0.6);
+      if (!covered) {
+        if (walls_.full()) (void)walls_.resize_down(walls_.size() - 1);
+        (void)walls_.push_back(UnseenWall{p_world_m + u_world * cfg_.unseen_obstacle_m, u_world});
+        ++stats_.unseen_walls_added;
+      }
+    }
+    for (const auto& w : walls_) {
+      const Vec3 a = std::fabs(w.normal.z()) < 0.9 ? Vec3::UnitZ() : Vec3::UnitX();
+      const Vec3 e1 = w.normal.cross(a).normalized(), e2 = w.normal.cross(e1);
+      for (int i = -PatchHalf; i <= PatchHalf; ++i)
+        for (int j = -PatchHalf; j <= PatchHalf; ++j) {
+          const Vec3 q = R.transpose() * (w.point + e1 * (kPatchSpacing_m * i) + e2 * (kPatchSpacing_m * j) - p_world_m);
+          push(static_cast<float>(q.x()), static_cast<float>(q.y()), static_cast<float>(q.z()));
+        }
+    }
+    stats_.points = n_;
+  }
+
+  // Observed if any pixel within about 8 deg of u_body has a return: the panorama cannot tell
+  // "nothing within range" from "not looked at" for one pixel; a neighbourhood can.
+  template <class Pano>
+  static bool seen_towards(const Pano& pano, const Vec3& u_body) {
+    using Grid = typename Pano::Grid;
+    const int c0 = Grid::col_of_azimuth(std::atan2(u_body.y(), u_body.x()));
+    const int r0 = Grid::row_of_elevation(std::asin(std::clamp(u_body.z(), -1.0, 1.0)));
+    for (int dr = -8; dr <= 8; ++dr)
+      for (int dc = -8; dc <= 8; ++dc) {
+        const int r = std::clamp(r0 + dr, 0, Grid::kRows - 1);
+        const int c = (c0 + dc + Grid::kCols) % Grid::kCols;
+        if (pano.has_point(r, c)) return true;
+      }
+    return false;
+  }
+
+  const float* x() const { return x_.data(); }
+  const float* y() const { return y_.data(); }
+  const float* z() const { return z_.data(); }
+  std::size_t size() const { return n_; }
+  const FixedVector<UnseenWall, MaxWalls>& walls() const { return walls_; }
+  const ObstacleStats& stats() const { return stats_; }
+
+ private:
+  void push(float x, float y, float z) {
+    x_[n_] = x;
+    y_[n_] = y;
+    z_[n_] = z;
+    ++n_;
+  }
+
+  SfcConfig cfg_{};
+  std::array<float, kCapacity> x_{}, y_{}, z_{};
+  std::size_t n_ = 0;
+  FixedVector<UnseenWall, MaxWalls> walls_;
+  ObstacleStats stats_{};
+};
+
+// The velocity that backs the vehicle out of the margin (as ArduPilot's AVOID_BACKUP_SPD): the
+// builder's backup vector (body frame) times SfcConfig::backup_gain_1_s, at most backup_speed_m_s,
+// in the world frame; zero outside the margin.
+inline Vec3 backup_velocity_world(const SfcConfig& cfg, const Mat3& R_world_body, const Vec3& backup_body_m) {
+  const Vec3 backup = R_world_body * backup_body_m;
+  const double speed = std::min(cfg.backup_gain_1_s * backup.norm(), cfg.backup_speed_m_s);
+  return speed > 1e-3 ? Vec3(backup.normalized() * speed) : Vec3::Zero();
+}
+
+// The sfc task's frame: the obstacles gathered (the map only where there is a valid estimate:
+// map == nullptr otherwise), the corridor built around the seed toward the pilot's reference at
+// the horizon's end (paper's T_int), and the backup velocity.
+template <int MaxH, std::size_t MaxPoints, std::size_t B, std::size_t M, std::size_t W, int P, class Block, class Map,
+          class Pano>
+Status sfc_frame(SfcBuilder<MaxH, MaxPoints>& builder, SfcObstacles<B, M, W, P>& obstacles, const Block& block,
+                 const Map* map, const Pano& pano, const Mat3& R_world_body, const Vec3& p_world_m,
+                 const Vec3& ref_end_world, msg::SafeCorridor<MaxH>* out) {
+  static_assert(SfcObstacles<B, M, W, P>::kCapacity <= MaxPoints, "the builder must take every obstacle point");
+  obstacles.begin(block);
+  if (map != nullptr) obstacles.add_map_points(*map, R_world_body, p_world_m);
+  obstacles.add_unseen_walls(pano, R_world_body, p_world_m, ref_end_world);
+  const Status st = builder.build(obstacles.x(), obstacles.y(), obstacles.z(), obstacles.size(), R_world_body,
+                                  p_world_m, ref_end_world, &out->faces);
+  // The builder's backup vector is zero outside the margin and on rejected (non-finite) input.
+  out->backup_world_m_s = backup_velocity_world(builder.config(), R_world_body, builder.stats().backup_body_m);
+  return st == Status::kOverflow ? Status::kDegraded : st;  // shrunk but still safe
+}
+
+}  // namespace aware::tasks

@@ -1,0 +1,486 @@
+#include "tools/sil/flight.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <optional>
+
+#include "board/common/options.hpp"
+#include "board/sil/sil_board.hpp"
+#include "tools/eval/trajectory_eval.hpp"
+#include "tools/quantize/states_io.hpp"
+#include "tools/sim/planner.hpp"
+#include "tools/sim/world.hpp"
+
+namespace aware::sil {
+namespace {
+
+constexpr double kVehicleRadius_m = 0.25;
+constexpr double kHover_s = 1.5;  // the LIO's static initialisation
+
+TimeNs to_ns(double t_s) { return TimeNs(static_cast<std::int64_t>(std::llround(t_s * 1e9))); }
+
+using sim::iso;
+using sim::yaw_of;
+
+std::string jnum(double v) {  // JSON has no NaN or Inf
+  if (!std::isfinite(v)) return "null";
+  char b[64];
+  std::snprintf(b, sizeof b, "%.6g", v);
+  return b;
+}
+
+bool known_fault(const std::string& f) {
+  return f.empty() || f == "lidar-dropout" || f == "imu-gap" || f == "nan-points" || f == "clock-jump" ||
+         f == "overrun" || f == "pilot-loss";
+}
+
+double pct(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<std::size_t>(std::ceil(q * static_cast<double>(v.size())) - 1))];
+}
+
+// One flight: set-up, a step per LiDAR frame, evaluation.
+class Flight {
+ public:
+  explicit Flight(const SilConfig& cfg) : cfg_(cfg), board_(cfg.clock == SilClockKind::kWall) {}
+  int setup(std::string* error);
+  bool step(int frame_index);  // false: the hooks ended the flight
+  int finish(std::string* error);
+  int frames() const { return static_cast<int>(std::ceil((cfg_.duration_s + kHover_s) * cfg_.sensor.rate_hz)); }
+
+ private:
+  sim::Setpoint on_control_step(const sim::QuadState& s);
+  void record_estimate();  // the scan the last major frame processed, against the truth at its end
+  void record_safety();
+  void feed_scan();
+  bool call_hooks();
+  void write_metrics(const eval::ApeStats& a, bool ape_ok) const;
+  void write_timing() const;
+  bool in_fault(const char* name, double t, double len) const {
+    return cfg_.fault == name && t >= fault_t_ && t < fault_t_ + len;
+  }
+  const board::Stack& stack() const { return board_.stack(); }
+
+  const SilConfig& cfg_;
+  board::SilBoard board_;
+  sim::Flight fl_;
+  std::optional<sim::NearestIndex> index_;
+  std::optional<sim::ExpertPilot> expert_;
+  std::optional<sim::WallPushPilot> wall_;
+  tools::quantize::StatesWriter states_;
+  int lio_index_ = -1;
+  double fault_t_ = 0.0;
+  // Frames: the LIO's world L starts at the vehicle's pose when it initialised (still, level).
+  Eigen::Isometry3d T_WL_ = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d T_map_ = Eigen::Isometry3d::Identity();  // L-frame setpoints -> true world, with the estimation error
+  // The flight controller tracks velocity with the estimate too: the true velocity it reaches is
+  // the setpoint minus the estimate's velocity error (world frame). Without this a velocity error
+  // fed back on itself: each plan starts at the estimated velocity and the controller flew it as truth.
+  // Its position estimate runs on with that velocity between scans.
+  Eigen::Vector3d v_error_world_ = Eigen::Vector3d::Zero();
+  double t_error_s_ = 0.0;  // when T_map and v_error_world were taken
+  sim::Setpoint hold_, current_;
+  double next_tick_ = 0.0, next_stick_ = 0.0;
+  bool stalled_ = false, jumped_ = false;
+  std::vector<double> frame_ms_, decision_ms_;
+  double major_ms_this_frame_ = 0.0;
+  eval::Trajectory gt_, est_;
+  std::ofstream trace_;
+  double min_clearance_ = 1e9, yaw_rate_abs_ = 0.0, lambda_sum_ = 0.0, corridor_violation_max_ = 0.0;
+  int collisions_ = 0, flying_frames_ = 0, samples_ = 0;
+  bool in_collision_ = false, recorded_now_ = false, have_scan_ = false;
+  double clearance_ = 0.0;
+  sim::Frame frame_;
+  sim::StampedPose truth_at_scan_{};
+  Eigen::Vector3d v_true_at_scan_ = Eigen::Vector3d::Zero();
+  TimeNs last_recorded_{-1};
+  std::mt19937 nan_rng_;
+};
+
+int Flight::setup(std::string* error) {
+  board::StackConfig sc;
+  sc.sensor = cfg_.sensor;
+  char why[512] = "";
+  if (!board::configure_method(cfg_.method.c_str(), &sc, why, sizeof why)) {
+    *error = why;
+    return 2;
+  }
+  if (!known_fault(cfg_.fault)) {
+    *error = "unknown fault '" + cfg_.fault + "'";
+    return 2;
+  }
+  std::error_code ec;
+  std::filesystem::create_directories(cfg_.out_dir, ec);
+  if (ec || !std::filesystem::is_directory(cfg_.out_dir)) {
+    *error = cfg_.out_dir + ": cannot create the output directory";
+    return 2;
+  }
+  // The world. The pilot flies at most 1.5 m/s: the scene is made long enough for the whole flight.
+  if (!sim::open_flight(cfg_.scene, cfg_.seed, cfg_.duration_s * 1.6 + 20.0, cfg_.path_file, cfg_.sensor, &fl_, error)) {
+    return 2;
+  }
+  const sim::Scene& scene = fl_.scene;
+  index_.emplace(scene.points, 0.5);
+  expert_.emplace(scene.path, sim::PilotConfig{.seed = cfg_.seed});
+  wall_.emplace(*index_, 1.0);
+  // The onboard stack: the trainer's actions, or a policy file for method aware.
+  tasks::ActionSource actions;
+  std::string file;
+  if (cfg_.hooks != nullptr) {
+    actions.ctx = cfg_.hooks;
+    actions.act = [](void* ctx, const tasks::policy::PolicyInput& in, std::array<double, tasks::policy::kActions>* a) {
+      return static_cast<SilHooks*>(ctx)->act(in, a);
+    };
+  } else if (board::method_uses_policy(cfg_.method.c_str())) {
+    file = cfg_.policy_file.empty() ? std::string(board::kDefaultPolicyFile) : cfg_.policy_file;
+    if (!std::filesystem::exists(file)) {
+      *error = "method aware needs a trained int8 policy: " + file +
+               " does not exist (train one with `aware train`, quantize it with `aware quantize`, or pass "
+               "--policy FILE)";
+      return 2;
+    }
+  }
+  if (!board_.init(sc, file.empty() ? nullptr : file.c_str(), cfg_.hooks != nullptr ? &actions : nullptr, why,
+                   sizeof why)) {
+    *error = why;
+    return 2;
+  }
+  if (!cfg_.record_states.empty() && !states_.open(cfg_.record_states, error)) return 2;
+  lio_index_ = board_.exec().find("lio");
+  T_WL_ = iso(Eigen::AngleAxisd(fl_.yaw0_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix(), scene.path[0]);
+  T_map_ = T_WL_;
+  fault_t_ = kHover_s + cfg_.duration_s / 2;
+  hold_.p_world_m = scene.path[0];
+  hold_.yaw_rad = fl_.yaw0_rad;
+  current_ = hold_;
+  nan_rng_.seed(cfg_.seed);
+  trace_.open(cfg_.out_dir + "/trace.csv");
+  trace_ << "t_s,yaw_rad,yaw_rate_rad_s,lambda_p,lambda_v,lambda_a,lambda_yaw_rate,lambda_obs,j_obs_current,"
+            "best_heading_rad\n";
+  return 0;
+}
+
+sim::Setpoint Flight::on_control_step(const sim::QuadState& s) {
+  if (s.t_s + 1e-9 >= next_stick_) {  // the pilot's sticks at 50 Hz
+    next_stick_ += 0.02;
+    if (s.t_s >= kHover_s) {
+      const sim::StickCommand c =
+          cfg_.pilot == "wall-push" ? wall_->command(s.p_world_m, 0.02) : expert_->command(s.p_world_m, 0.02);
+      board_.set_pilot_velocity(T_map_.linear().transpose() * c.v_world_mps);
+    }
+    if (!in_fault("pilot-loss", s.t_s, 2.0)) board_.pilot_heard();
+  }
+  if (s.t_s + 1e-9 >= next_tick_) {  // a minor frame: the executive runs (and its major frame)
+    next_tick_ += 0.005;
+    board_.set_time(to_ns(s.t_s));
+    if (cfg_.fault == "clock-jump" && !jumped_ && s.t_s >= fault_t_) {
+      board_.clock().jump(DurationNs::from_ms(500));
+      jumped_ = true;
+    }
+    const double ms = board_.poll_major_ms();
+    if (ms > 0.0) major_ms_this_frame_ = ms;
+    const auto& sp = stack().topics.setpoint.get();
+    if (sp.valid && s.t_s >= kHover_s) {
+      current_.p_world_m = T_map_ * sp.p_world_m - v_error_world_ * (s.t_s - t_error_s_);
+      current_.v_world_mps = T_map_.linear() * sp.v_world_m_s - v_error_world_;
+      current_.a_world_mps2 = T_map_.linear() * sp.a_world_m_s2;
+      current_.yaw_rad = std::remainder(sp.yaw_rad + yaw_of(T_map_.linear()), 2 * kPi);
+      current_.yaw_rate_rps = sp.yaw_rate_rad_s;
+    }
+  }
+  return s.t_s >= kHover_s ? current_ : hold_;
+}
+
+void Flight::record_estimate() {
+  const auto& o = stack().topics.odometry.get();
+  if (!have_scan_ || !o.valid || o.stamp != to_ns(truth_at_scan_.t_s) || o.stamp <= last_recorded_) return;
+  last_recorded_ = o.stamp;
+  recorded_now_ = true;
+  const Eigen::Isometry3d T_W_est = T_WL_ * iso(o.R_world_body, o.p_world_m);
+  const Eigen::Isometry3d T_W_true = iso(truth_at_scan_.q_world_body.toRotationMatrix(), truth_at_scan_.p_world_m);
+  // The flight controller flies its estimate: map setpoints through the estimation error.
+  T_map_ = T_W_true * T_W_est.inverse() * T_WL_;
+  v_error_world_ = T_map_.linear() * o.v_world_m_s - v_true_at_scan_;
+  t_error_s_ = truth_at_scan_.t_s;
+  gt_.push_back(truth_at_scan_);
+  est_.push_back({truth_at_scan_.t_s, T_W_est.translation(), Eigen::Quaterniond(T_W_est.linear())});
+  if (major_ms_this_frame_ > 0.0) {
+    frame_ms_.push_back(major_ms_this_frame_);
+    if (lio_index_ >= 0) {
+      decision_ms_.push_back(major_ms_this_frame_ -
+                             board_.exec().task_perf(static_cast<std::size_t>(lio_index_)).last().to_ms());
+    }
+  }
+  const auto& r = stack().topics.observability.get();
+  const auto& w = stack().topics.weights.get();
+  const double yaw_true = yaw_of(truth_at_scan_.q_world_body.toRotationMatrix());
+  trace_ << truth_at_scan_.t_s << ',' << yaw_true << ',' << fl_.world->vehicle().state().w_body_rps.z() << ','
+         << w.lambda_p << ',' << w.lambda_v << ',' << w.lambda_a << ',' << w.lambda_yaw_rate << ',' << w.lambda_obs
+         << ',' << jnum(r.j_current) << ',' << std::remainder(yaw_true + r.best_yaw_body_rad, 2 * kPi) << '\n';
+  lambda_sum_ += w.lambda_obs;
+  ++samples_;
+  if (states_.is_open()) (void)states_.append(stack().tasks.policy.last_input());
+}
+
+void Flight::record_safety() {  // clearance of the true vehicle to the map
+  const sim::QuadState& qs = fl_.world->vehicle().state();
+  clearance_ = index_->nearest(qs.p_world_m, 3.0);
+  if (frame_.t0_s >= kHover_s) {
+    min_clearance_ = std::min(min_clearance_, clearance_);
+    corridor_violation_max_ = std::max(corridor_violation_max_, stack().tasks.mpc.status().corridor_violation_m);
+    yaw_rate_abs_ += std::fabs(qs.w_body_rps.z());
+    ++flying_frames_;
+  }
+  if (clearance_ < kVehicleRadius_m && !in_collision_) ++collisions_;
+  in_collision_ = clearance_ < kVehicleRadius_m;
+}
+
+void Flight::feed_scan() {  // this frame's scan for the next major frame (faults may withhold it)
+  if (in_fault("lidar-dropout", frame_.t0_s, 1.0)) return;
+  auto& raw = board_.scan_buffer();
+  raw.points.clear();
+  const bool nan = in_fault("nan-points", frame_.t0_s, 2.0);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  // --lidar-points: keep every k-th return, as aware hil-bridge does to fit the CAN bus.
+  const std::size_t stride =
+      cfg_.lidar_points > 0 ? std::max<std::size_t>(1, (frame_.scan.size() + cfg_.lidar_points - 1) / cfg_.lidar_points) : 1;
+  for (std::size_t i = 0; i < frame_.scan.size(); i += stride) {
+    const auto& p = frame_.scan[i];
+    tasks::TimedPoint q{p.x_m, p.y_m, p.z_m, p.dt_s};
+    if (nan && u(nan_rng_) < 0.1f) q.x_m = std::nanf("");
+    if (raw.points.push_back(q) != Status::kOk) break;
+  }
+  const double t_end = frame_.t0_s + fl_.world->period_s();
+  board_.set_time(to_ns(t_end));
+  board_.publish_scan(to_ns(frame_.t0_s), DurationNs::from_s(fl_.world->period_s()));
+  if (cfg_.fault == "overrun" && !stalled_ && frame_.t0_s >= fault_t_) {
+    board_.clock().stall_once(DurationNs::from_ms(150));  // the next frame takes 150 ms longer than it does
+    stalled_ = true;
+  }
+  truth_at_scan_ = frame_.truth.back();
+  v_true_at_scan_ = fl_.world->vehicle().state().v_world_mps;
+  have_scan_ = true;
+}
+
+bool Flight::call_hooks() {
+  SilFrameSample hs;
+  hs.t_s = frame_.t0_s + fl_.world->period_s();
+  hs.flying = frame_.t0_s >= kHover_s;
+  hs.have_estimate = recorded_now_;
+  if (recorded_now_) {
+    hs.truth = gt_.back();
+    hs.est = est_.back();
+  }
+  hs.yaw_rate_rad_s = fl_.world->vehicle().state().w_body_rps.z();
+  hs.clearance_m = clearance_;
+  hs.diverged = stack().tasks.lio.status().phase == tasks::LioPhase::kDiverged;
+  hs.frame = &frame_;
+  return cfg_.hooks->on_frame(hs);
+}
+
+bool Flight::step(int f) {
+  major_ms_this_frame_ = 0.0;
+  recorded_now_ = false;
+  // The IMU reaches the stack sample by sample (faults may withhold it).
+  fl_.world->advance([this](const sim::QuadState& s) { return on_control_step(s); }, &frame_,
+                     [&](const sim::ImuSample& m) {
+                       if (in_fault("imu-gap", m.t_s, 0.3)) return;
+                       board_.push_imu({to_ns(m.t_s), m.gyro_rps, m.accel_mps2});
+                     });
+  record_estimate();
+  record_safety();
+  feed_scan();
+  if (cfg_.hooks != nullptr && !call_hooks()) return false;
+  if (cfg_.progress && f % 50 == 0) {
+    std::fprintf(stderr, "\r%s %s seed %llu: %5.1f / %.0f s", cfg_.scene.c_str(), cfg_.method.c_str(),
+                 static_cast<unsigned long long>(cfg_.seed), frame_.t0_s + fl_.world->period_s(),
+                 cfg_.duration_s + kHover_s);
+  }
+  return true;
+}
+
+void Flight::write_metrics(const eval::ApeStats& a, bool ape_ok) const {
+  const auto& es = board_.exec().status();
+  const auto& st = stack();
+  const bool diverged = st.tasks.lio.status().phase == tasks::LioPhase::kDiverged || !ape_ok;
+  std::ofstream m(cfg_.out_dir + "/metrics.json");
+  m << "{\"scene\": \"" << cfg_.scene << "\", \"method\": \"" << cfg_.method << "\", \"seed\": " << cfg_.seed
+    << ", \"duration_s\": " << jnum(cfg_.duration_s) << ", \"path_length_m\": " << jnum(a.path_length_m)
+    << ", \"ape_rmse_m\": " << jnum(ape_ok ? a.rmse_m : NAN) << ", \"ape_mean_m\": " << jnum(ape_ok ? a.mean_m : NAN)
+    << ", \"ape_median_m\": " << jnum(ape_ok ? a.median_m : NAN) << ", \"ape_max_m\": " << jnum(ape_ok ? a.max_m : NAN)
+    << ", \"drift_rate_pct\": " << jnum(ape_ok ? a.drift_rate_pct : NAN)
+    << ", \"rte_10m_rmse_m\": " << jnum(eval::relative_translation_rmse(est_, gt_, 10.0))
+    << ", \"min_clearance_m\": " << jnum(min_clearance_) << ", \"collisions\": " << collisions_
+    << ", \"corridor_violation_max_m\": " << jnum(corridor_violation_max_)
+    << ", \"corridor_violated_solves\": " << st.tasks.mpc.status().violated_solves
+    << ", \"corridor_backup_frames\": " << st.diag.backup_frames
+    << ", \"frames\": " << frame_ms_.size() << ", \"deadline_misses\": " << es.deadline_misses
+    << ", \"frame_ms_p99\": " << jnum(pct(frame_ms_, 0.99)) << ", \"frame_ms_max\": " << jnum(pct(frame_ms_, 1.0))
+    << ", \"yaw_rate_abs_mean\": " << jnum(flying_frames_ ? yaw_rate_abs_ / flying_frames_ : 0.0)
+    << ", \"lambda_obs_mean\": " << jnum(samples_ ? lambda_sum_ / samples_ : 0.0)
+    << ", \"diverged\": " << (diverged ? "true" : "false") << ", \"sensor\": \"" << cfg_.sensor.name
+    << "\", \"pilot\": \"" << cfg_.pilot << "\", \"fault\": \"" << cfg_.fault << "\", \"safe_mode_entries\": "
+    << es.safe_mode_entries << ", \"lio_degraded_scans\": " << st.tasks.lio.status().degraded_scans
+    << ", \"points_rejected\": " << st.tasks.lio.status().points_rejected
+    << ", \"setpoints_rejected\": " << st.diag.output.rejected
+    << ", \"policy_inferences\": " << st.tasks.policy.stats().inferences
+    << ", \"policy_nonfinite_inputs\": " << st.tasks.policy.stats().nonfinite_inputs
+    << ", \"states_recorded\": " << states_.written() << "}\n";
+}
+
+void Flight::write_timing() const {
+  const auto& es = board_.exec().status();
+  std::ofstream t(cfg_.out_dir + "/timing.json");
+  t << "{\"frames\": " << frame_ms_.size() << ", \"frame_ms_p50\": " << jnum(pct(frame_ms_, 0.5))
+    << ", \"frame_ms_p99\": " << jnum(pct(frame_ms_, 0.99)) << ", \"frame_ms_max\": " << jnum(pct(frame_ms_, 1.0))
+    << ", \"decision_ms_p99\": " << jnum(pct(decision_ms_, 0.99)) << ", \"deadline_misses\": " << es.deadline_misses
+    << ", \"frame_slips\": " << es.frame_slips << ", \"clock\": \""
+    << (cfg_.clock == SilClockKind::kWall ? "wall" : "sim") << "\", \"tasks\": {";
+  for (std::size_t i = 0; i < board::kTaskTable.size(); ++i) {
+    const auto& p = board_.exec().task_perf(i);
+    t << (i ? ", " : "") << "\"" << board::kTaskTable[i].name << "\": {\"budget_us\": " << board::kTaskTable[i].budget_us
+      << ", \"p50_us\": " << jnum(p.p50().to_us()) << ", \"p99_us\": " << jnum(p.p99().to_us())
+      << ", \"max_us\": " << jnum(p.max().to_us()) << ", \"overruns\": " << p.overruns() << "}";
+  }
+  t << "}}\n";
+}
+
+int Flight::finish(std::string* error) {
+  if (cfg_.progress) std::fprintf(stderr, "\n");
+  trace_.close();
+  eval::ApeStats a;
+  const bool ape_ok = eval::ape(est_, gt_, true, &a, error);
+  if (!sim::write_tum(cfg_.out_dir + "/gt.tum", gt_, error) || !sim::write_tum(cfg_.out_dir + "/est.tum", est_, error)) {
+    return 2;
+  }
+  write_metrics(a, ape_ok);
+  write_timing();
+  return ape_ok ? 0 : 1;
+}
+
+}  // namespace
+
+const char* sil_usage() {
+  return "usage: aware sim --scene NAME|map:PATH --method METHOD --seed K --duration SECONDS --out DIR\n"
+         "                 [--sensor avia|mid70|mid360] [--pilot expert|wall-push] [--fault NAME]\n"
+         "                 [--policy FILE] [--path FILE] [--record-states FILE] [--lidar-points N]\n"
+         "                 [--clock wall|sim] [--progress]\n"
+         "  Flies the onboard stack (LIO, perception, observability, corridor, MPC, output) in lockstep\n"
+         "  with the simulator and writes DIR/metrics.json, gt.tum, est.tum, trace.csv, timing.json.\n"
+         "  METHOD: fixed-slow (1 rad/s), fixed-fast (8 rad/s), static:LAMBDA (lambda_obs fixed, e.g.\n"
+         "  static:500), aware (the trained int8 policy; --policy FILE for another one).\n"
+         "  --record-states FILE: the policy's encoded state every frame (any method), for aware quantize.\n"
+         "  --lidar-points N: keep about N returns per scan (every k-th), as aware hil-bridge sends them.\n"
+         "  --clock: wall (default): compute takes real time, deadlines are real; sim: compute takes no\n"
+         "  simulated time, so the flight is identical on any machine (task timings then read zero).\n"
+         "  --fault: lidar-dropout, imu-gap, nan-points, clock-jump, overrun, pilot-loss (at mid-flight).\n"
+         "  Scenes: aware scenes. The flight starts with 1.5 s of hover for the LIO's static initialisation.\n";
+}
+
+bool parse_sil_args(const std::vector<std::string>& args, SilConfig* cfg, std::string* error, bool* help) {
+  *help = false;
+  bool have_out = false;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    if (a == "--help" || a == "-h") {
+      *help = true;
+      return true;
+    }
+    if (a == "--progress") {
+      cfg->progress = true;
+      continue;
+    }
+    if (i + 1 >= args.size()) {
+      *error = "unknown or incomplete option '" + a + "'";
+      return false;
+    }
+    const std::string v = args[++i];
+    char* end = nullptr;
+    if (a == "--scene") {
+      cfg->scene = v;
+    } else if (a == "--method") {
+      cfg->method = v;
+    } else if (a == "--seed") {
+      const unsigned long long s = std::strtoull(v.c_str(), &end, 10);
+      if (v.empty() || *end != '\0') {
+        *error = "--seed must be a non-negative integer, got '" + v + "'";
+        return false;
+      }
+      cfg->seed = s;
+    } else if (a == "--duration") {
+      const double d = std::strtod(v.c_str(), &end);
+      if (v.empty() || *end != '\0' || !(d >= 1.0 && d <= 36000.0)) {
+        *error = "--duration must be in [1, 36000] s, got '" + v + "'";
+        return false;
+      }
+      cfg->duration_s = d;
+    } else if (a == "--out") {
+      cfg->out_dir = v;
+      have_out = true;
+    } else if (a == "--sensor") {
+      const models::LidarModel* m = models::sensor_by_name(v.c_str());
+      if (m == nullptr) {
+        *error = "unknown sensor '" + v + "' (" + models::kSensorNames + ")";
+        return false;
+      }
+      cfg->sensor = *m;
+    } else if (a == "--pilot") {
+      if (v != "expert" && v != "wall-push") {
+        *error = "unknown pilot '" + v + "' (expert, wall-push)";
+        return false;
+      }
+      cfg->pilot = v;
+    } else if (a == "--fault") {
+      if (!known_fault(v)) {
+        *error = "unknown fault '" + v + "' (lidar-dropout, imu-gap, nan-points, clock-jump, overrun, pilot-loss)";
+        return false;
+      }
+      cfg->fault = v;
+    } else if (a == "--policy") {
+      cfg->policy_file = v;
+    } else if (a == "--lidar-points") {
+      char* stop = nullptr;
+      const long n = std::strtol(v.c_str(), &stop, 10);
+      if (v.empty() || *stop != '\0' || n < 100 || n > 1000000) {
+        *error = "--lidar-points must be an integer in [100, 1000000], got '" + v + "'";
+        return false;
+      }
+      cfg->lidar_points = static_cast<int>(n);
+    } else if (a == "--record-states") {
+      cfg->record_states = v;
+    } else if (a == "--clock") {
+      if (v != "wall" && v != "sim") {
+        *error = "unknown clock '" + v + "' (wall, sim)";
+        return false;
+      }
+      cfg->clock = v == "wall" ? SilClockKind::kWall : SilClockKind::kSim;
+    } else if (a == "--path") {
+      cfg->path_file = v;
+    } else {
+      *error = "unknown option '" + a + "'";
+      return false;
+    }
+  }
+  if (!have_out) {
+    *error = "--out DIR is required";
+    return false;
+  }
+  return true;
+}
+
+int run_sil(const SilConfig& cfg, std::string* error) {
+  Flight flight(cfg);
+  if (const int rc = flight.setup(error); rc != 0) return rc;
+  const int total = flight.frames();
+  for (int f = 0; f < total; ++f)
+    if (!flight.step(f)) break;
+  return flight.finish(error);
+}
+
+}  // namespace aware::sil
