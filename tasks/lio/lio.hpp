@@ -141,6 +141,9 @@ class LioTask {
   void propagate_to(double t_s);
   void predict(const Vec3& gyro, const Vec3& accel, double dt);
   Status update();
+  void search_correspondences(const Mat3f& Rf, const Vec3f& pf, int kp, float max_d2);
+  std::size_t voxel_filter(const PointXYZ* deskewed, std::size_t n, float inv_voxel_m);  // -> reg_, its size
+  void insert_into_map();
   void fit_plane(const Vec3f& pw, const typename VoxelMap<MapVoxels, PerVoxel>::Probe& probe, int kp, float max_d2,
                  std::size_t i);
   // Deskew (FAST-LIO2's motion compensation): a point taken at t in node k's interval lands in the

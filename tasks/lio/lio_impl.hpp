@@ -305,6 +305,31 @@ void LioTask<S, V, K, I>::fit_plane(const Vec3f& pw, const typename VoxelMap<V, 
   plane_ok_[i] = 1;
 }
 
+// Correspondences: the k nearest map points of every registration point and their plane.
+// Software-pipelined so that the cache misses of many points overlap instead of following one
+// another: point i + kAhead's table slots are prefetched, point i + kAhead / 2 finds its voxels
+// (and prefetches them) while point i is searched and fitted.
+template <std::size_t S, std::size_t V, int K, std::size_t I>
+void LioTask<S, V, K, I>::search_correspondences(const Mat3f& Rf, const Vec3f& pf, int kp, float max_d2) {
+  constexpr std::size_t kAhead = 16, kRing = 32;  // kRing: a power of two > kAhead
+  typename VoxelMap<V, K>::Probe probes[kRing];
+  Vec3f pws[kRing];
+  const std::size_t n = reg_n_;
+  for (std::size_t j = 0; j < std::min(kAhead, n); ++j) {
+    pws[j] = Rf * reg_[j] + pf;
+    map_.prefetch(pws[j]);
+  }
+  for (std::size_t j = 0; j < std::min(kAhead / 2, n); ++j) map_.resolve(pws[j], &probes[j]);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (const std::size_t j = i + kAhead; j < n) {
+      pws[j % kRing] = Rf * reg_[j] + pf;
+      map_.prefetch(pws[j % kRing]);
+    }
+    if (const std::size_t j = i + kAhead / 2; j < n) map_.resolve(pws[j % kRing], &probes[j % kRing]);
+    fit_plane(pws[i % kRing], probes[i % kRing], kp, max_d2, i);
+  }
+}
+
 template <std::size_t S, std::size_t V, int K, std::size_t I>
 Status LioTask<S, V, K, I>::update() {
   const LioState x_prop = x_;
@@ -332,28 +357,7 @@ Status LioTask<S, V, K, I>::update() {
     // Correspondences (k nearest map points and their plane) are searched in the first iteration
     // and again only after a large step; small steps reuse them (as FAST-LIO2 does).
     const bool search = it == 0 || last_step > 0.02;
-    if (search) {
-      // Software-pipelined so that the cache misses of many points overlap instead of following one
-      // another: point i + kAhead's table slots are prefetched, point i + kAhead / 2 finds its
-      // voxels (and prefetches them) while point i is searched and fitted.
-      constexpr std::size_t kAhead = 16, kRing = 32;  // kRing: a power of two > kAhead
-      typename VoxelMap<V, K>::Probe probes[kRing];
-      Vec3f pws[kRing];
-      const std::size_t n = reg_n_;
-      for (std::size_t j = 0; j < std::min(kAhead, n); ++j) {
-        pws[j] = Rf * reg_[j] + pf;
-        map_.prefetch(pws[j]);
-      }
-      for (std::size_t j = 0; j < std::min(kAhead / 2, n); ++j) map_.resolve(pws[j], &probes[j]);
-      for (std::size_t i = 0; i < n; ++i) {
-        if (const std::size_t j = i + kAhead; j < n) {
-          pws[j % kRing] = Rf * reg_[j] + pf;
-          map_.prefetch(pws[j % kRing]);
-        }
-        if (const std::size_t j = i + kAhead / 2; j < n) map_.resolve(pws[j % kRing], &probes[j % kRing]);
-        fit_plane(pws[i % kRing], probes[i % kRing], kp, max_d2, i);
-      }
-    }
+    if (search) search_correspondences(Rf, pf, kp, max_d2);
     for (std::size_t i = 0; i < reg_n_; ++i) {
       if (!plane_ok_[i]) continue;
       const Vec3f pw = Rf * reg_[i] + pf;
@@ -430,6 +434,50 @@ Status LioTask<S, V, K, I>::update() {
 }
 
 template <std::size_t S, std::size_t V, int K, std::size_t I>
+std::size_t LioTask<S, V, K, I>::voxel_filter(const PointXYZ* dp, std::size_t nd, float inv) {
+  // The voxel filter, a second pass so that the table slot of the point kAhead on is prefetched
+  // (the table is 1 MiB, read at random).
+  constexpr std::size_t kAhead = 16;
+  constexpr int kBits = std::countr_zero(kFilter);
+  const auto key_of = [&](const PointXYZ& p) { return lio_detail::voxel_key(Vec3f(p.x, p.y, p.z), inv); };
+  std::size_t cells = 0;
+  for (std::size_t i = 0; i < nd; ++i) {
+    if (i + kAhead < nd) {
+      const void* line = &ftab_[hash_slot(static_cast<std::uint64_t>(key_of(dp[i + kAhead])), kBits)];
+      __builtin_prefetch(line);
+    }
+    const Vec3f q(dp[i].x, dp[i].y, dp[i].z);
+    const std::int64_t key = key_of(dp[i]);
+    std::size_t s = hash_slot(static_cast<std::uint64_t>(key), kBits);
+    while (ftab_[s].gen == fgen_ && ftab_[s].key != key) s = (s + 1) & (kFilter - 1);
+    if (ftab_[s].gen != fgen_) {
+      ftab_[s] = FilterSlot{key, fgen_, static_cast<std::uint32_t>(cells)};
+      fsum_[cells] = Vec3f::Zero();
+      fcount_[cells] = 0;
+      ++cells;
+    }
+    fsum_[ftab_[s].cell] += q;
+    ++fcount_[ftab_[s].cell];
+  }
+  return cells;
+}
+
+// Inserts the registration points at the updated pose. Pipelined as the search (kAhead as the
+// filter's); an insertion may move table slots, so the look-ahead only prefetches and each
+// insertion finds its voxel again.
+template <std::size_t S, std::size_t V, int K, std::size_t I>
+void LioTask<S, V, K, I>::insert_into_map() {
+  constexpr std::size_t kAhead = 16;
+  const Mat3f Rf = x_.R_world_body.cast<float>();
+  const Vec3f pf = x_.p_world_m.cast<float>();
+  for (std::size_t i = 0; i < reg_n_; ++i) {
+    if (i + kAhead < reg_n_) map_.prefetch_slot(Rf * reg_[i + kAhead] + pf);
+    if (i + kAhead / 2 < reg_n_) map_.prefetch_voxel(Rf * reg_[i + kAhead / 2] + pf);
+    map_.insert(Rf * reg_[i] + pf);
+  }
+}
+
+template <std::size_t S, std::size_t V, int K, std::size_t I>
 Status LioTask<S, V, K, I>::process_scan(TimeNs scan_start, DurationNs duration, const TimedPoint* points, std::size_t n,
                                          Output* out) {
   out->valid = false;
@@ -467,32 +515,7 @@ Status LioTask<S, V, K, I>::process_scan(TimeNs scan_start, DurationNs duration,
     const Vec3f q = pb.cast<float>();
     if (out->deskewed.push_back(PointXYZ{q.x(), q.y(), q.z()}) != Status::kOk) continue;
   }
-  // The voxel filter, a second pass so that the table slot of the point kAhead on is prefetched
-  // (the table is 1 MiB, read at random).
-  constexpr std::size_t kAhead = 16;
-  constexpr int kBits = std::countr_zero(kFilter);
-  const PointXYZ* dp = out->deskewed.begin();
-  const std::size_t nd = out->deskewed.size();
-  const auto key_of = [&](const PointXYZ& p) { return lio_detail::voxel_key(Vec3f(p.x, p.y, p.z), inv); };
-  std::size_t cells = 0;
-  for (std::size_t i = 0; i < nd; ++i) {
-    if (i + kAhead < nd) {
-      const void* line = &ftab_[hash_slot(static_cast<std::uint64_t>(key_of(dp[i + kAhead])), kBits)];
-      __builtin_prefetch(line);
-    }
-    const Vec3f q(dp[i].x, dp[i].y, dp[i].z);
-    const std::int64_t key = key_of(dp[i]);
-    std::size_t s = hash_slot(static_cast<std::uint64_t>(key), kBits);
-    while (ftab_[s].gen == fgen_ && ftab_[s].key != key) s = (s + 1) & (kFilter - 1);
-    if (ftab_[s].gen != fgen_) {
-      ftab_[s] = FilterSlot{key, fgen_, static_cast<std::uint32_t>(cells)};
-      fsum_[cells] = Vec3f::Zero();
-      fcount_[cells] = 0;
-      ++cells;
-    }
-    fsum_[ftab_[s].cell] += q;
-    ++fcount_[ftab_[s].cell];
-  }
+  const std::size_t cells = voxel_filter(out->deskewed.begin(), out->deskewed.size(), inv);
   status_.scan_points = static_cast<int>(out->deskewed.size());
   reg_n_ = cells;
   for (std::size_t c = 0; c < cells; ++c) reg_[c] = fsum_[c] / static_cast<float>(fcount_[c]);
@@ -524,15 +547,7 @@ Status LioTask<S, V, K, I>::process_scan(TimeNs scan_start, DurationNs duration,
     return status_.last = Status::kNumericalFailure;
   }
   if (st == Status::kOk && reg_n_ > 0) {
-    const Mat3f Rf = x_.R_world_body.cast<float>();
-    const Vec3f pf = x_.p_world_m.cast<float>();
-    // Pipelined as the search (kAhead as the filter's); an insertion may
-    // move table slots, so the look-ahead only prefetches and each insertion finds its voxel again.
-    for (std::size_t i = 0; i < reg_n_; ++i) {
-      if (i + kAhead < reg_n_) map_.prefetch_slot(Rf * reg_[i + kAhead] + pf);
-      if (i + kAhead / 2 < reg_n_) map_.prefetch_voxel(Rf * reg_[i + kAhead / 2] + pf);
-      map_.insert(Rf * reg_[i] + pf);
-    }
+    insert_into_map();
     map_empty_ = false;
   }
   status_.map_voxels = map_.voxels();

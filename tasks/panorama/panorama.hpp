@@ -104,6 +104,8 @@ class ScanBlock {
   // the scalar loop goes on; advances out and merged. c: the body's origin in the block's frame.
   std::size_t carry_wide(const Buffer& src, Buffer& dst, const Vec3f& c, float rmin2, float rmax2, float inv_voxel,
                          std::size_t* out, std::size_t* merged) const;
+  void carry_scalar(const Buffer& src, Buffer& dst, const Vec3f& c, float rmin2, float rmax2, float inv_voxel,
+                    std::size_t begin, std::size_t* out, std::size_t* merged, std::size_t* dropped);
 
   ScanBlockConfig cfg_{};
   std::array<Buffer, 2> buf_{};

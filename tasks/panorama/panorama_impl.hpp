@@ -214,6 +214,54 @@ std::size_t ScanBlock<Capacity, MaxScan>::carry_wide(const Buffer& src, Buffer& 
 }
 #endif
 
+// The carried block's batches from `begin` on, scalar (the whole block where the wide path is not
+// built): range-tested and keyed in vectorised passes, slots prefetched, compacted point by point.
+template <std::size_t Capacity, std::size_t MaxScan>
+void ScanBlock<Capacity, MaxScan>::carry_scalar(const Buffer& src, Buffer& dst, const Vec3f& c, float rmin2,
+                                                float rmax2, float inv_voxel, std::size_t begin, std::size_t* out_io,
+                                                std::size_t* merged_io, std::size_t* dropped_io) {
+  using panorama_detail::row_dot;
+  const int max_scans = cfg_.max_scans;
+  std::size_t out = *out_io, merged = *merged_io, dropped = *dropped_io;
+  std::uint64_t bkey[kBatch];
+  alignas(64) std::uint8_t keep[kBatch];
+  for (std::size_t base = begin; base < size_; base += kBatch) {
+    // A batch may read past size_, into the padding at most.
+    const float* sx = src.x.data() + base;
+    const float* sy = src.y.data() + base;
+    const float* sz = src.z.data() + base;
+    const std::uint8_t* sa = src.age.data() + base;
+    voxel_keys(sx, sy, sz, inv_voxel, bkey);
+    for (int j = 0; j < kBatch; ++j) __builtin_prefetch(&slots_[slot_of(bkey[j])]);
+    for (int j = 0; j < kBatch; ++j) {
+      const float dx = sx[j] - c(0), dy = sy[j] - c(1), dz = sz[j] - c(2);
+      const float r2 = row_dot(dx, dy, dz, dx, dy, dz);
+      keep[j] = (sa[j] + 1 < max_scans) & (r2 >= rmin2) & (r2 <= rmax2);
+    }
+    const std::size_t m = std::min<std::size_t>(kBatch, size_ - base);
+    for (std::size_t j = 0; j < m; ++j) {
+      const std::size_t i = base + j;
+      if (out == Capacity) {
+        // Full: the rest (the oldest) are dropped without moving them; those still in the window
+        // of the last N scans count as overflow, whether or not they would still be in range.
+        for (std::size_t r = i; r < size_; ++r) dropped += src.age[r] + 1 < max_scans ? 1u : 0u;
+        base = size_;  // ends the outer loop
+        break;
+      }
+      dst.x[out] = sx[j];
+      dst.y[out] = sy[j];
+      dst.z[out] = sz[j];
+      dst.age[out] = static_cast<std::uint8_t>(sa[j] + 1);
+      const bool hit = taken(bkey[j]);
+      out += keep[j] & static_cast<std::uint8_t>(!hit);
+      merged += keep[j] & static_cast<std::uint8_t>(hit);
+    }
+  }
+  *out_io = out;
+  *merged_io = merged;
+  *dropped_io = dropped;
+}
+
 template <std::size_t Capacity, std::size_t MaxScan>
 Status ScanBlock<Capacity, MaxScan>::update(const Mat3& R_curr_prev, const Vec3& t_curr_prev, const PointXYZ* scan,
                                             std::size_t n) {
@@ -292,45 +340,11 @@ Status ScanBlock<Capacity, MaxScan>::update(const Mat3& R_curr_prev, const Vec3&
   // the window, or the body came too near or went too far. Keys are recomputed from the stored
   // coordinates: the same operations on the same floats as when the point came in.
   const Vec3f c = t;  // the body's origin in the block's frame
-  const int max_scans = cfg_.max_scans;
   std::size_t begin = 0;  // whole batches the wide path did
 #if defined(AWARE_SCANBLOCK_AVX512)
   if (cfg_.wide_carry) begin = carry_wide(src, dst, c, rmin2, rmax2, inv_voxel, &out, &merged);
 #endif
-  alignas(64) std::uint8_t keep[kBatch];
-  for (std::size_t base = begin; base < size_; base += kBatch) {
-    // A batch is range-tested and keyed in vectorised passes (it may read past size_, into the
-    // padding at most), its slots prefetched, then compacted point by point.
-    const float* sx = src.x.data() + base;
-    const float* sy = src.y.data() + base;
-    const float* sz = src.z.data() + base;
-    const std::uint8_t* sa = src.age.data() + base;
-    voxel_keys(sx, sy, sz, inv_voxel, bkey);
-    for (int j = 0; j < kBatch; ++j) __builtin_prefetch(&slots_[slot_of(bkey[j])]);
-    for (int j = 0; j < kBatch; ++j) {
-      const float dx = sx[j] - c(0), dy = sy[j] - c(1), dz = sz[j] - c(2);
-      const float r2 = row_dot(dx, dy, dz, dx, dy, dz);
-      keep[j] = (sa[j] + 1 < max_scans) & (r2 >= rmin2) & (r2 <= rmax2);
-    }
-    const std::size_t m = std::min<std::size_t>(kBatch, size_ - base);
-    for (std::size_t j = 0; j < m; ++j) {
-      const std::size_t i = base + j;
-      if (out == Capacity) {
-        // Full: the rest (the oldest) are dropped without moving them; those still in the window
-        // of the last N scans count as overflow, whether or not they would still be in range.
-        for (std::size_t r = i; r < size_; ++r) dropped += src.age[r] + 1 < max_scans ? 1u : 0u;
-        base = size_;  // ends the outer loop
-        break;
-      }
-      dst.x[out] = sx[j];
-      dst.y[out] = sy[j];
-      dst.z[out] = sz[j];
-      dst.age[out] = static_cast<std::uint8_t>(sa[j] + 1);
-      const bool hit = taken(bkey[j]);
-      out += keep[j] & static_cast<std::uint8_t>(!hit);
-      merged += keep[j] & static_cast<std::uint8_t>(hit);
-    }
-  }
+  carry_scalar(src, dst, c, rmin2, rmax2, inv_voxel, begin, &out, &merged, &dropped);
   // Empty the scan's voxel set for the next frame.
   for (std::size_t i = 0; i < used_count_; ++i) slots_[used_[i]] = 0;
   used_count_ = 0;

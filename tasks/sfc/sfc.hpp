@@ -76,6 +76,17 @@ class SfcBuilder {
   const SfcConfig& config() const { return cfg_; }
 
  private:
+  struct Seed {  // the seed segment from the vehicle along u, and the box's axes across it (body frame)
+    Vec3 u = Vec3::UnitX(), v = Vec3::UnitY(), w = Vec3::UnitZ();
+    double len = 0.0;
+  };
+  std::size_t gather(const float* x, const float* y, const float* z, std::size_t n, const Seed& sd, double reach,
+                     double side_m, float* nearest2f);
+  void backup_inside_margin(std::size_t m, double r);
+  void shorten_seed(std::size_t m, double r, Seed* sd);
+  template <class Emit>
+  std::size_t nearest_first_faces(std::size_t m, const Seed& sd, double r, Emit& emit);
+
   SfcConfig cfg_{};
   SfcStats stats_{};
   // Candidate points (body frame) and their distance to the seed.

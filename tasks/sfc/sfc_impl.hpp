@@ -21,37 +21,88 @@ Status SfcBuilder<MaxH, MaxPoints>::build(const float* x, const float* y, const 
     return Status::kNotFinite;  // the previous corridor stays
   }
   // Seed segment in the body frame: from the vehicle (origin) towards the reference.
-  Vec3 p1 = R_world_body.transpose() * (p_ref_end_world - p_world_body);
-  double len = p1.norm();
-  Vec3 u = len > 1e-9 ? Vec3(p1 / len) : Vec3::UnitX();
-  len = std::min(len, cfg_.max_seed_length_m);
-  double r = cfg_.vehicle_radius_m + cfg_.margin_m;
+  Seed sd;
+  const Vec3 p1 = R_world_body.transpose() * (p_ref_end_world - p_world_body);
+  sd.len = p1.norm();
+  sd.u = sd.len > 1e-9 ? Vec3(p1 / sd.len) : Vec3::UnitX();
+  sd.len = std::min(sd.len, cfg_.max_seed_length_m);
+  const double r = cfg_.vehicle_radius_m + cfg_.margin_m;
   double e = cfg_.local_range_m;
   const double reach = e * std::sqrt(3.0) + r;  // farther points cannot come within r of the box
-
-  auto seg_dist = [&](double qx, double qy, double qz) {
-    const double s = std::clamp(u.x() * qx + u.y() * qy + u.z() * qz, 0.0, len);
-    const double dx = qx - s * u.x(), dy = qy - s * u.y(), dz = qz - s * u.z();
-    return std::sqrt(dx * dx + dy * dy + dz * dz);
-  };
-
   // Seed frame: u along the seed, v and w across it (the box's axes).
-  const Vec3 v = std::abs(u.z()) < 0.9 ? Vec3(u.cross(Vec3::UnitZ()).normalized()) : Vec3(u.cross(Vec3::UnitX()).normalized());
-  const Vec3 w = u.cross(v);
+  const Vec3& u = sd.u;
+  sd.v = std::abs(u.z()) < 0.9 ? Vec3(u.cross(Vec3::UnitZ()).normalized()) : Vec3(u.cross(Vec3::UnitX()).normalized());
+  sd.w = u.cross(sd.v);
 
-  // Candidates: finite points within r of the box (farther ones cannot come within r of anything
-  // the corridor keeps, which lies inside the box), in float; most points are far.
+  float nearest2f = 1e30f;
+  const std::size_t m = gather(x, y, z, n, sd, reach, e + r, &nearest2f);
+  for (std::size_t i = 0; i < m; ++i) cd_[i] = std::sqrt(cd_[i]);
+  const double nearest_to_vehicle = std::sqrt(static_cast<double>(nearest2f));
+  stats_.points_considered = static_cast<int>(m);
+  Status st = Status::kOk;
+  // Already within r of an obstacle: keep r, but no face may cut off the vehicle itself (below,
+  // offsets are clamped at the vehicle). Shrinking r instead let it creep in by the shrink factor
+  // every frame, down to the wall; a face through the vehicle lets it slide along or back off only.
+  if (nearest_to_vehicle < r) {
+    stats_.inside_margin = true;
+    st = Status::kDegraded;
+    backup_inside_margin(m, r);
+  }
+  shorten_seed(m, r, &sd);
+
+  out->clear();
+  const Mat3& R = R_world_body;
+  auto emit = [&](const Vec3& nb, double db) {
+    const Vec3 nw = R * nb;  // world frame: n_w . p <= d_b + n_w . p_world_body
+    (void)out->push_back(Halfspace{nw, db + nw.dot(p_world_body)});
+  };
+  double clearance = 1e30;
+  for (std::size_t i = 0; i < m; ++i) clearance = std::min<double>(clearance, cd_[i]);
+  stats_.seed_clearance_m = m > 0 ? clearance : reach;
+  const std::size_t alive = nearest_first_faces(m, sd, r, emit);
+  if (alive > 0) {
+    // Out of faces: shrink the box until every remaining point is at least r outside one of its
+    // faces (in the seed frame a point (a, b, c) needs e <= max(-a, a - L, |b|, |c|) - r).
+    for (std::size_t i = 0; i < alive; ++i) {
+      const Vec3 q(cx_[i], cy_[i], cz_[i]);
+      const double a = u.dot(q), b = std::abs(sd.v.dot(q)), c = std::abs(sd.w.dot(q));
+      e = std::min(e, std::max({-a, a - sd.len, b, c}) - r);
+    }
+    e = std::max(e, 0.0);
+    stats_.capacity_reached = true;
+    st = Status::kOverflow;
+  }
+  // The segment-aligned box.
+  emit(-u, e);
+  emit(u, sd.len + e);
+  emit(sd.v, e);
+  emit(-sd.v, e);
+  emit(sd.w, e);
+  emit(-sd.w, e);
+  stats_.halfspaces = static_cast<int>(out->size());
+  stats_.inflation_m = r;
+  stats_.status = st;
+  return st;
+}
+
+// Candidates: finite points within r of the box (farther ones cannot come within r of anything
+// the corridor keeps, which lies inside the box), in float; most points are far. cd_ holds the
+// squared distance to the seed; *nearest2f the squared distance of the nearest one to the vehicle.
+template <int MaxH, std::size_t MaxPoints>
+std::size_t SfcBuilder<MaxH, MaxPoints>::gather(const float* x, const float* y, const float* z, std::size_t n,
+                                                const Seed& sd, double reach, double side_m, float* nearest2f) {
   std::size_t m = 0;
+  const Vec3 &u = sd.u, &v = sd.v, &w = sd.w;
   const float ux = static_cast<float>(u.x()), uy = static_cast<float>(u.y()), uz = static_cast<float>(u.z());
   const float vx = static_cast<float>(v.x()), vy = static_cast<float>(v.y()), vz = static_cast<float>(v.z());
   const float wx = static_cast<float>(w.x()), wy = static_cast<float>(w.y()), wz = static_cast<float>(w.z());
-  const float flen = static_cast<float>(len), reach2 = static_cast<float>(reach * reach);
-  const float side = static_cast<float>(e + r);  // the box inflated by r (a superset of the r-neighbourhood)
+  const float flen = static_cast<float>(sd.len), reach2 = static_cast<float>(reach * reach);
+  const float side = static_cast<float>(side_m);  // the box inflated by r (a superset of the r-neighbourhood)
   // The test runs on whole batches (Eigen packets; a scalar pass with its data-dependent
   // branches was most of the build's time), then the near points are compacted branch-free:
   // every point is written and kept only if near, into arrays with a spare entry at the end.
   using Batch = Eigen::Array<float, kSfcBatch, 1>;
-  float nearest2f = 1e30f;
+  float nearest = *nearest2f;
   for (std::size_t base = 0; base < n && m < MaxPoints; base += kSfcBatch) {
     const int cnt = static_cast<int>(std::min<std::size_t>(kSfcBatch, n - base));
     Batch px = Batch::Zero(), py = Batch::Zero(), pz = Batch::Zero();  // a short batch's tail: unused
@@ -74,34 +125,35 @@ Status SfcBuilder<MaxH, MaxPoints>::build(const float* x, const float* y, const 
       cy_[m] = py(j);
       cz_[m] = pz(j);
       cd_[m] = d2(j);
-      nearest2f = near && q2(j) < nearest2f ? q2(j) : nearest2f;
+      nearest = near && q2(j) < nearest ? q2(j) : nearest;
       m += near ? 1u : 0u;
     }
   }
-  for (std::size_t i = 0; i < m; ++i) cd_[i] = std::sqrt(cd_[i]);
-  const double nearest_to_vehicle = std::sqrt(static_cast<double>(nearest2f));
-  stats_.points_considered = static_cast<int>(m);
-  Status st = Status::kOk;
-  // Already within r of an obstacle: keep r, but no face may cut off the vehicle itself (below,
-  // offsets are clamped at the vehicle). Shrinking r instead let it creep in by the shrink factor
-  // every frame, down to the wall; a face through the vehicle lets it slide along or back off only.
-  if (nearest_to_vehicle < r) {
-    stats_.inside_margin = true;
-    st = Status::kDegraded;
-    Vec3 push = Vec3::Zero();
-    double weight = 0.0, deepest = 0.0;
-    for (std::size_t i = 0; i < m; ++i) {
-      const Vec3 q(cx_[i], cy_[i], cz_[i]);
-      const double d = q.norm();
-      if (!(d < r) || d < 1e-6) continue;
-      push -= (r - d) / d * q;
-      weight += r - d;
-      deepest = std::max(deepest, r - d);
-    }
-    if (weight > 0.0) stats_.backup_body_m = push * (deepest / weight);
+  *nearest2f = nearest;
+  return m;
+}
+
+// Within the margin: the weighted outward direction of the points within r (SfcStats::backup_body_m).
+template <int MaxH, std::size_t MaxPoints>
+void SfcBuilder<MaxH, MaxPoints>::backup_inside_margin(std::size_t m, double r) {
+  Vec3 push = Vec3::Zero();
+  double weight = 0.0, deepest = 0.0;
+  for (std::size_t i = 0; i < m; ++i) {
+    const Vec3 q(cx_[i], cy_[i], cz_[i]);
+    const double d = q.norm();
+    if (!(d < r) || d < 1e-6) continue;
+    push -= (r - d) / d * q;
+    weight += r - d;
+    deepest = std::max(deepest, r - d);
   }
-  // The reference runs into an obstacle: stop the seed where it enters the first inflated point.
-  double shortened = len;
+  if (weight > 0.0) stats_.backup_body_m = push * (deepest / weight);
+}
+
+// The reference runs into an obstacle: stop the seed where it enters the first inflated point.
+template <int MaxH, std::size_t MaxPoints>
+void SfcBuilder<MaxH, MaxPoints>::shorten_seed(std::size_t m, double r, Seed* sd) {
+  const Vec3& u = sd->u;
+  double shortened = sd->len;
   for (std::size_t i = 0; i < m; ++i) {
     if (cd_[i] >= r) continue;
     const double uq = u.x() * cx_[i] + u.y() * cy_[i] + u.z() * cz_[i];
@@ -109,25 +161,28 @@ Status SfcBuilder<MaxH, MaxPoints>::build(const float* x, const float* y, const 
     const double disc = std::max(0.0, uq * uq - qq + r * r);
     shortened = std::min(shortened, std::max(0.0, 0.999 * (uq - std::sqrt(disc))));
   }
-  if (shortened < len) {
-    len = shortened;
+  if (shortened < sd->len) {
+    const double len = shortened;
+    sd->len = len;
     stats_.seed_shortened = true;
-    for (std::size_t i = 0; i < m; ++i) cd_[i] = static_cast<float>(seg_dist(cx_[i], cy_[i], cz_[i]));
+    for (std::size_t i = 0; i < m; ++i) {
+      const double qx = cx_[i], qy = cy_[i], qz = cz_[i];
+      const double s = std::clamp(u.x() * qx + u.y() * qy + u.z() * qz, 0.0, len);
+      const double dx = qx - s * u.x(), dy = qy - s * u.y(), dz = qz - s * u.z();
+      cd_[i] = static_cast<float>(std::sqrt(dx * dx + dy * dy + dz * dz));
+    }
   }
+}
 
-  out->clear();
-  const Mat3& R = R_world_body;
-  auto emit = [&](const Vec3& nb, double db) {
-    const Vec3 nw = R * nb;  // world frame: n_w . p <= d_b + n_w . p_world_body
-    (void)out->push_back(Halfspace{nw, db + nw.dot(p_world_body)});
-  };
-
-  // Nearest-first half-spaces. One pass per face: drop the points the added face already keeps
-  // r away (n . q >= n . q_face), and find the nearest survivor for the next face.
+// Nearest-first half-spaces. One pass per face: drop the points the added face already keeps r
+// away (n . q >= n . q_face), and find the nearest survivor for the next face. Returns how many
+// points no face keeps away (the box must then shrink).
+template <int MaxH, std::size_t MaxPoints>
+template <class Emit>
+std::size_t SfcBuilder<MaxH, MaxPoints>::nearest_first_faces(std::size_t m, const Seed& sd, double r, Emit& emit) {
+  const Vec3& u = sd.u;
+  const double len = sd.len;
   std::size_t alive = m;
-  double clearance = 1e30;
-  for (std::size_t i = 0; i < m; ++i) clearance = std::min<double>(clearance, cd_[i]);
-  stats_.seed_clearance_m = m > 0 ? clearance : reach;
   int faces = 0;
   std::size_t best = 0;  // nearest surviving point: found while filtering for the previous face
   for (std::size_t i = 1; i < alive; ++i) best = cd_[i] < cd_[best] ? i : best;
@@ -171,29 +226,7 @@ Status SfcBuilder<MaxH, MaxPoints>::build(const float* x, const float* y, const 
     }
     alive = keep;
   }
-  if (alive > 0) {
-    // Out of faces: shrink the box until every remaining point is at least r outside one of its
-    // faces (in the seed frame a point (a, b, c) needs e <= max(-a, a - L, |b|, |c|) - r).
-    for (std::size_t i = 0; i < alive; ++i) {
-      const Vec3 q(cx_[i], cy_[i], cz_[i]);
-      const double a = u.dot(q), b = std::abs(v.dot(q)), c = std::abs(w.dot(q));
-      e = std::min(e, std::max({-a, a - len, b, c}) - r);
-    }
-    e = std::max(e, 0.0);
-    stats_.capacity_reached = true;
-    st = Status::kOverflow;
-  }
-  // The segment-aligned box.
-  emit(-u, e);
-  emit(u, len + e);
-  emit(v, e);
-  emit(-v, e);
-  emit(w, e);
-  emit(-w, e);
-  stats_.halfspaces = static_cast<int>(out->size());
-  stats_.inflation_m = r;
-  stats_.status = st;
-  return st;
+  return alive;
 }
 
 }  // namespace aware::tasks
