@@ -4,178 +4,13 @@
 #include <cmath>
 #include <limits>
 
+#include "tasks/policy/int8_gemv_rows.hpp"
+
 #if defined(__x86_64__)
 #include <immintrin.h>
 #endif
 
 namespace aware::tasks::policy {
-namespace {
-
-void gemv_scalar(const std::int8_t* w, int rows, int cols, const std::int8_t* x, std::int32_t* acc) {
-  for (int r = 0; r < rows; ++r) {
-    const std::int8_t* wr = w + static_cast<std::ptrdiff_t>(r) * cols;
-    std::int32_t s = 0;
-    for (int c = 0; c < cols; ++c) s += static_cast<std::int32_t>(wr[c]) * static_cast<std::int32_t>(x[c]);
-    acc[r] = s;
-  }
-}
-
-#if defined(__x86_64__)
-// Horizontal sum of eight int32 lanes.
-__attribute__((target("avx2"))) inline std::int32_t hsum(__m256i s) {
-  __m128i h = _mm_add_epi32(_mm256_castsi256_si128(s), _mm256_extracti128_si256(s, 1));
-  h = _mm_hadd_epi32(h, h);
-  h = _mm_hadd_epi32(h, h);
-  return _mm_cvtsi128_si32(h);
-}
-
-// AVX2: sign-extend 16 int8 to int16 and multiply-add pairs into int32 (exact: |w x| <= 2^14).
-// Four rows at a time, so each widened input vector serves four rows.
-__attribute__((target("avx2"))) void gemv_avx2(const std::int8_t* w, int rows, int cols, const std::int8_t* x,
-                                               std::int32_t* acc) {
-  int r = 0;
-  for (; r + 4 <= rows; r += 4) {
-    const std::int8_t* w0 = w + static_cast<std::ptrdiff_t>(r) * cols;
-    const std::int8_t* w1 = w0 + cols;
-    const std::int8_t* w2 = w1 + cols;
-    const std::int8_t* w3 = w2 + cols;
-    __m256i s0 = _mm256_setzero_si256(), s1 = s0, s2 = s0, s3 = s0;
-    for (int c = 0; c < cols; c += 16) {
-      const __m256i xv = _mm256_cvtepi8_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(x + c)));
-      s0 = _mm256_add_epi32(s0, _mm256_madd_epi16(xv, _mm256_cvtepi8_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(w0 + c)))));
-      s1 = _mm256_add_epi32(s1, _mm256_madd_epi16(xv, _mm256_cvtepi8_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(w1 + c)))));
-      s2 = _mm256_add_epi32(s2, _mm256_madd_epi16(xv, _mm256_cvtepi8_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(w2 + c)))));
-      s3 = _mm256_add_epi32(s3, _mm256_madd_epi16(xv, _mm256_cvtepi8_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(w3 + c)))));
-    }
-    acc[r] = hsum(s0);
-    acc[r + 1] = hsum(s1);
-    acc[r + 2] = hsum(s2);
-    acc[r + 3] = hsum(s3);
-  }
-  for (; r < rows; ++r) {
-    const std::int8_t* wr = w + static_cast<std::ptrdiff_t>(r) * cols;
-    __m256i s = _mm256_setzero_si256();
-    for (int c = 0; c < cols; c += 16) {
-      const __m256i xv = _mm256_cvtepi8_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(x + c)));
-      s = _mm256_add_epi32(s, _mm256_madd_epi16(xv, _mm256_cvtepi8_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(wr + c)))));
-    }
-    acc[r] = hsum(s);
-  }
-}
-
-// AVX-VNNI: vpdpbusd multiplies unsigned by signed bytes, so the input is shifted to x + 128 and
-// 128 * sum(w) taken off again (exact integer identity).
-__attribute__((target("avx2,avxvnni"))) void gemv_vnni(const std::int8_t* w, const std::int32_t* row_sums, int rows,
-                                                        int cols, const std::int8_t* x, std::int32_t* acc) {
-  const __m256i bias = _mm256_set1_epi8(static_cast<char>(0x80));
-  int r = 0;
-  for (; r + 4 <= rows; r += 4) {
-    const std::int8_t* w0 = w + static_cast<std::ptrdiff_t>(r) * cols;
-    const std::int8_t* w1 = w0 + cols;
-    const std::int8_t* w2 = w1 + cols;
-    const std::int8_t* w3 = w2 + cols;
-    __m256i s0 = _mm256_setzero_si256(), s1 = s0, s2 = s0, s3 = s0;
-    for (int c = 0; c < cols; c += 32) {
-      const __m256i xu = _mm256_xor_si256(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(x + c)), bias);
-      s0 = _mm256_dpbusd_avx_epi32(s0, xu, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(w0 + c)));
-      s1 = _mm256_dpbusd_avx_epi32(s1, xu, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(w1 + c)));
-      s2 = _mm256_dpbusd_avx_epi32(s2, xu, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(w2 + c)));
-      s3 = _mm256_dpbusd_avx_epi32(s3, xu, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(w3 + c)));
-    }
-    acc[r] = hsum(s0) - 128 * row_sums[r];
-    acc[r + 1] = hsum(s1) - 128 * row_sums[r + 1];
-    acc[r + 2] = hsum(s2) - 128 * row_sums[r + 2];
-    acc[r + 3] = hsum(s3) - 128 * row_sums[r + 3];
-  }
-  for (; r < rows; ++r) {
-    const std::int8_t* wr = w + static_cast<std::ptrdiff_t>(r) * cols;
-    __m256i s = _mm256_setzero_si256();
-    for (int c = 0; c < cols; c += 32) {
-      const __m256i xu = _mm256_xor_si256(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(x + c)), bias);
-      s = _mm256_dpbusd_avx_epi32(s, xu, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(wr + c)));
-    }
-    acc[r] = hsum(s) - 128 * row_sums[r];
-  }
-}
-
-// 16x8: int16 activations times int8 weights (sign-extended to int16), pairs multiply-added into
-// int32 by vpmaddwd (AVX2) or vpdpwssd (AVX-VNNI). Exact as long as the sum fits int32, which the
-// layer sizes guarantee (see int8_kernels.hpp).
-__attribute__((target("avx2"))) void gemv16_avx2(const std::int8_t* w, int rows, int cols, const std::int16_t* x,
-                                                 std::int32_t* acc) {
-  int r = 0;
-  for (; r + 4 <= rows; r += 4) {
-    const std::int8_t* w0 = w + static_cast<std::ptrdiff_t>(r) * cols;
-    const std::int8_t* w1 = w0 + cols;
-    const std::int8_t* w2 = w1 + cols;
-    const std::int8_t* w3 = w2 + cols;
-    __m256i s0 = _mm256_setzero_si256(), s1 = s0, s2 = s0, s3 = s0;
-    for (int c = 0; c < cols; c += 16) {
-      const __m256i xv = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(x + c));
-      s0 = _mm256_add_epi32(s0, _mm256_madd_epi16(xv, _mm256_cvtepi8_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(w0 + c)))));
-      s1 = _mm256_add_epi32(s1, _mm256_madd_epi16(xv, _mm256_cvtepi8_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(w1 + c)))));
-      s2 = _mm256_add_epi32(s2, _mm256_madd_epi16(xv, _mm256_cvtepi8_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(w2 + c)))));
-      s3 = _mm256_add_epi32(s3, _mm256_madd_epi16(xv, _mm256_cvtepi8_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(w3 + c)))));
-    }
-    acc[r] = hsum(s0);
-    acc[r + 1] = hsum(s1);
-    acc[r + 2] = hsum(s2);
-    acc[r + 3] = hsum(s3);
-  }
-  for (; r < rows; ++r) {
-    const std::int8_t* wr = w + static_cast<std::ptrdiff_t>(r) * cols;
-    __m256i s = _mm256_setzero_si256();
-    for (int c = 0; c < cols; c += 16) {
-      const __m256i xv = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(x + c));
-      s = _mm256_add_epi32(s, _mm256_madd_epi16(xv, _mm256_cvtepi8_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(wr + c)))));
-    }
-    acc[r] = hsum(s);
-  }
-}
-
-__attribute__((target("avx2,avxvnni"))) void gemv16_vnni(const std::int8_t* w, int rows, int cols,
-                                                          const std::int16_t* x, std::int32_t* acc) {
-  int r = 0;
-  for (; r + 4 <= rows; r += 4) {
-    const std::int8_t* w0 = w + static_cast<std::ptrdiff_t>(r) * cols;
-    const std::int8_t* w1 = w0 + cols;
-    const std::int8_t* w2 = w1 + cols;
-    const std::int8_t* w3 = w2 + cols;
-    __m256i s0 = _mm256_setzero_si256(), s1 = s0, s2 = s0, s3 = s0;
-    for (int c = 0; c < cols; c += 16) {
-      const __m256i xv = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(x + c));
-      s0 = _mm256_dpwssd_avx_epi32(s0, xv, _mm256_cvtepi8_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(w0 + c))));
-      s1 = _mm256_dpwssd_avx_epi32(s1, xv, _mm256_cvtepi8_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(w1 + c))));
-      s2 = _mm256_dpwssd_avx_epi32(s2, xv, _mm256_cvtepi8_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(w2 + c))));
-      s3 = _mm256_dpwssd_avx_epi32(s3, xv, _mm256_cvtepi8_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(w3 + c))));
-    }
-    acc[r] = hsum(s0);
-    acc[r + 1] = hsum(s1);
-    acc[r + 2] = hsum(s2);
-    acc[r + 3] = hsum(s3);
-  }
-  for (; r < rows; ++r) {
-    const std::int8_t* wr = w + static_cast<std::ptrdiff_t>(r) * cols;
-    __m256i s = _mm256_setzero_si256();
-    for (int c = 0; c < cols; c += 16) {
-      const __m256i xv = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(x + c));
-      s = _mm256_dpwssd_avx_epi32(s, xv, _mm256_cvtepi8_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(wr + c))));
-    }
-    acc[r] = hsum(s);
-  }
-}
-#endif
-
-void gemv16_scalar(const std::int8_t* w, int rows, int cols, const std::int16_t* x, std::int32_t* acc) {
-  for (int r = 0; r < rows; ++r) {
-    const std::int8_t* wr = w + static_cast<std::ptrdiff_t>(r) * cols;
-    std::int32_t s = 0;
-    for (int c = 0; c < cols; ++c) s += static_cast<std::int32_t>(wr[c]) * static_cast<std::int32_t>(x[c]);
-    acc[r] = s;
-  }
-}
-
-}  // namespace
 
 bool kernel_available(Kernel k) {
   switch (k) {
@@ -199,13 +34,13 @@ Kernel best_kernel() {
 void gemv_s8(Kernel k, const std::int8_t* w, const std::int32_t* w_row_sums, int rows, int cols,
              const std::int8_t* x, std::int32_t* acc) {
 #if defined(__x86_64__)
-  if (k == Kernel::kAvxVnni && kernel_available(k)) return gemv_vnni(w, w_row_sums, rows, cols, x, acc);
-  if (k == Kernel::kAvx2 && kernel_available(k)) return gemv_avx2(w, rows, cols, x, acc);
+  if (k == Kernel::kAvxVnni && kernel_available(k)) return detail::gemv_s8_vnni(w, w_row_sums, rows, cols, x, acc);
+  if (k == Kernel::kAvx2 && kernel_available(k)) return detail::gemv_s8_avx2(w, rows, cols, x, acc);
 #else
   (void)w_row_sums;
   (void)k;
 #endif
-  gemv_scalar(w, rows, cols, x, acc);
+  detail::gemv_scalar(w, rows, cols, x, acc);
 }
 
 #if defined(__x86_64__)
@@ -266,12 +101,12 @@ void quantize_pano_s8(Kernel k, const float* in, int n, std::int8_t* out, std::u
 
 void gemv_s16s8(Kernel k, const std::int8_t* w, int rows, int cols, const std::int16_t* x, std::int32_t* acc) {
 #if defined(__x86_64__)
-  if (k == Kernel::kAvxVnni && kernel_available(k)) return gemv16_vnni(w, rows, cols, x, acc);
-  if (k == Kernel::kAvx2 && kernel_available(k)) return gemv16_avx2(w, rows, cols, x, acc);
+  if (k == Kernel::kAvxVnni && kernel_available(k)) return detail::gemv_s16s8_vnni(w, rows, cols, x, acc);
+  if (k == Kernel::kAvx2 && kernel_available(k)) return detail::gemv_s16s8_avx2(w, rows, cols, x, acc);
 #else
   (void)k;
 #endif
-  gemv16_scalar(w, rows, cols, x, acc);
+  detail::gemv_scalar(w, rows, cols, x, acc);
 }
 
 void quantize_multiplier(double m, std::int32_t* m0, int* shift) {
