@@ -2,9 +2,10 @@
 // fallback when scans stop), minor frames for high-rate work, a deadline monitor that times
 // every task with the injected clock, frame-slip detection and the overrun ladder.
 //
-// Threading: poll() drives both rate groups from one thread (SIL, HIL, tests). A board may call
-// run_minor_frame() and run_major_frame() from two threads instead; each group then touches only
-// its own counters, and the shared status is read through status() by the owner thread.
+// Threading: one thread. poll() drives both rate groups (every board: SIL, HIL, the flight
+// board); run_minor_frame() and run_major_frame() are public for tests. They must not run on two
+// threads at once: both write the shared status (run_task's overrun and error fields, the mode),
+// and the topics they exchange have no synchronisation.
 #pragma once
 
 #include <array>

@@ -58,6 +58,7 @@ aware_add_test(test_observability LABELS perception SOURCES tasks/observability/
                LIBS aware_tasks)
 
 aware_add_test(test_sfc LABELS sfc SOURCES tasks/sfc/test_sfc.cpp LIBS aware_tasks)
+aware_add_test(test_sfc_obstacles LABELS sfc unit SOURCES tasks/sfc/test_obstacles.cpp LIBS aware_tasks)
 
 aware_add_test(test_map_io LABELS sim fault SOURCES sim/test_map_io.cpp LIBS aware_sim)
 aware_add_test(test_lidar LABELS sim SOURCES sim/test_lidar.cpp LIBS aware_sim)

@@ -121,8 +121,9 @@ struct Stack {
 };
 
 // Every topic, its producer and its consumers by row name (a test checks them against kTaskTable).
-inline constexpr std::array<TopicSpec, 16> kTopicTable{{
+inline constexpr std::array<TopicSpec, 18> kTopicTable{{
     {"imu", "board", "ingest"},
+    {"imu_checked", "ingest", "lio"},  // accepted samples, into the LIO's own IMU buffer (add_checked_imu)
     {"raw_scan", "board", "lio"},
     {"pilot", "board", "policy,sfc,mpc"},
     {"stamps", "board", "health"},
@@ -138,6 +139,7 @@ inline constexpr std::array<TopicSpec, 16> kTopicTable{{
     {"corridor", "sfc", "mpc"},
     {"plan", "mpc", "output"},
     {"setpoint", "output", "lio,board"},
+    {"health", "health", "mpc,board"},
 }};
 
 // Loads a policy file (models/policy/*.int8) into the stack's policy task. Reads into a static

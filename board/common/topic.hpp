@@ -91,12 +91,13 @@ constexpr bool topics_match_rows(const Topics& topics, const Table& rows) {
     int n = 0;
     while (t.producer[n] != '\0') ++n;
     if (!detail::is_row(rows, t.producer, n)) return false;
-    const char* c = t.consumers;
-    while (*c != '\0') {
+    const char* c = t.consumers;  // at least one, none empty
+    while (true) {
       n = 0;
       while (c[n] != '\0' && c[n] != ',') ++n;
       if (n == 0 || !detail::is_row(rows, c, n)) return false;
-      c += c[n] == ',' ? n + 1 : n;
+      if (c[n] == '\0') break;
+      c += n + 1;
     }
   }
   return true;

@@ -2,6 +2,8 @@
 // task table (panorama, observability, MPC, health).
 #include <catch2/catch.hpp>
 
+#include <string>
+
 #include "board/common/stack.hpp"
 #include "hal/sim/sim_clock.hpp"
 #include "tools/bench/synthetic_scenes.hpp"
@@ -93,4 +95,40 @@ TEST_CASE("the stack holds position when the pilot link is lost", "[unit][fault]
   fly(&exec, &clock, &stack, 200, false);  // pilot never heard from: after 0.5 s the health task holds
   CHECK(stack.topics.health.get().action == tasks::SafeAction::kHoldPosition);
   CHECK((stack.topics.plan.get().p[board::Capacity::kMpcHorizon] - Vec3(1, 2, 3)).norm() < 0.05);
+}
+
+TEST_CASE("a topic tells each reader once about every new publication", "[unit]") {
+  board::Topic<int> t;
+  board::Reader a, b;
+  CHECK_FALSE(t.published());
+  CHECK_FALSE(a.take_new(t));
+  t.edit() = 3;
+  t.publish(TimeNs(10));
+  CHECK(a.take_new(t));
+  CHECK_FALSE(a.take_new(t));  // seen
+  t.publish(4, TimeNs(20));
+  t.publish(5, TimeNs(30));  // two publications before b looks: one "new" for it
+  CHECK(b.take_new(t));
+  CHECK_FALSE(b.take_new(t));
+  CHECK(a.take_new(t));
+  CHECK(t.get() == 5);
+  CHECK(t.stamp() == TimeNs(30));
+  CHECK(t.seq() == 3);
+}
+
+TEST_CASE("the topic table names only rows of the task table (checked at compile time too)", "[unit]") {
+  STATIC_REQUIRE(board::topics_match_rows(board::kTopicTable, board::kTaskTable));
+  constexpr std::array<board::TopicSpec, 1> bad_consumer{{{"plan", "mpc", "output,perception"}}};
+  constexpr std::array<board::TopicSpec, 1> bad_producer{{{"plan", "planner", "output"}}};
+  constexpr std::array<board::TopicSpec, 1> empty_name{{{"plan", "mpc", "output,"}}};
+  STATIC_REQUIRE_FALSE(board::topics_match_rows(bad_consumer, board::kTaskTable));
+  STATIC_REQUIRE_FALSE(board::topics_match_rows(bad_producer, board::kTaskTable));
+  STATIC_REQUIRE_FALSE(board::topics_match_rows(empty_name, board::kTaskTable));
+  // Every row produces something, and every topic has a consumer.
+  for (const auto& row : board::kTaskTable) {
+    bool produces = false;
+    for (const auto& t : board::kTopicTable) produces = produces || std::string(t.producer) == row.name;
+    CHECK(produces);
+  }
+  for (const auto& t : board::kTopicTable) CHECK(std::string(t.consumers).size() > 0);
 }

@@ -1,0 +1,174 @@
+// The corridor's obstacles (tasks/sfc/obstacles.hpp) alone, with stand-ins for the ScanBlock, the
+// LIO map and the panorama: map points pulled toward the vehicle and capped, virtual walls raised
+// in unseen directions and dropped once seen or passed, the corridor they give, the backup speed.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <vector>
+
+#include "tasks/panorama/panorama.hpp"
+#include "tasks/sfc/obstacles.hpp"
+
+using namespace aware;
+using namespace aware::tasks;
+
+namespace {
+constexpr std::size_t kBlock = 1024, kMap = 64, kWalls = 4;
+constexpr int kHalf = 7;
+using Obs = SfcObstacles<kBlock, kMap, kWalls, kHalf>;
+constexpr int kH = 32;
+using Builder = SfcBuilder<kH, Obs::kCapacity>;
+
+struct FakeBlock {  // body-frame points, as ScanBlock::to_body gives them
+  std::vector<Vec3> pts;
+  std::size_t size() const { return pts.size(); }
+  void to_body(float* x, float* y, float* z) const {
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+      x[i] = static_cast<float>(pts[i].x());
+      y[i] = static_cast<float>(pts[i].y());
+      z[i] = static_cast<float>(pts[i].z());
+    }
+  }
+};
+
+struct FakeMap {  // world-frame points; for_each_near as VoxelMap's (a cube of half-size half_m)
+  std::vector<Vec3f> pts;
+  template <class F>
+  void for_each_near(const Vec3f& c, float half_m, F&& f) const {
+    for (const auto& p : pts)
+      if ((p - c).cwiseAbs().maxCoeff() <= half_m) f(p);
+  }
+};
+
+struct FakePano {  // returns in the pixels marked
+  using Grid = PanoramaGrid<180, 360>;
+  std::vector<bool> hit = std::vector<bool>(180 * 360, false);
+  bool has_point(int r, int c) const { return hit[static_cast<std::size_t>(r * 360 + c)]; }
+  void see(const Vec3& u_body) {
+    hit[static_cast<std::size_t>(Grid::row_of_elevation(std::asin(u_body.normalized().z())) * 360 +
+                                 Grid::col_of_azimuth(std::atan2(u_body.y(), u_body.x())))] = true;
+  }
+};
+
+double worst_inside(const Corridor<kH>& c, const Vec3& p) {  // > 0: p violates some face
+  double w = -1e30;
+  for (const auto& h : c) w = std::max(w, h.n.dot(p) - h.d);
+  return w;
+}
+}  // namespace
+
+TEST_CASE("map points come in pulled toward the vehicle by the gap, and beyond the capacity are counted", "[sfc]") {
+  static Obs obs;
+  SfcConfig cfg;
+  cfg.map_gap_m = 0.3;
+  obs.configure(cfg);
+  FakeBlock block;
+  block.pts = {Vec3(5, 0, 0)};
+  FakeMap map;
+  map.pts = {Vec3f(12, 3, 0), Vec3f(10, 1, 0.2f), Vec3f(10, 30, 0)};  // world; the last is far away
+  const Mat3 R = Eigen::AngleAxisd(kPi / 2, Vec3::UnitZ()).toRotationMatrix();  // facing +y
+  const Vec3 p(10, 1, 0);
+  obs.begin(block);
+  obs.add_map_points(map, R, p);
+  REQUIRE(obs.size() == 3);  // the block's point, two map points (the far one is out of reach)
+  CHECK(obs.x()[0] == 5.0f);
+  // (12, 3, 0) is 2 right of and 2 ahead of the vehicle facing +y: body (2, -2, 0), 2.83 m away.
+  const Vec3 b(obs.x()[1], obs.y()[1], obs.z()[1]);
+  CHECK(b.norm() == Approx(std::sqrt(8.0) - 0.3).margin(1e-5));
+  CHECK(b.normalized().x() == Approx(1 / std::sqrt(2.0)).margin(1e-5));
+  CHECK(b.normalized().y() == Approx(-1 / std::sqrt(2.0)).margin(1e-5));
+  // A point nearer than the gap lands on the vehicle (the corridor then shrinks), never beyond it.
+  CHECK(Vec3(obs.x()[2], obs.y()[2], obs.z()[2]).norm() < 1e-6);
+  // More map points than MapPoints: the rest are dropped and counted.
+  for (int i = 0; i < 100; ++i) map.pts.push_back(Vec3f(11, 1 + 0.01f * i, 0));
+  obs.begin(block);
+  obs.add_map_points(map, R, p);
+  CHECK(obs.size() == 1 + kMap);
+  CHECK(obs.stats().map_points_dropped == 100 + 2 - kMap);  // the far one is never visited
+}
+
+TEST_CASE("pushing into unseen space raises one virtual wall, dropped once that direction is seen", "[sfc]") {
+  static Obs obs;
+  SfcConfig cfg;
+  obs.configure(cfg);  // unseen_obstacle_m = 1.2
+  FakeBlock block;
+  FakePano pano;
+  const Mat3 R = Mat3::Identity();
+  const Vec3 p(0, 0, 1);
+  const Vec3 ref_end = p + Vec3(4.5, 0, 0);  // the pilot wants to go 4.5 m ahead
+  obs.begin(block);
+  obs.add_unseen_walls(pano, R, p, ref_end);
+  REQUIRE(obs.walls().size() == 1);
+  CHECK(obs.stats().unseen_walls_added == 1);
+  CHECK((obs.walls()[0].point - Vec3(1.2, 0, 1)).norm() < 1e-12);
+  CHECK(obs.size() == Obs::kWallPoints);  // a 15 x 15 patch across the direction
+  double xmin = 1e9, xmax = -1e9, ymax = 0;
+  for (std::size_t i = 0; i < obs.size(); ++i) {
+    xmin = std::min<double>(xmin, obs.x()[i]);
+    xmax = std::max<double>(xmax, obs.x()[i]);
+    ymax = std::max<double>(ymax, std::fabs(obs.y()[i]));
+  }
+  CHECK(xmin == Approx(1.2).margin(1e-5));
+  CHECK(xmax == Approx(1.2).margin(1e-5));
+  CHECK(ymax == Approx(0.4 * kHalf).margin(1e-5));
+  // The same push again: the wall is kept (in the world frame), not duplicated.
+  obs.begin(block);
+  obs.add_unseen_walls(pano, R, p + Vec3(0.5, 0, 0), ref_end + Vec3(0.5, 0, 0));
+  CHECK(obs.walls().size() == 1);
+  CHECK(obs.stats().unseen_walls_added == 1);
+  CHECK(obs.x()[0] == Approx(0.7).margin(1e-5));  // 0.5 m nearer now
+  // The corridor built on it keeps the vehicle short of the wall by radius + margin.
+  static Builder builder;
+  builder.configure(cfg);
+  msg::SafeCorridor<kH> out;
+  REQUIRE(sfc_frame(builder, obs, block, static_cast<const FakeMap*>(nullptr), pano, R, p, ref_end, &out) ==
+          Status::kOk);
+  CHECK(worst_inside(out.faces, p + Vec3(0.5, 0, 0)) <= 0.0);
+  CHECK(worst_inside(out.faces, p + Vec3(1.2 - 0.55 + 0.05, 0, 0)) > 0.0);
+  CHECK(out.backup_world_m_s.isZero(0.0));  // 1.2 m from the wall: outside the margin
+  // The direction is seen now (a return straight ahead): the wall goes, and no new one comes.
+  pano.see(Vec3(1, 0, 0));
+  obs.begin(block);
+  obs.add_unseen_walls(pano, R, p, ref_end);
+  CHECK(obs.walls().empty());
+  CHECK(obs.size() == 0);
+}
+
+TEST_CASE("a virtual wall behind the vehicle or far away is dropped, and at most MaxWalls are kept", "[sfc]") {
+  static Obs obs;
+  obs.configure(SfcConfig{});
+  FakeBlock block;
+  FakePano pano;
+  const Mat3 R = Mat3::Identity();
+  obs.begin(block);
+  obs.add_unseen_walls(pano, R, Vec3::Zero(), Vec3(3, 0, 0));
+  REQUIRE(obs.walls().size() == 1);
+  // The vehicle got past the wall (its estimate jumped): the wall is behind it and goes.
+  obs.begin(block);
+  obs.add_unseen_walls(pano, R, Vec3(2, 0, 0), Vec3(2, 0, 0));  // no push: nothing new
+  CHECK(obs.walls().empty());
+  // Pushes in many directions: no more than MaxWalls at once, the oldest replaced.
+  for (int k = 0; k < 8; ++k) {
+    const double a = k * kPi / 4;
+    obs.begin(block);
+    obs.add_unseen_walls(pano, R, Vec3::Zero(), Vec3(3 * std::cos(a), 3 * std::sin(a), 0));
+  }
+  CHECK(obs.walls().size() == kWalls);
+  CHECK(obs.stats().unseen_walls_added == 1 + 8);
+  CHECK(obs.size() == kWalls * Obs::kWallPoints);
+}
+
+TEST_CASE("the backup velocity is the builder's vector times the gain, capped, and zero outside the margin",
+          "[sfc]") {
+  SfcConfig cfg;
+  cfg.backup_gain_1_s = 1.0;
+  cfg.backup_speed_m_s = 0.5;
+  const Mat3 R = Eigen::AngleAxisd(kPi / 2, Vec3::UnitZ()).toRotationMatrix();
+  CHECK(backup_velocity_world(cfg, R, Vec3::Zero()).isZero(0.0));
+  const Vec3 slow = backup_velocity_world(cfg, R, Vec3(0.2, 0, 0));  // 0.2 m inside: 0.2 m/s
+  CHECK((slow - Vec3(0, 0.2, 0)).norm() < 1e-12);                     // body x is world y
+  const Vec3 fast = backup_velocity_world(cfg, R, Vec3(0, -2.0, 0));
+  CHECK((fast - Vec3(0.5, 0, 0)).norm() < 1e-12);  // capped at 0.5 m/s
+  cfg.backup_gain_1_s = 0.0;                        // off
+  CHECK(backup_velocity_world(cfg, R, Vec3(0, -2.0, 0)).isZero(0.0));
+}
