@@ -8,6 +8,7 @@
 
 #include "tasks/panorama/panorama.hpp"
 #include "tasks/sfc/obstacles.hpp"
+#include "support/corridor_check.hpp"
 
 using namespace aware;
 using namespace aware::tasks;
@@ -50,11 +51,7 @@ struct FakePano {  // returns in the pixels marked
   }
 };
 
-double worst_inside(const Corridor<kH>& c, const Vec3& p) {  // > 0: p violates some face
-  double w = -1e30;
-  for (const auto& h : c) w = std::max(w, h.n.dot(p) - h.d);
-  return w;
-}
+using aware::test::worst_inside;
 }  // namespace
 
 TEST_CASE("map points come in pulled toward the vehicle by the gap, and beyond the capacity are counted", "[sfc]") {

@@ -7,6 +7,7 @@
 
 #include "tasks/mpc/mpc.hpp"
 #include "tasks/sfc/sfc.hpp"
+#include "support/corridor_check.hpp"
 
 using namespace aware;
 using namespace aware::tasks;
@@ -25,11 +26,7 @@ struct Cloud {
   std::size_t size() const { return x.size(); }
 };
 
-double worst_inside(const Corridor<kH>& c, const Vec3& p) {  // > 0: p violates some face
-  double w = -1e30;
-  for (const auto& h : c) w = std::max(w, h.n.dot(p) - h.d);
-  return w;
-}
+using aware::test::worst_inside;
 }  // namespace
 
 TEST_CASE("random point sets: the seed is inside and no inflated obstacle point is", "[sfc]") {
