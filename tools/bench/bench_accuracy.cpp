@@ -78,7 +78,7 @@ std::string self_exe() {
 }  // namespace
 
 int bench_accuracy(const std::vector<std::string>& args) {
-  std::string suite = "quick", out_dir;
+  std::string suite = "quick", out_dir, clock = "sim";
   int seeds = 2, jobs = 2;
   std::vector<std::string> methods = {"fixed-fast", "fixed-slow", "static:100", "static:500",
                                       "static:1000", "static:1500", "static:2000", "aware"};
@@ -90,13 +90,14 @@ int bench_accuracy(const std::vector<std::string>& args) {
     if (a == "--help" || a == "-h") {
       std::printf(
           "usage: aware bench accuracy --suite quick|paper [--seeds K] [--methods LIST] [--scenes LIST]\n"
-          "                            [--jobs J] [--no-maps] --out DIR\n"
+          "                            [--jobs J] [--no-maps] [--clock sim|wall] --out DIR\n"
           "  The paper's comparison: every scene x method x seed is one closed-loop `aware sim` flight\n"
           "  (quick: 120 s segments; paper: the whole path at about 1 m/s), J at a time. Writes\n"
           "  DIR/ape_table.md (best bold, second underlined), ape_table.csv, ape_table.json and every\n"
           "  flight's files under DIR/runs/. LISTs are comma-separated. Rows: the eight scenes and the\n"
           "  three real maps in ../shared/maps (--no-maps leaves those out). `aware` is skipped while no\n"
-          "  trained policy exists.\n");
+          "  trained policy exists. --clock sim (default): compute takes no simulated time, so every\n"
+          "  flight is the same on any machine and with any --jobs; --clock wall for timing studies.\n");
       return 0;
     } else if (a == "--no-maps") {
       maps = false;
@@ -122,6 +123,12 @@ int bench_accuracy(const std::vector<std::string>& args) {
       maps = false;
     } else if (a == "--out") {
       out_dir = args[++i];
+    } else if (a == "--clock") {
+      clock = args[++i];
+      if (clock != "sim" && clock != "wall") {
+        std::fprintf(stderr, "aware bench accuracy: --clock must be sim or wall, got '%s'\n", clock.c_str());
+        return 2;
+      }
     } else {
       std::fprintf(stderr, "aware bench accuracy: unknown option '%s'\n", a.c_str());
       return 2;
@@ -207,7 +214,7 @@ int bench_accuracy(const std::vector<std::string>& args) {
       std::filesystem::create_directories(r.dir, ec);
       std::vector<std::string> argv_s = {exe, "sim", "--scene", r.scene_spec, "--method", r.method, "--seed",
                                          std::to_string(r.seed), "--duration", std::to_string(r.duration_s),
-                                         "--out", r.dir};
+                                         "--clock", clock, "--out", r.dir};
       if (!r.path_file.empty()) {
         argv_s.push_back("--path");
         argv_s.push_back(r.path_file);
@@ -260,7 +267,8 @@ int bench_accuracy(const std::vector<std::string>& args) {
     return v.empty() ? std::nan("") : s / static_cast<double>(v.size());
   };
   std::ofstream md(out_dir + "/ape_table.md"), csv(out_dir + "/ape_table.csv"), js(out_dir + "/ape_table.json");
-  md << "APE RMSE (m), mean over " << seeds << " seed(s), suite " << suite << ". Lower is better; **best**, <u>second</u>.\n\n| scene |";
+  md << "APE RMSE (m), mean over " << seeds << " seed(s), suite " << suite << ", clock " << clock
+     << ". Lower is better; **best**, <u>second</u>.\n\n| scene |";
   csv << "scene";
   for (const auto& m : methods) {
     md << ' ' << m << " |";
@@ -270,7 +278,7 @@ int bench_accuracy(const std::vector<std::string>& args) {
   for (std::size_t i = 0; i < methods.size(); ++i) md << "---|";
   md << '\n';
   csv << '\n';
-  js << "{\"suite\": \"" << suite << "\", \"seeds\": " << seeds << ", \"metric\": \"ape_rmse_m\", \"skipped\": [";
+  js << "{\"suite\": \"" << suite << "\", \"clock\": \"" << clock << "\", \"seeds\": " << seeds << ", \"metric\": \"ape_rmse_m\", \"skipped\": [";
   for (std::size_t i = 0; i < skipped.size(); ++i) js << (i ? ", " : "") << '"' << skipped[i] << '"';
   js << "], \"rows\": {";
   for (std::size_t ri = 0; ri < rows.size(); ++ri) {
