@@ -1,6 +1,5 @@
 #include "board/common/options.hpp"
 
-#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>

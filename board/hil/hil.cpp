@@ -97,7 +97,7 @@ class HilBoard {
   }
   void receive();      // drains the bus into the stack's inputs
   void send_outputs(); // setpoint every minor frame; estimate, status, timing after a major frame
-  bool run();          // until the duration, the rig's heartbeat stopping, or a signal
+  void run();          // until the duration, the rig's heartbeat stopping, or a signal
   void report();
 
  private:
@@ -105,7 +105,7 @@ class HilBoard {
   void on_pilot(const hal::CanFrame& f, TimeNs now);
   void on_sector(const hal::CanFrame& f);
   void send_setpoint();
-  void send_frame_reports(TimeNs now);
+  void send_frame_reports();
   void sleep_to_next_minor();
 
   const HilConfig& cfg_;
@@ -212,7 +212,7 @@ void HilBoard::send_setpoint() {
   }
 }
 
-void HilBoard::send_frame_reports(TimeNs now) {
+void HilBoard::send_frame_reports() {
   std::uint8_t d[64];
   const Stack& st = s_.stack;
   const auto& o = st.topics.odometry.get();
@@ -257,7 +257,6 @@ void HilBoard::send_frame_reports(TimeNs now) {
   t.overruns = static_cast<std::uint16_t>(es.deadline_misses);
   t.seq = timing_seq_++;
   if (mc::encode(t, d)) send(bus_, mc::kTiming, d);
-  (void)now;
 }
 
 void HilBoard::send_outputs() {
@@ -269,7 +268,7 @@ void HilBoard::send_outputs() {
   }
   if (exec_.status().major_frames != majors_seen_) {
     majors_seen_ = exec_.status().major_frames;
-    send_frame_reports(now);
+    send_frame_reports();
   }
   if (now >= next_heartbeat_) {
     next_heartbeat_ = now + DurationNs::from_ms(100);
@@ -297,7 +296,7 @@ void HilBoard::sleep_to_next_minor() {
   }
 }
 
-bool HilBoard::run() {
+void HilBoard::run() {
   while (!g_stop) {
     receive();
     exec_.poll(s_.stack);
@@ -310,7 +309,6 @@ bool HilBoard::run() {
     }
     sleep_to_next_minor();
   }
-  return true;
 }
 
 void HilBoard::report() {

@@ -37,7 +37,7 @@ using msg::PilotCommand;
 using msg::PlanSource;
 using msg::VehicleState;
 
-// The MPC's initial state from a new estimate: pose, velocity and heading from the odometry; the
+// The MPC's initial state from the latest estimate: pose, velocity and heading from the odometry; the
 // acceleration and the last inputs from what is being flown (the setpoint stream), kept from
 // before while there is no valid setpoint yet.
 inline void update_vehicle_state(const msg::Odometry& odom, const msg::Setpoint& flown, VehicleState* s) {

@@ -1,5 +1,5 @@
 // `aware bench timing [--frames N] [--scene S] [--method M] [--sensor S] [--policy F] [--json]`:
-// the whole executive (LIO, perception, observability, policy, corridor, MPC, output, health) on
+// the whole executive (LIO, panorama, observability, policy, corridor, MPC, output, health) on
 // simulated inputs, one core, in lockstep with the simulator: per-task p50/p99/max against the
 // task table's budgets, frame and decision-loop figures, heap allocations inside cycles and
 // deadline misses. The simulator's own time is not counted (it runs between frames).
