@@ -18,6 +18,8 @@ struct SensorMount {
   double lidar_xyz_m[3] = {0.0, 0.0, 0.0};    // the LiDAR's origin in the body frame
   double lidar_time_offset_s = 0.0;           // true time of a scan = its stamp + this
   double imu_rpy_deg[3] = {0.0, 0.0, 0.0};    // R_body_imu (the IMU at the body origin)
+  // What the LIO refines online from these starting values (estimate_calibration = rotation,time).
+  bool estimate_rotation = false, estimate_translation = false, estimate_time_offset = false;
 
   bool is_identity() const {
     for (int i = 0; i < 3; ++i)
@@ -59,7 +61,7 @@ inline bool parse3(const char* v, double limit, double out[3]) {
 
 // The mount's keys; false for a key that is not one of them.
 inline bool is_mount_key(const char* key) {
-  for (const char* k : {"lidar_rpy_deg", "lidar_xyz_m", "lidar_time_offset_ms", "imu_rpy_deg"})
+  for (const char* k : {"lidar_rpy_deg", "lidar_xyz_m", "lidar_time_offset_ms", "imu_rpy_deg", "estimate_calibration"})
     if (std::strcmp(key, k) == 0) return true;
   return false;
 }
@@ -95,19 +97,75 @@ inline bool set_mount_key(SensorMount* m, const char* key, const char* value, ch
     m->lidar_time_offset_s = ms * 1e-3;
     return true;
   }
-  std::snprintf(why, why_len, "unknown mount key '%s' (lidar_rpy_deg, lidar_xyz_m, lidar_time_offset_ms, imu_rpy_deg)",
+  if (std::strcmp(key, "estimate_calibration") == 0) {
+    // "off" or a comma list of rotation, translation, time.
+    bool r = false, t = false, d = false;
+    if (std::strcmp(value, "off") != 0) {
+      const char* p = value;
+      for (;;) {
+        const char* e = std::strchr(p, ',');
+        const std::size_t n = e ? static_cast<std::size_t>(e - p) : std::strlen(p);
+        if (n == 8 && std::strncmp(p, "rotation", n) == 0) {
+          r = true;
+        } else if (n == 11 && std::strncmp(p, "translation", n) == 0) {
+          t = true;
+        } else if (n == 4 && std::strncmp(p, "time", n) == 0) {
+          d = true;
+        } else {
+          std::snprintf(why, why_len,
+                        "estimate_calibration must be 'off' or a list of rotation, translation, time, got '%s'", value);
+          return false;
+        }
+        if (!e) break;
+        p = e + 1;
+      }
+    }
+    m->estimate_rotation = r;
+    m->estimate_translation = t;
+    m->estimate_time_offset = d;
+    return true;
+  }
+  std::snprintf(why, why_len,
+                "unknown mount key '%s' (lidar_rpy_deg, lidar_xyz_m, lidar_time_offset_ms, imu_rpy_deg, "
+                "estimate_calibration)",
                 key);
   return false;
+}
+
+// The estimate_calibration value: "off" or the list of what is refined.
+struct CalibrationList {
+  char text[32];
+  const char* c_str() const { return text; }
+};
+inline CalibrationList calibration_list(const SensorMount& m) {
+  CalibrationList l{};
+  const char* parts[3] = {m.estimate_rotation ? "rotation" : nullptr, m.estimate_translation ? "translation" : nullptr,
+                          m.estimate_time_offset ? "time" : nullptr};
+  std::size_t n = 0;
+  for (const char* p : parts) {
+    if (p == nullptr) continue;
+    n += static_cast<std::size_t>(std::snprintf(l.text + n, sizeof l.text - n, "%s%s", n > 0 ? "," : "", p));
+  }
+  if (n == 0) std::snprintf(l.text, sizeof l.text, "off");
+  return l;
+}
+
+// Roll, pitch, yaw (degrees, z-y-x) of a rotation: the inverse of rotation_from_rpy_deg.
+inline void rpy_deg_from_rotation(const Mat3& R, double rpy_deg[3]) {
+  const double deg = kPi / 180.0;
+  rpy_deg[0] = std::atan2(R(2, 1), R(2, 2)) / deg;
+  rpy_deg[1] = std::asin(std::fmax(-1.0, std::fmin(1.0, -R(2, 0)))) / deg;
+  rpy_deg[2] = std::atan2(R(1, 0), R(0, 0)) / deg;
 }
 
 // The mount as configuration lines (the keys above), for --print-config and start-up echoes.
 inline int format_mount(const SensorMount& m, char* out, std::size_t len) {
   return std::snprintf(out, len,
                        "lidar_rpy_deg = %g,%g,%g\nlidar_xyz_m = %g,%g,%g\nlidar_time_offset_ms = %g\n"
-                       "imu_rpy_deg = %g,%g,%g\n",
+                       "imu_rpy_deg = %g,%g,%g\nestimate_calibration = %s\n",
                        m.lidar_rpy_deg[0], m.lidar_rpy_deg[1], m.lidar_rpy_deg[2], m.lidar_xyz_m[0], m.lidar_xyz_m[1],
                        m.lidar_xyz_m[2], m.lidar_time_offset_s * 1e3, m.imu_rpy_deg[0], m.imu_rpy_deg[1],
-                       m.imu_rpy_deg[2]);
+                       m.imu_rpy_deg[2], calibration_list(m).c_str());
 }
 
 }  // namespace aware::models

@@ -6,6 +6,18 @@
 
 namespace aware::board {
 
+tasks::LioConfig lio_config_for(const tasks::LioConfig& base, const models::SensorMount& m) {
+  tasks::LioConfig lc = base;
+  lc.R_body_lidar = models::R_body_lidar(m);
+  lc.t_body_lidar_m = models::t_body_lidar_m(m);
+  lc.lidar_time_offset_s = m.lidar_time_offset_s;
+  lc.R_body_imu = models::R_body_imu(m);
+  lc.estimate_extrinsic_rotation = m.estimate_rotation;
+  lc.estimate_extrinsic_translation = m.estimate_translation;
+  lc.estimate_time_offset = m.estimate_time_offset;
+  return lc;
+}
+
 void Stack::configure(const StackConfig& c) {
   cfg = c;
   tasks.block.configure(c.scanblock);
@@ -18,12 +30,7 @@ void Stack::configure(const StackConfig& c) {
   tasks.sfc.configure(c.sfc);
   tasks.obstacles.configure(c.sfc);
   topics.weights.edit() = c.static_weights;
-  tasks::LioConfig lc = c.lio;
-  lc.R_body_lidar = models::R_body_lidar(c.mount);
-  lc.t_body_lidar_m = models::t_body_lidar_m(c.mount);
-  lc.lidar_time_offset_s = c.mount.lidar_time_offset_s;
-  lc.R_body_imu = models::R_body_imu(c.mount);
-  tasks.lio.configure(lc);
+  tasks.lio.configure(lio_config_for(c.lio, c.mount));
   // The views of large products never move: the tasks' states are fixed in the stack.
   topics.lio_map.edit().of = &tasks.lio.map();
   topics.scan_block.edit().of = &tasks.block;

@@ -147,6 +147,8 @@ inline constexpr std::array<TopicSpec, 18> kTopicTable{{
 // Loads a policy file (models/policy/*.int8) into the stack's policy task. Reads into a static
 // buffer (init time only). On failure the stack keeps the static weights and `why` says why.
 Status load_policy_file(Stack& s, const char* path, const char** why);
+// The LIO's configuration with the mount's extrinsic, time offset, IMU orientation and what it refines.
+tasks::LioConfig lio_config_for(const tasks::LioConfig& base, const models::SensorMount& m);
 
 // The rows: each reads its input topics, runs its task's step and publishes its outputs.
 Status ingest_row(Stack& s, const FrameInfo& f);

@@ -34,11 +34,13 @@ const char* kDefaults =
     "lidar_rpy_deg = 0,0,0     # LiDAR mount: roll,pitch,yaw (deg; pitch > 0 looks down)\n"
     "lidar_xyz_m = 0,0,0       # LiDAR origin in the body frame (m; x forward, y left, z up)\n"
     "lidar_time_offset_ms = 0  # true scan time = its stamp + this\n"
-    "imu_rpy_deg = 0,0,0       # IMU orientation in the body frame (deg)\n";
+    "imu_rpy_deg = 0,0,0       # IMU orientation in the body frame (deg)\n"
+    "estimate_calibration = off  # or rotation,translation,time (any of them): refined online by the LIO\n";
 
 // The keys in the order --print-config writes them.
 const char* kKeyOrder[] = {"can", "method", "policy", "sensor", "cpu", "priority", "lock_memory", "duration",
-                           "rig_timeout", "lidar_rpy_deg", "lidar_xyz_m", "lidar_time_offset_ms", "imu_rpy_deg"};
+                           "rig_timeout", "lidar_rpy_deg", "lidar_xyz_m", "lidar_time_offset_ms", "imu_rpy_deg",
+                           "estimate_calibration"};
 
 bool parse_kv(const std::string& line, std::map<std::string, std::string>* kv, std::string* error) {
   std::string s = line.substr(0, line.find('#'));
@@ -144,7 +146,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   aware::models::SensorMount mount;
-  for (const char* k : {"lidar_rpy_deg", "lidar_xyz_m", "lidar_time_offset_ms", "imu_rpy_deg"}) {
+  for (const char* k : {"lidar_rpy_deg", "lidar_xyz_m", "lidar_time_offset_ms", "imu_rpy_deg", "estimate_calibration"}) {
     char why[256];
     if (!aware::models::set_mount_key(&mount, k, kv[k].c_str(), why, sizeof why)) {
       std::fprintf(stderr, "aware-fc: %s\n", why);

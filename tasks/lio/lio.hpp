@@ -61,6 +61,22 @@ struct LioConfig {
   Vec3 t_body_lidar_m = Vec3::Zero();
   double lidar_time_offset_s = 0.0;
   Mat3 R_body_imu = Mat3::Identity();
+  // Online refinement of the LiDAR calibration (FAST-LIO's extrinsic_est_en, with the time offset
+  // as LI-Init estimates it): seven more error states, corrections to the mount above (extrinsic
+  // rotation, translation, time offset), each on by its flag, with these prior sigmas and random
+  // walks. All off (the default): the 18-state filter.
+  bool estimate_extrinsic_rotation = false;
+  bool estimate_extrinsic_translation = false;
+  bool estimate_time_offset = false;
+  double extrinsic_rotation_sigma_rad = 0.035;  // 2 deg
+  double extrinsic_translation_sigma_m = 0.02;
+  double time_offset_sigma_s = 0.01;
+  double extrinsic_rotation_walk = 1e-5;  // per sqrt(s)
+  double extrinsic_translation_walk = 1e-5;
+  double time_offset_walk = 1e-5;
+  bool estimates_calibration() const {
+    return estimate_extrinsic_rotation || estimate_extrinsic_translation || estimate_time_offset;
+  }
 };
 
 enum class LioPhase : std::uint8_t { kInitialising, kRunning, kDiverged };
@@ -78,6 +94,12 @@ struct LioStatus {
   std::uint64_t imu_rejected = 0, points_rejected = 0, stale_imu = 0;
   std::size_t map_voxels = 0, map_points = 0;
   std::uint64_t map_evictions = 0;
+  // The mount the filter flies with: the configured one, refined online when LioConfig::estimates_calibration().
+  Mat3 R_body_lidar = Mat3::Identity();
+  Vec3 t_body_lidar_m = Vec3::Zero();
+  double lidar_time_offset_s = 0.0;
+  // The filter's sigma of each refined quantity (rotation rad, translation m, time s); 0 if not refined.
+  Vec<7> calibration_sigma = Vec<7>::Zero();
 };
 
 struct LioState {
@@ -147,7 +169,10 @@ class LioTask {
   void initialise_from_imu();
   void propagate_to(double t_s);
   void predict(const Vec3& gyro, const Vec3& accel, double dt);
+  // The iterated update; NC = 7 carries the extrinsic and time-offset states, NC = 0 does not.
+  template <int NC>
   Status update();
+  void apply_calibration(const Vec<7>& c);
   void search_correspondences(const Mat3f& Rf, const Vec3f& pf, int kp, float max_d2);
   std::size_t voxel_filter(const PointXYZ* deskewed, std::size_t n, float inv_voxel_m);  // -> reg_, its size
   void insert_into_map();
@@ -171,6 +196,11 @@ class LioTask {
   LioStatus status_{};
   LioState x_{};
   Mat<18, 18> P_ = Mat<18, 18>::Identity();
+  // Online calibration: its covariance and the cross-covariance with the 18 states; the scan's
+  // angular rate and body velocity at its end (the time offset's Jacobian).
+  Mat<18, 7> Pac_ = Mat<18, 7>::Zero();
+  Mat<7, 7> Pcc_ = Mat<7, 7>::Zero();
+  Vec3 w_end_body_ = Vec3::Zero(), v_end_body_ = Vec3::Zero();
   VoxelMap<MapVoxels, PerVoxel> map_{};
   // IMU samples waiting to be integrated, and the last one integrated (held between samples).
   std::array<ImuSample, MaxImu> imu_{};

@@ -88,7 +88,7 @@ Vec<N> symmetric_eigenvalues(Mat<N, N> a) {
 template <std::size_t S, std::size_t V, int K, std::size_t I>
 void LioTask<S, V, K, I>::configure(const LioConfig& cfg) {
   cfg_ = cfg;
-  mounted_ = !cfg.R_body_lidar.isIdentity(0.0) || !cfg.t_body_lidar_m.isZero(0.0);
+  mounted_ = !cfg.R_body_lidar.isIdentity(0.0) || !cfg.t_body_lidar_m.isZero(0.0) || cfg.estimates_calibration();
   offset_ = DurationNs::from_s(cfg.lidar_time_offset_s);
   map_.configure(cfg.map_voxel_m, cfg.map_min_distance_m);
   reset();
@@ -97,9 +97,18 @@ void LioTask<S, V, K, I>::configure(const LioConfig& cfg) {
 template <std::size_t S, std::size_t V, int K, std::size_t I>
 void LioTask<S, V, K, I>::reset() {
   status_ = LioStatus{};
+  status_.R_body_lidar = cfg_.R_body_lidar;
+  status_.t_body_lidar_m = cfg_.t_body_lidar_m;
+  status_.lidar_time_offset_s = cfg_.lidar_time_offset_s;
+  offset_ = DurationNs::from_s(cfg_.lidar_time_offset_s);
   x_ = LioState{};
   P_.setIdentity();
   P_ *= 1e-4;
+  Pac_.setZero();
+  Pcc_.setZero();
+  Pcc_.diagonal() << Vec3::Constant(cfg_.extrinsic_rotation_sigma_rad * cfg_.extrinsic_rotation_sigma_rad),
+      Vec3::Constant(cfg_.extrinsic_translation_sigma_m * cfg_.extrinsic_translation_sigma_m),
+      cfg_.time_offset_sigma_s * cfg_.time_offset_sigma_s;
   map_.clear();
   ingest_.reset_clock();
   imu_n_ = 0;
@@ -127,6 +136,7 @@ void LioTask<S, V, K, I>::initialise_from_imu() {
   P_.setZero();
   P_.diagonal() << Vec3(1e-4, 1e-4, 1e-6), Vec3::Constant(1e-6), Vec3::Constant(1e-4), Vec3::Constant(1e-5),
       Vec3::Constant(1e-2), Vec3::Constant(1e-4);
+  Pac_.setZero();
   R_prev_ = x_.R_world_body;
   p_prev_ = x_.p_world_m;
   status_.phase = LioPhase::kRunning;
@@ -212,35 +222,47 @@ void LioTask<S, V, K, I>::predict(const Vec3& gyro, const Vec3& accel, double dt
   P_.diagonal().template segment<3>(6).array() += qa * qa;
   P_.diagonal().template segment<3>(9).array() += cfg_.gyro_bias_walk * cfg_.gyro_bias_walk * dt;
   P_.diagonal().template segment<3>(12).array() += cfg_.accel_bias_walk * cfg_.accel_bias_walk * dt;
+  if (cfg_.estimates_calibration()) {  // the calibration states are constant but for a slow walk
+    Pac_ = F.lazyProduct(Pac_);
+    Pcc_.diagonal().template head<3>().array() += cfg_.extrinsic_rotation_walk * cfg_.extrinsic_rotation_walk * dt;
+    Pcc_.diagonal().template segment<3>(3).array() +=
+        cfg_.extrinsic_translation_walk * cfg_.extrinsic_translation_walk * dt;
+    Pcc_(6, 6) += cfg_.time_offset_walk * cfg_.time_offset_walk * dt;
+  }
 }
 
-// Integrates the buffered IMU up to t_s (zero-order hold of each sample until the next), recording
-// deskew nodes along the way.
+// Integrates the buffered IMU up to t_s, recording deskew nodes along the way. A sample is the
+// rate at its stamp, so between two samples the mean of the line through them is used (the
+// midpoint rule, as FAST-LIO averages consecutive samples); holding each sample until the next
+// would lag the state by half an IMU period. Past the last sample, it is held.
 template <std::size_t S, std::size_t V, int K, std::size_t I>
 void LioTask<S, V, K, I>::propagate_to(double t_s) {
-  auto push_node = [&] {
+  auto step = [&](const Vec3& gyro, const Vec3& accel, double t_next_s) {
     if (nodes_n_ == nodes_.size()) {  // keep the latest ones
       for (std::size_t k = 1; k < nodes_.size(); ++k) nodes_[k - 1] = nodes_[k];
       --nodes_n_;
     }
-    const Vec3 w = last_imu_.gyro_rad_s - x_.gyro_bias;
-    const Vec3 a = x_.R_world_body * (last_imu_.accel_m_s2 - x_.accel_bias) + x_.gravity_m_s2;
+    const Vec3 w = gyro - x_.gyro_bias;
+    const Vec3 a = x_.R_world_body * (accel - x_.accel_bias) + x_.gravity_m_s2;
     nodes_[nodes_n_++] = Node{t_state_s_, x_.R_world_body, x_.p_world_m, x_.v_world_m_s, a, w};
+    predict(gyro, accel, t_next_s - t_state_s_);
   };
   std::size_t used = 0;
   while (used < imu_n_ && imu_[used].stamp.to_s() <= t_s) {
-    const double ts = imu_[used].stamp.to_s();
-    push_node();
-    predict(last_imu_.gyro_rad_s, last_imu_.accel_m_s2, ts - t_state_s_);
-    t_state_s_ = std::max(t_state_s_, ts);
-    last_imu_ = imu_[used];
+    const ImuSample& next = imu_[used];
+    const double t0 = last_imu_.stamp.to_s(), t1 = next.stamp.to_s();
+    // The line through the two samples, at the middle of [t_state, t1].
+    const double u = t1 > t0 ? std::clamp((0.5 * (t_state_s_ + t1) - t0) / (t1 - t0), 0.0, 1.0) : 1.0;
+    step(last_imu_.gyro_rad_s + u * (next.gyro_rad_s - last_imu_.gyro_rad_s),
+         last_imu_.accel_m_s2 + u * (next.accel_m_s2 - last_imu_.accel_m_s2), t1);
+    t_state_s_ = std::max(t_state_s_, t1);
+    last_imu_ = next;
     ++used;
   }
   for (std::size_t k = used; k < imu_n_; ++k) imu_[k - used] = imu_[k];
   imu_n_ -= used;
   if (t_s > t_state_s_) {
-    push_node();
-    predict(last_imu_.gyro_rad_s, last_imu_.accel_m_s2, t_s - t_state_s_);
+    step(last_imu_.gyro_rad_s, last_imu_.accel_m_s2, t_s);
     t_state_s_ = t_s;
   }
 }
@@ -338,25 +360,42 @@ void LioTask<S, V, K, I>::search_correspondences(const Mat3f& Rf, const Vec3f& p
 }
 
 template <std::size_t S, std::size_t V, int K, std::size_t I>
+template <int NC>
 Status LioTask<S, V, K, I>::update() {
+  // N error states: the 18 of the filter, then (NC = 7) corrections to the LiDAR extrinsic's
+  // rotation (right perturbation) and translation and to its time offset, which move a body-frame
+  // registration point p = R_bl p_l + t_bl by -R_bl [p_l]x dth + dt + dtd (w x p + v_body).
+  constexpr int N = 18 + NC, M = 6 + NC;
   const LioState x_prop = x_;
-  Mat<18, 18> P_inv;
+  Mat<N, N> P;
+  if constexpr (NC == 0) {
+    P = P_;
+  } else {
+    P.template topLeftCorner<18, 18>() = P_;
+    P.template topRightCorner<18, NC>() = Pac_;
+    P.template bottomLeftCorner<NC, 18>() = Pac_.transpose();
+    P.template bottomRightCorner<NC, NC>() = Pcc_;
+  }
+  Mat<N, N> P_inv;
   {
-    const Eigen::LDLT<Mat<18, 18>> ldlt(P_);
+    const Eigen::LDLT<Mat<N, N>> ldlt(P);
     lio_detail::inverse_by_columns(ldlt, &P_inv);
   }
   if (!P_inv.allFinite()) return Status::kNumericalFailure;
   const double w = 1.0 / (cfg_.point_sigma_m * cfg_.point_sigma_m);
   const float max_d2 = cfg_.plane_max_distance_m * cfg_.plane_max_distance_m;
   const int kp = std::min(cfg_.plane_points, 8);
-  Mat6 HTH = Mat6::Zero(), HTH_raw = Mat6::Zero();
+  Mat<M, M> HTH = Mat<M, M>::Zero(), HTH_raw = Mat<M, M>::Zero();
   int degenerate = 0;
-  Mat<18, 18> hess;
+  Mat<N, N> hess;
+  Vec<NC> c = Vec<NC>::Zero();  // this update's calibration correction
+  const Mat3 R_bl = status_.R_body_lidar, R_lb = R_bl.transpose();
+  const Vec3 t_bl = status_.t_body_lidar_m;
   int it = 0;
   double last_step = 1.0;
   for (; it < cfg_.max_iterations; ++it) {
     HTH.setZero();
-    Vec6 HTr = Vec6::Zero();
+    Vec<M> HTr = Vec<M>::Zero();
     int count = 0;
     double sum_abs = 0.0;
     const Mat3f Rf = x_.R_world_body.cast<float>();
@@ -367,19 +406,42 @@ Status LioTask<S, V, K, I>::update() {
     if (search) search_correspondences(Rf, pf, kp, max_d2);
     for (std::size_t i = 0; i < reg_n_; ++i) {
       if (!plane_ok_[i]) continue;
-      const Vec3f pw = Rf * reg_[i] + pf;
       const Vec3f nf = plane_n_[i];
       const Vec3 n = nf.cast<double>();
       const Vec3f rb = reg_[i];
-      const Vec3 pb = rb.cast<double>();
-      const double r = n.dot(pw.cast<double>()) + plane_d_[i];
-      if (1.0 - 0.9 * std::fabs(r) / std::sqrt(std::max(pb.norm(), 1e-3)) <= 0.9) continue;  // FAST-LIO's gate
-      Vec6 J;
-      J.template head<3>() = pb.cross(x_.R_world_body.transpose() * n);
-      J.template tail<3>() = n;
-      HTH += w * J * J.transpose();
-      HTr += w * J * r;
-      sum_abs += std::fabs(r);
+      Vec3 pb = rb.cast<double>();
+      Vec<M> J;
+      const Vec3 n_body = x_.R_world_body.transpose() * n;
+      if constexpr (NC > 0) {
+        const Vec3 p_l = R_lb * (pb - t_bl);
+        const Vec3 motion = w_end_body_.cross(pb) + v_end_body_;
+        // A quantity not refined has no Jacobian: its correction stays exactly zero.
+        J.template segment<3>(6) = cfg_.estimate_extrinsic_rotation
+                                       ? Vec3(-(R_bl * lio_detail::skew(p_l)).transpose() * n_body)
+                                       : Vec3::Zero();
+        J.template segment<3>(9) = cfg_.estimate_extrinsic_translation ? n_body : Vec3::Zero();
+        J(12) = cfg_.estimate_time_offset ? n_body.dot(motion) : 0.0;
+        pb += R_bl * c.template head<3>().cross(p_l) + c.template segment<3>(3) + c(6) * motion;
+      }
+      if constexpr (NC == 0) {
+        // The 18-state filter's residual in single precision, as it always was.
+        const Vec3f pw = Rf * rb + pf;
+        const double r0 = n.dot(pw.cast<double>()) + plane_d_[i];
+        if (1.0 - 0.9 * std::fabs(r0) / std::sqrt(std::max(pb.norm(), 1e-3)) <= 0.9) continue;  // FAST-LIO's gate
+        J.template head<3>() = pb.cross(n_body);
+        J.template tail<3>() = n;
+        HTH += w * J * J.transpose();
+        HTr += w * J * r0;
+        sum_abs += std::fabs(r0);
+      } else {
+        const double r = n.dot(x_.R_world_body * pb + x_.p_world_m) + plane_d_[i];
+        if (1.0 - 0.9 * std::fabs(r) / std::sqrt(std::max(pb.norm(), 1e-3)) <= 0.9) continue;
+        J.template head<3>() = pb.cross(n_body);
+        J.template segment<3>(3) = n;
+        HTH += w * J * J.transpose();
+        HTr += w * J * r;
+        sum_abs += std::fabs(r);
+      }
       ++count;
     }
     status_.correspondences = count;
@@ -390,12 +452,12 @@ Status LioTask<S, V, K, I>::update() {
     if (cfg_.degenerate_info_min > 0.0) {
       // Solution remapping on the position block: drop the scan's information (and gradient) along
       // eigen-directions of sum(n n^T) that are too weak, so the step there comes from the prior alone.
-      const Eigen::SelfAdjointEigenSolver<Mat3> es(HTH.template bottomRightCorner<3, 3>() / w);
-      Mat6 T = Mat6::Identity();
+      const Eigen::SelfAdjointEigenSolver<Mat3> es(HTH.template block<3, 3>(3, 3) / w);
+      Mat<M, M> T = Mat<M, M>::Identity();
       for (int k = 0; k < 3; ++k) {
         if (!(es.eigenvalues()(k) < cfg_.degenerate_info_min)) continue;
         const Vec3 u = es.eigenvectors().col(k);
-        T.template bottomRightCorner<3, 3>() -= u * u.transpose();
+        T.template block<3, 3>(3, 3) -= u * u.transpose();
         ++degenerate;
       }
       if (degenerate > 0) {
@@ -404,18 +466,25 @@ Status LioTask<S, V, K, I>::update() {
       }
     }
     // Gauss-Newton on the MAP cost: prior (x boxminus x_prop) weighted by P^-1 plus the planes.
-    Vec<18> dx;
+    Vec<N> dx;
     dx.template segment<3>(0) = lio_detail::so3_log(x_prop.R_world_body.transpose() * x_.R_world_body);
     dx.template segment<3>(3) = x_.p_world_m - x_prop.p_world_m;
     dx.template segment<3>(6) = x_.v_world_m_s - x_prop.v_world_m_s;
     dx.template segment<3>(9) = x_.gyro_bias - x_prop.gyro_bias;
     dx.template segment<3>(12) = x_.accel_bias - x_prop.accel_bias;
     dx.template segment<3>(15) = x_.gravity_m_s2 - x_prop.gravity_m_s2;
+    if constexpr (NC > 0) dx.template tail<NC>() = c;
     hess = P_inv;
-    hess.template topLeftCorner<6, 6>() += HTH;
-    Vec<18> grad = P_inv * dx;
-    grad.template head<6>() += HTr;
-    const Vec<18> step = -hess.ldlt().solve(grad);
+    hess.template topLeftCorner<6, 6>() += HTH.template topLeftCorner<6, 6>();
+    Vec<N> grad = P_inv * dx;
+    grad.template head<6>() += HTr.template head<6>();
+    if constexpr (NC > 0) {
+      hess.template bottomRightCorner<NC, NC>() += HTH.template bottomRightCorner<NC, NC>();
+      hess.template block<6, NC>(0, 18) += HTH.template topRightCorner<6, NC>();
+      hess.template block<NC, 6>(18, 0) += HTH.template bottomLeftCorner<NC, 6>();
+      grad.template tail<NC>() += HTr.template tail<NC>();
+    }
+    const Vec<N> step = -hess.ldlt().solve(grad);
     if (!step.allFinite()) return Status::kNumericalFailure;
     x_.R_world_body = x_.R_world_body * lio_detail::so3_exp(step.template segment<3>(0));
     x_.p_world_m += step.template segment<3>(3);
@@ -423,6 +492,7 @@ Status LioTask<S, V, K, I>::update() {
     x_.gyro_bias += step.template segment<3>(9);
     x_.accel_bias += step.template segment<3>(12);
     x_.gravity_m_s2 += step.template segment<3>(15);
+    if constexpr (NC > 0) c += step.template tail<NC>();
     last_step = step.template head<6>().norm();
     if (last_step < 1e-4) {
       ++it;
@@ -430,14 +500,46 @@ Status LioTask<S, V, K, I>::update() {
     }
   }
   status_.iterations = it;
-  Mat<18, 18> P_new;
+  Mat<N, N> P_new;
   lio_detail::inverse_by_columns(hess.ldlt(), &P_new);
-  P_ = 0.5 * (P_new + P_new.transpose());
-  status_.info_eigenvalues = lio_detail::symmetric_eigenvalues<6>(HTH_raw / w);
-  status_.position_info_eigenvalues = lio_detail::symmetric_eigenvalues<3>(HTH_raw.template bottomRightCorner<3, 3>() / w);
+  if constexpr (NC == 0) {
+    P_ = 0.5 * (P_new + P_new.transpose());
+  } else {
+    const Mat<N, N> Ps = 0.5 * (P_new + P_new.transpose());
+    P_ = Ps.template topLeftCorner<18, 18>();
+    Pac_ = Ps.template topRightCorner<18, NC>();
+    Pcc_ = Ps.template bottomRightCorner<NC, NC>();
+    apply_calibration(c);
+  }
+  status_.info_eigenvalues = lio_detail::symmetric_eigenvalues<6>(HTH_raw.template topLeftCorner<6, 6>() / w);
+  status_.position_info_eigenvalues = lio_detail::symmetric_eigenvalues<3>(HTH_raw.template block<3, 3>(3, 3) / w);
   status_.degenerate_directions = degenerate;
   if (degenerate > 0) ++status_.degenerate_scans;
   return Status::kOk;
+}
+
+// Folds an update's calibration correction into the mount the filter flies with, and moves this
+// scan's registration points (about to enter the map) by it.
+template <std::size_t S, std::size_t V, int K, std::size_t I>
+void LioTask<S, V, K, I>::apply_calibration(const Vec<7>& c) {
+  const Mat3 R_bl = status_.R_body_lidar;
+  const Vec3 t_bl = status_.t_body_lidar_m;
+  for (std::size_t i = 0; i < reg_n_; ++i) {
+    const Vec3 pb = reg_[i].template cast<double>();
+    const Vec3 p_l = R_bl.transpose() * (pb - t_bl);
+    const Vec3 moved = pb + R_bl * c.template head<3>().cross(p_l) + c.template segment<3>(3) +
+                       c(6) * (w_end_body_.cross(pb) + v_end_body_);
+    reg_[i] = moved.cast<float>();
+  }
+  status_.R_body_lidar = R_bl * lio_detail::so3_exp(c.template head<3>());
+  status_.t_body_lidar_m = t_bl + c.template segment<3>(3);
+  status_.lidar_time_offset_s += c(6);
+  const Vec<7> on = (Vec<7>() << Vec3::Constant(cfg_.estimate_extrinsic_rotation ? 1.0 : 0.0),
+                     Vec3::Constant(cfg_.estimate_extrinsic_translation ? 1.0 : 0.0),
+                     cfg_.estimate_time_offset ? 1.0 : 0.0)
+                        .finished();
+  status_.calibration_sigma = Pcc_.diagonal().cwiseSqrt().cwiseProduct(on);
+  offset_ = DurationNs::from_s(status_.lidar_time_offset_s);
 }
 
 template <std::size_t S, std::size_t V, int K, std::size_t I>
@@ -492,13 +594,16 @@ Status LioTask<S, V, K, I>::process_scan(TimeNs scan_start, DurationNs duration,
   ++status_.scans;
   if (status_.phase == LioPhase::kInitialising) return status_.last = Status::kSkipped;
   if (status_.phase == LioPhase::kDiverged) return status_.last = Status::kNumericalFailure;
-  const double t0 = scan_start.to_s() + cfg_.lidar_time_offset_s, t1 = t0 + duration.to_s();
+  const double t0 = scan_start.to_s() + status_.lidar_time_offset_s, t1 = t0 + duration.to_s();
   if (!(t1 > t_state_s_)) {  // the state already moved past this scan (IMU overflow or late scan)
     ++status_.stale_imu;
     return status_.last = Status::kStale;
   }
   const LioState before = x_;
   const Mat<18, 18> P_before = P_;
+  const Mat<18, 7> Pac_before = Pac_;
+  const Mat<7, 7> Pcc_before = Pcc_;
+  const LioStatus calib_before = status_;
   nodes_n_ = 0;
   propagate_to(t1);
   const Mat3 R1 = x_.R_world_body;
@@ -518,7 +623,7 @@ Status LioTask<S, V, K, I>::process_scan(TimeNs scan_start, DurationNs duration,
       continue;
     }
     Vec3 pb(tp.x_m, tp.y_m, tp.z_m);
-    if (mounted_) pb = cfg_.R_body_lidar * pb + cfg_.t_body_lidar_m;  // LiDAR -> body
+    if (mounted_) pb = status_.R_body_lidar * pb + status_.t_body_lidar_m;  // LiDAR -> body
     if (cfg_.deskew) pb = deskew(t0 + tp.dt_s, pb, &cursor);
     const Vec3f q = pb.cast<float>();
     if (out->deskewed.push_back(PointXYZ{q.x(), q.y(), q.z()}) != Status::kOk) continue;
@@ -533,10 +638,20 @@ Status LioTask<S, V, K, I>::process_scan(TimeNs scan_start, DurationNs duration,
     ++status_.empty_scans;
     st = Status::kEmpty;
   } else if (!map_empty_) {
-    st = update();
+    if (cfg_.estimates_calibration()) {  // the time offset's Jacobian: the body's motion at the scan end
+      w_end_body_ = last_imu_.gyro_rad_s - x_.gyro_bias;
+      v_end_body_ = x_.R_world_body.transpose() * x_.v_world_m_s;
+    }
+    st = cfg_.estimates_calibration() ? update<7>() : update<0>();
     if (st == Status::kNumericalFailure) {  // keep the prediction, not a broken update
       x_ = before;
       P_ = P_before;
+      Pac_ = Pac_before;
+      Pcc_ = Pcc_before;
+      status_.R_body_lidar = calib_before.R_body_lidar;
+      status_.t_body_lidar_m = calib_before.t_body_lidar_m;
+      status_.lidar_time_offset_s = calib_before.lidar_time_offset_s;
+      offset_ = DurationNs::from_s(status_.lidar_time_offset_s);
       nodes_n_ = 0;
       propagate_to(t1);
     }

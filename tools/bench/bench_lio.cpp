@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <string>
 
+#include "board/common/options.hpp"
 #include "tools/aware/cli.hpp"
 #include "tools/aware/commands.hpp"
 #include "tools/eval/lio_flight.hpp"
@@ -21,15 +22,56 @@ int bench_lio(const std::vector<std::string>& args) {
     if (a == "--help" || a == "-h") {
       std::printf("usage: aware bench lio [--scene NAME|map:FILE] [--seconds T] [--yaw-rate R] [--seed K]\n"
                   "                       [--sensor avia|mid70|mid360] [--scan-voxel M] [--no-deskew] [--json]\n"
-                  "                       [--realism ideal|nominal|harsh|FILE]\n"
+                  "                       [--realism ideal|nominal|harsh|FILE] [--mount FILE|KEY=V,...]\n"
+                  "                       [--estimate-calibration LIST] [--calibration-sigma R,T,D] [--excite R[,Y]]\n"
                   "  Flies the scene's expert path for T s (default 60; scene default building) at a constant\n"
                   "  yaw rate R rad/s (default 0) with the LIO task on the simulated IMU and LiDAR; prints the\n"
                   "  per-scan LIO time (p50, p99, max), APE after SE(3) alignment, drift rate, the map's size\n"
                   "  and the task's static memory. --realism: the vehicle's timing, calibration, IMU, LiDAR-return\n"
-                  "  and airframe errors (as aware sim; default ideal).\n");
+                  "  and airframe errors (as aware sim; default ideal). --mount: what the LIO is told (as aware\n"
+                  "  sim). --estimate-calibration LIST (rotation, translation, time, comma-separated; the mount\n"
+                  "  key estimate_calibration): the LIO refines them online, from prior sigmas R deg, T mm, D ms\n"
+                  "  (--calibration-sigma; default 2,20,10); the calibration error before and after is printed.\n"
+                  "  --excite R[,Y]: a calibration manoeuvre on top of the path, a 0.7 Hz horizontal circle of\n"
+                  "  radius R m (it tilts the vehicle) and a 0.4 Hz yaw swing of Y rad.\n");
       return 0;
     } else if (a == "--json") {
       json = true;
+    } else if ((a == "--mount" || a == "--estimate-calibration") && i + 1 < args.size()) {
+      // --estimate-calibration LIST is the mount key estimate_calibration = LIST.
+      const std::string text = a == "--mount" ? args[i + 1] : "estimate_calibration=" + args[i + 1];
+      ++i;
+      char why[256];
+      if (!board::parse_mount(text.c_str(), &cfg.mount, why, sizeof why)) {
+        std::fprintf(stderr, "aware bench lio: %s\n", why);
+        return 2;
+      }
+    } else if (a == "--calibration-sigma" && i + 1 < args.size()) {
+      double r = 0, t = 0, d = 0;
+      char tail = 0;
+      if (std::sscanf(args[++i].c_str(), "%lf,%lf,%lf%c", &r, &t, &d, &tail) != 3 || !(r > 0 && r <= 10) ||
+          !(t > 0 && t <= 200) || !(d > 0 && d <= 100)) {
+        std::fprintf(stderr,
+                     "aware bench lio: --calibration-sigma must be ROT_DEG,TRANS_MM,TIME_MS (positive, at most "
+                     "10 deg, 200 mm, 100 ms), got '%s'\n",
+                     args[i].c_str());
+        return 2;
+      }
+      cfg.lio.extrinsic_rotation_sigma_rad = r * kPi / 180.0;
+      cfg.lio.extrinsic_translation_sigma_m = t * 1e-3;
+      cfg.lio.time_offset_sigma_s = d * 1e-3;
+    } else if (a == "--excite" && i + 1 < args.size()) {
+      double r = 0, y = 0;
+      char tail = 0;
+      const int n = std::sscanf(args[++i].c_str(), "%lf,%lf%c", &r, &y, &tail);
+      if (n < 1 || n > 2 || !(r >= 0 && r <= 1) || !(y >= 0 && y <= 3)) {
+        std::fprintf(stderr,
+                     "aware bench lio: --excite must be RADIUS_M[,YAW_RAD] (at most 1 m and 3 rad), got '%s'\n",
+                     args[i].c_str());
+        return 2;
+      }
+      cfg.excite_circle_m = r;
+      cfg.excite_yaw_rad = n == 2 ? y : 0.0;
     } else if (a == "--no-deskew") {
       cfg.lio.deskew = false;
     } else if (a == "--scene" && i + 1 < args.size()) {
@@ -100,6 +142,17 @@ int bench_lio(const std::vector<std::string>& args) {
                 st.correspondences);
     std::printf("  information    position eigenvalues over the flight: smallest %.3g, largest %.3g (1/m^2)\n", pmin,
                 pmax);
+    std::printf("  calibration    error: rotation %.3f -> %.3f deg, translation %.2f -> %.2f mm, time offset %.3f -> %.3f ms"
+                " (estimate_calibration %s)\n",
+                r.extrinsic_rotation_error0_deg, r.extrinsic_rotation_error_deg, r.extrinsic_translation_error0_mm,
+                r.extrinsic_translation_error_mm, r.time_offset_error0_ms, r.time_offset_error_ms,
+                models::calibration_list(cfg.mount).c_str());
+    if (cfg.lio.estimates_calibration() || cfg.mount.estimate_rotation || cfg.mount.estimate_translation ||
+        cfg.mount.estimate_time_offset) {
+      const auto& sg = st.calibration_sigma;
+      std::printf("  calibration    the filter's sigma: rotation %.3f deg, translation %.2f mm, time offset %.3f ms\n",
+                  sg.head<3>().maxCoeff() * 180.0 / kPi, sg.segment<3>(3).maxCoeff() * 1e3, sg[6] * 1e3);
+    }
     std::printf("  map            %zu voxels, %zu points, %llu evictions; task static memory %.1f MiB\n", st.map_voxels,
                 st.map_points, static_cast<unsigned long long>(st.map_evictions),
                 static_cast<double>(sizeof(eval::Lio)) / 1048576.0);

@@ -25,7 +25,14 @@ struct LioFlightConfig {
   double hover_s = 1.5;            // still at the start (static initialisation)
   models::LidarModel sensor = models::kAvia;
   tasks::LioConfig lio{};
-  sim::Realism realism{};          // what the vehicle does that the LIO is not told (ideal: nothing)
+  // What the LIO is told about the mount (and which parts it refines online); the vehicle flies
+  // sim::true_mount of it under the realism profile.
+  models::SensorMount mount{};
+  sim::Realism realism{};  // what the vehicle does that the LIO is not told (ideal: nothing)
+  // A calibration manoeuvre on top of the path: a 0.7 Hz horizontal circle of this radius (the
+  // tilt sweeps round, exciting roll and pitch) and a 0.4 Hz yaw swing of this amplitude (the yaw
+  // rate varies, so a time offset and a yaw misalignment differ).
+  double excite_circle_m = 0.0, excite_yaw_rad = 0.0;
 };
 
 struct LioFlightResult {
@@ -36,6 +43,11 @@ struct LioFlightResult {
   double flown_m = 0.0;
   // Position information eigenvalues per scan (min, max) for degeneracy reports.
   std::vector<Eigen::Vector3d> position_info;
+  // The LiDAR calibration the LIO flew with against the truth, at the start and at the end (the
+  // same unless the mount refines them online): rotation angle, translation, time offset.
+  double extrinsic_rotation_error0_deg = 0.0, extrinsic_rotation_error_deg = 0.0;
+  double extrinsic_translation_error0_mm = 0.0, extrinsic_translation_error_mm = 0.0;
+  double time_offset_error0_ms = 0.0, time_offset_error_ms = 0.0;
 };
 
 bool fly_lio(const LioFlightConfig& cfg, LioFlightResult* out, std::string* error);

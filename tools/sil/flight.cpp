@@ -397,7 +397,20 @@ void Flight::write_metrics(const eval::ApeStats& a, bool ape_ok) const {
   m << ", \"mount\": {\"lidar_rpy_deg\": [" << mt.lidar_rpy_deg[0] << ", " << mt.lidar_rpy_deg[1] << ", "
     << mt.lidar_rpy_deg[2] << "], \"lidar_xyz_m\": [" << mt.lidar_xyz_m[0] << ", " << mt.lidar_xyz_m[1] << ", "
     << mt.lidar_xyz_m[2] << "], \"lidar_time_offset_ms\": " << mt.lidar_time_offset_s * 1e3 << ", \"imu_rpy_deg\": ["
-    << mt.imu_rpy_deg[0] << ", " << mt.imu_rpy_deg[1] << ", " << mt.imu_rpy_deg[2] << "]}";
+    << mt.imu_rpy_deg[0] << ", " << mt.imu_rpy_deg[1] << ", " << mt.imu_rpy_deg[2] << "], \"estimate_calibration\": \""
+    << models::calibration_list(mt).c_str() << "\"}";
+  if (mt.estimate_rotation || mt.estimate_translation || mt.estimate_time_offset) {
+    // What the LIO refined the mount to, and its own sigmas.
+    const tasks::LioStatus& ls = st.tasks.lio.status();
+    double rpy[3];
+    models::rpy_deg_from_rotation(ls.R_body_lidar, rpy);
+    m << ", \"mount_estimated\": {\"lidar_rpy_deg\": [" << rpy[0] << ", " << rpy[1] << ", " << rpy[2]
+      << "], \"lidar_xyz_m\": [" << ls.t_body_lidar_m[0] << ", " << ls.t_body_lidar_m[1] << ", " << ls.t_body_lidar_m[2]
+      << "], \"lidar_time_offset_ms\": " << ls.lidar_time_offset_s * 1e3 << ", \"sigma_rotation_deg\": "
+      << ls.calibration_sigma.head<3>().maxCoeff() * 180.0 / kPi << ", \"sigma_translation_mm\": "
+      << ls.calibration_sigma.segment<3>(3).maxCoeff() * 1e3 << ", \"sigma_time_offset_ms\": "
+      << ls.calibration_sigma[6] * 1e3 << "}";
+  }
   m << ", \"realism\": " << sim::realism_json(cfg_.realism);
   if (!cfg_.realism.is_ideal()) {
     const models::SensorMount& tm = true_mount_;
@@ -487,7 +500,8 @@ const char* sil_usage() {
          "  frame_ms then read zero; timing.json's wall_frame_ms_* is the compute on the wall).\n"
          "  --mount: the sensors' mount, as key=value pairs in one argument or a file of key = value\n"
          "  lines: lidar_rpy_deg=R,P,Y (pitch > 0 looks down), lidar_xyz_m=X,Y,Z, lidar_time_offset_ms=T,\n"
-         "  imu_rpy_deg=R,P,Y. The simulator mounts the sensors so and the stack is told the same.\n"
+         "  imu_rpy_deg=R,P,Y, estimate_calibration=off|LIST (any of rotation, translation, time: the LIO\n"
+         "  refines them online). The simulator mounts the sensors so and the stack is told the same.\n"
          "  --realism: what the vehicle does that the stack does not know: LiDAR time offset and stamp\n"
          "  jitter, extrinsic error, IMU scale/cross-axis/bias/warm-up/g-sensitivity errors, LiDAR range\n"
          "  bias, dropout, dark and grazing surfaces, dust, airframe mass/drag/motor-lag errors, wind and\n"
@@ -614,10 +628,10 @@ int run_sil(const SilConfig& cfg, std::string* error) {
     const models::SensorMount& m = cfg.mount;
     std::fprintf(stderr,
                  "aware sim: %s LiDAR at rpy %g,%g,%g deg, xyz %g,%g,%g m, time offset %g ms; IMU at rpy %g,%g,%g deg; "
-                 "realism %s\n",
+                 "estimate_calibration %s; realism %s\n",
                  cfg.sensor.name, m.lidar_rpy_deg[0], m.lidar_rpy_deg[1], m.lidar_rpy_deg[2], m.lidar_xyz_m[0],
                  m.lidar_xyz_m[1], m.lidar_xyz_m[2], m.lidar_time_offset_s * 1e3, m.imu_rpy_deg[0], m.imu_rpy_deg[1],
-                 m.imu_rpy_deg[2], cfg.realism.name.c_str());
+                 m.imu_rpy_deg[2], models::calibration_list(m).c_str(), cfg.realism.name.c_str());
   }
   const int total = flight.frames();
   for (int f = 0; f < total; ++f)

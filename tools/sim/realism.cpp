@@ -228,10 +228,7 @@ models::SensorMount true_mount(const models::SensorMount& believed, const Realis
   const Eigen::Matrix3d R_err = Eigen::AngleAxisd(r.extrinsic_rotation_error_rad, direction()).toRotationMatrix();
   const Eigen::Matrix3d R = models::R_body_lidar(believed) * R_err;
   const Eigen::Vector3d t = models::t_body_lidar_m(believed) + r.extrinsic_translation_error_m * direction();
-  // Back to roll, pitch, yaw (z-y-x).
-  m.lidar_rpy_deg[0] = std::atan2(R(2, 1), R(2, 2)) / kDeg;
-  m.lidar_rpy_deg[1] = std::asin(std::clamp(-R(2, 0), -1.0, 1.0)) / kDeg;
-  m.lidar_rpy_deg[2] = std::atan2(R(1, 0), R(0, 0)) / kDeg;
+  models::rpy_deg_from_rotation(R, m.lidar_rpy_deg);
   for (int i = 0; i < 3; ++i) m.lidar_xyz_m[i] = t[i];
   return m;
 }

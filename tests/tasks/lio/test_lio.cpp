@@ -4,6 +4,7 @@
 #include <cmath>
 #include <memory>
 
+#include "board/common/options.hpp"
 #include "tools/eval/lio_flight.hpp"
 
 using namespace aware;
@@ -97,6 +98,59 @@ TEST_CASE("the featureless tunnel's axis is left to the IMU: less drift than wit
   CHECK(not_aware.status.degenerate_scans == 0);
   CHECK(forest.status.degenerate_scans == 0);
   CHECK(aware_of_it.ape.max_m < 0.5 * not_aware.ape.max_m);
+}
+
+namespace {
+
+// 60 s in building at 2 rad/s with the calibration manoeuvre, the LIO refining `what` of a mount
+// that is off by `realism` (the vehicle's true mount).
+LioFlightResult fly_calibrating(const char* what, const sim::Realism& realism, std::uint64_t seed) {
+  LioFlightConfig cfg;
+  cfg.scene = "building";
+  cfg.seconds = 60.0;
+  cfg.yaw_rate_rad_s = 2.0;
+  cfg.seed = seed;
+  cfg.realism = realism;
+  cfg.excite_circle_m = 0.15;
+  cfg.excite_yaw_rad = 1.0;
+  char why[200];
+  const std::string key = std::string("estimate_calibration=") + what;
+  REQUIRE(board::parse_mount(key.c_str(), &cfg.mount, why, sizeof why));
+  LioFlightResult r;
+  std::string error;
+  INFO(error);
+  REQUIRE(fly_lio(cfg, &r, &error));
+  return r;
+}
+
+}  // namespace
+
+TEST_CASE("online calibration: a 1 deg / 3 ms error is corrected to within a third during a flight", "[lio]") {
+  sim::Realism off;
+  off.name = "calibration error";
+  off.extrinsic_rotation_error_rad = 1.0 * kPi / 180.0;
+  off.extrinsic_translation_error_m = 0.005;
+  off.lidar_time_offset_s = 0.003;
+  for (std::uint64_t seed : {1u, 2u}) {
+    const LioFlightResult r = fly_calibrating("rotation,time", off, seed);
+    INFO("seed " << seed << ": rotation " << r.extrinsic_rotation_error0_deg << " -> " << r.extrinsic_rotation_error_deg
+                 << " deg, time offset " << r.time_offset_error0_ms << " -> " << r.time_offset_error_ms
+                 << " ms, translation " << r.extrinsic_translation_error_mm << " mm, APE " << r.ape.rmse_m << " m");
+    CHECK(r.extrinsic_rotation_error0_deg == Approx(1.0).epsilon(1e-6));
+    CHECK(r.time_offset_error0_ms == Approx(3.0).epsilon(1e-6));
+    CHECK(r.extrinsic_rotation_error_deg < 1.0 / 3.0);
+    CHECK(r.time_offset_error_ms < 3.0 / 3.0);
+    CHECK(r.extrinsic_translation_error_mm == Approx(5.0).epsilon(1e-6));  // not refined: left as it was
+    CHECK(r.status.divergences == 0);
+  }
+}
+
+TEST_CASE("the IMU is integrated without lag: from a perfect start the time offset stays within 0.5 ms", "[lio]") {
+  // Holding each IMU sample until the next lags the state by half a sample (2.5 ms at 200 Hz);
+  // the time-offset state would then settle there.
+  const LioFlightResult r = fly_calibrating("time", sim::Realism{}, 1);
+  INFO("time offset error " << r.time_offset_error_ms << " ms");
+  CHECK(r.time_offset_error_ms < 0.5);
 }
 
 TEST_CASE("deskew matters at 8 rad/s of yaw", "[lio]") {
