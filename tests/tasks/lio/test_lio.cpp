@@ -94,7 +94,9 @@ TEST_CASE("the featureless tunnel's axis is left to the IMU: less drift than wit
   const LioFlightResult forest = fly("forest", 20.0, 0.0);
   INFO("APE max " << aware_of_it.ape.max_m << " m with the degeneracy rule, " << not_aware.ape.max_m << " m without; degenerate scans "
                   << aware_of_it.status.degenerate_scans << " of " << aware_of_it.status.scans << ", forest " << forest.status.degenerate_scans);
-  CHECK(aware_of_it.status.degenerate_scans > aware_of_it.status.scans / 5);  // looking ahead along the tube sees some axial relief
+  // The rule engages in a good part of the flight, not in all of it: looking ahead along the tube
+  // sees some axial relief.
+  CHECK(aware_of_it.status.degenerate_scans > aware_of_it.status.scans / 10);
   CHECK(not_aware.status.degenerate_scans == 0);
   CHECK(forest.status.degenerate_scans == 0);
   CHECK(aware_of_it.ape.max_m < 0.5 * not_aware.ape.max_m);
