@@ -66,6 +66,10 @@ struct ObservabilityResult {
   double j_current = 0.0;            // at the current heading (offset 0)
   std::array<double, kCobsSamples> c_obs{};
   int informative_pixels = 0;        // pixels with a normal inside the sensor's elevation band
+  // Fractions of unknown pixels (never covered within the panorama's memory) in the field of view
+  // at the current heading, at the best one and at each c_obs offset.
+  double unknown_current = 0.0, unknown_best = 0.0;
+  std::array<double, kCobsSamples> unknown_cobs{};
   Status status = Status::kOk;
 };
 

@@ -25,7 +25,16 @@ void Stack::configure(const StackConfig& c) {
   tasks::PanoramaConfig pc;
   pc.normal_elev_min_rad = tasks.sweep.elevation_min_rad();  // the sweep reads normals only in its band
   pc.normal_elev_max_rad = tasks.sweep.elevation_max_rad();
+  pc.memory_frames = c.panorama_memory_frames;
   tasks.pano.configure(pc);
+  {  // the panorama's coverage follows the sweep's field of view
+    std::array<double, Capacity::kPanoRows> half{}, centre{};
+    for (int r = 0; r < Capacity::kPanoRows; ++r) {
+      half[static_cast<std::size_t>(r)] = tasks.sweep.half_width(r);
+      centre[static_cast<std::size_t>(r)] = tasks.sweep.window_centre(r);
+    }
+    tasks.pano.set_field_of_view(half.data(), centre.data());
+  }
   tasks.mpc.configure(c.mpc);
   tasks.sfc.configure(c.sfc);
   tasks.obstacles.configure(c.sfc);
@@ -86,6 +95,7 @@ Status panorama_row(Stack& s, const FrameInfo&) {
   const ScanMsg& scan = s.topics.scan.get();
   auto& b = s.tasks.block;
   const Status sb = b.update(scan.R_curr_prev, scan.t_curr_prev, scan.points.data(), scan.points.size());
+  s.tasks.pano.move_memory(scan.R_curr_prev, scan.t_curr_prev);
   const Status pa = s.tasks.pano.build(b.x(), b.y(), b.z(), b.size(), b.R_body_block(), b.t_body_block());
   s.topics.scan_block.publish(scan.stamp);
   s.topics.panorama.publish(scan.stamp);

@@ -56,6 +56,7 @@ struct StackConfig {
   double fixed_yaw_rate_rad_s = 0.0;
   models::MpcWeights static_weights{};  // used until (or without) a policy
   tasks::ScanBlockConfig scanblock{.voxel_m = 0.1f};
+  int panorama_memory_frames = 100;  // the panorama remembers the surroundings 10 s (PanoramaConfig)
   tasks::ObservabilityConfig observability{};
   tasks::MpcConfig mpc{};
   tasks::SfcConfig sfc{};

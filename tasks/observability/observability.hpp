@@ -29,6 +29,11 @@ struct ObservabilityConfig {
   double regularisation = 1.0;
   double fit_half_window_rad = 30.0 * kPi / 180.0;  // paper: samples around the current yaw
   double h_min = 1e-6;                              // the fitted curvature is clamped to this (convex)
+  // An unknown pixel (the panorama's memory never covered it) is credited with this multiple of
+  // the mean information per observed pixel of the field-of-view band this frame (surfaces and
+  // open space alike): a heading the vehicle has not looked at scores like an average one of the
+  // scene, neither forbidden (no information) nor preferred blindly. 0: unknown constrains nothing.
+  double unknown_prior_scale = 1.0;
 };
 
 using msg::kCobsSamples;
@@ -100,8 +105,8 @@ class ObservabilitySweep {
   const ObservabilityConfig& config() const { return cfg_; }
 
  private:
-  template <class Acc>
-  static void window_sum(const std::array<InfoVec, W + 1>& prefix, double psi, double w, Acc* out);
+  template <class T, class Acc>
+  static void window_sum(const std::array<T, W + 1>& prefix, double psi, double w, Acc* out);
   void fit();
   void mounted_windows(const models::LidarModel& sensor, const Mat3& R_body_lidar);
 
@@ -111,6 +116,8 @@ class ObservabilitySweep {
   double el_min_rad_ = 0.0, el_max_rad_ = 0.0;
   bool uniform_ = true;  // every row in the band has the same window (rectangular FoV)
   std::array<InfoVec, W> colsum_{};
+  std::array<double, W> unknown_w_{}, band_w_{};  // per column: solid-angle weight unknown, in the band
+  std::array<double, W + 1> unknown_prefix_{}, band_prefix_{};
   std::array<InfoVec, W + 1> prefix_{};
   std::array<InfoVec, K> fim_{};
   std::array<double, K> j_{};

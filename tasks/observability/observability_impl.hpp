@@ -88,8 +88,8 @@ void ObservabilitySweep<H, W, K>::mounted_windows(const models::LidarModel& sens
 
 // Sum of prefix-summed columns whose centres lie within w of azimuth psi (wrapping at +-pi).
 template <int H, int W, int K>
-template <class Acc>
-void ObservabilitySweep<H, W, K>::window_sum(const std::array<InfoVec, W + 1>& prefix, double psi, double w,
+template <class T, class Acc>
+void ObservabilitySweep<H, W, K>::window_sum(const std::array<T, W + 1>& prefix, double psi, double w,
                                              Acc* out) {
   if (w >= kPi) {
     *out += prefix[W];
@@ -123,9 +123,35 @@ Status ObservabilitySweep<H, W, K>::sweep(const Pano& pano) {
   // Per-pixel information, weighted by the pixel's solid angle (cos elevation) so that a sensor
   // sampling its field of view evenly is modelled evenly. Rectangular FoV: sum the rows of the band
   // per column, then one prefix sum serves every candidate. Otherwise one prefix per row.
+  // Unknown pixels: their solid angle per column, credited with the prior below.
+  unknown_w_.fill(0.0);
+  band_w_.fill(0.0);
+  double observed_w = 0.0, widest = -1.0;
+  InfoVec observed_info = InfoVec::Zero();
+  for (int r = 0; r < H; ++r) {
+    const double w = half_width_[static_cast<std::size_t>(r)];
+    if (w < 0.0) continue;
+    widest = std::max(widest, w);
+    const double weight = std::cos(Grid::elevation_of_row(r));
+    for (int c = 0; c < W; ++c) {
+      band_w_[static_cast<std::size_t>(c)] += weight;
+      if (pano.unknown(r, c)) {
+        unknown_w_[static_cast<std::size_t>(c)] += weight;
+      } else {
+        observed_w += weight;
+        if (!uniform_ && pano.has_normal(r, c)) observed_info += info_of(pano.point(r, c), pano.normal(r, c), inv_l, weight);
+      }
+    }
+  }
   if (uniform_) {
     for (auto& v : colsum_) v.setZero();
   }
+  // The prior per unit solid angle. With a rectangular FoV the observed information is the column
+  // sums' total, known after the loop; otherwise the pass above summed it.
+  const bool any_unknown = cfg_.unknown_prior_scale > 0.0 && observed_w > 0.0 &&
+                           std::any_of(unknown_w_.begin(), unknown_w_.end(), [](double u) { return u > 0.0; });
+  InfoVec prior = any_unknown && !uniform_ ? InfoVec(observed_info * (cfg_.unknown_prior_scale / observed_w))
+                                           : InfoVec(InfoVec::Zero());
   double w_uniform = -1.0;
   for (int r = 0; r < H; ++r) {
     const double w = half_width_[static_cast<std::size_t>(r)];
@@ -136,7 +162,10 @@ Status ObservabilitySweep<H, W, K>::sweep(const Pano& pano) {
       for (auto& v : colsum_) v.setZero();
     }
     for (int c = 0; c < W; ++c) {
-      if (!pano.has_normal(r, c)) continue;
+      if (!pano.has_normal(r, c)) {
+        if (!uniform_ && any_unknown && pano.unknown(r, c)) colsum_[static_cast<std::size_t>(c)] += weight * prior;
+        continue;
+      }
       colsum_[static_cast<std::size_t>(c)] += info_of(pano.point(r, c), pano.normal(r, c), inv_l, weight);
       ++informative;
     }
@@ -148,16 +177,41 @@ Status ObservabilitySweep<H, W, K>::sweep(const Pano& pano) {
     }
   }
   if (uniform_ && w_uniform >= 0.0) {
+    if (any_unknown) {
+      InfoVec total = InfoVec::Zero();
+      for (const auto& v : colsum_) total += v;
+      prior = total * (cfg_.unknown_prior_scale / observed_w);
+      for (int c = 0; c < W; ++c) colsum_[static_cast<std::size_t>(c)] += unknown_w_[static_cast<std::size_t>(c)] * prior;
+    }
     prefix_[0].setZero();
     for (int c = 0; c < W; ++c) prefix_[c + 1] = prefix_[c] + colsum_[static_cast<std::size_t>(c)];
     for (int k = 0; k < K; ++k) window_sum(prefix_, candidate_yaw(k), w_uniform, &fim_[static_cast<std::size_t>(k)]);
   }
+  // Unknown fractions per heading over the band's rows and the widest window (exact for a
+  // rectangular field of view).
+  unknown_prefix_[0] = band_prefix_[0] = 0.0;
+  for (int c = 0; c < W; ++c) {
+    unknown_prefix_[c + 1] = unknown_prefix_[c] + unknown_w_[static_cast<std::size_t>(c)];
+    band_prefix_[c + 1] = band_prefix_[c] + band_w_[static_cast<std::size_t>(c)];
+  }
+  auto unknown_at = [&](double psi) {
+    if (widest < 0.0) return 0.0;
+    double u = 0.0, b = 0.0;
+    window_sum(unknown_prefix_, psi, widest, &u);
+    window_sum(band_prefix_, psi, widest, &b);
+    return b > 0.0 ? u / b : 0.0;
+  };
   for (int k = 0; k < K; ++k) {
     j_[static_cast<std::size_t>(k)] = a_optimality(fim_[static_cast<std::size_t>(k)], cfg_.regularisation);
   }
   res_ = ObservabilityResult{};
   res_.informative_pixels = informative;
   fit();
+  res_.unknown_current = unknown_at(0.0);
+  res_.unknown_best = unknown_at(res_.best_yaw_body_rad);
+  for (int i = 0; i < kCobsSamples; ++i) {
+    res_.unknown_cobs[static_cast<std::size_t>(i)] = unknown_at(kCobsOffsetsDeg[static_cast<std::size_t>(i)] * kPi / 180.0);
+  }
   if (informative == 0) res_.status = Status::kEmpty;  // every heading scores 6/eps: nothing to prefer
   return res_.status;
 }

@@ -133,12 +133,21 @@ struct PanoramaConfig {
   float plane_tol_abs_m = 0.03f;
   float plane_tol_rel = 0.006f;
   int min_plane_neighbours = 4;
+  // Memory of the surroundings (paper: the predictor scores the full yaw space): each frame the
+  // previous panorama's pixels, moved by the body's motion, fill the pixels this frame's points
+  // left empty outside the sensor's field of view, for up to memory_frames frames (10 s at 10 Hz).
+  // The same span decides what is unknown: a pixel the field of view has not covered in that
+  // time and that holds no point. 0: no memory, no unknown pixels (the panorama of the ScanBlock
+  // alone; the board flies StackConfig::panorama_memory_frames).
+  int memory_frames = 0;
 };
 
 struct PanoramaStats {
   std::uint64_t frames = 0;
   std::uint32_t valid_pixels = 0;
   std::uint32_t normal_pixels = 0;
+  std::uint32_t remembered_pixels = 0;  // this frame: filled from memory (included in the two above)
+  std::uint32_t unknown_pixels = 0;     // this frame: no point and not covered within the memory
   std::uint64_t rejected_points = 0;  // NaN/Inf or zero range
 };
 
@@ -204,6 +213,17 @@ class Panorama {
     return build_impl(x, y, z, n, &R_body_pts, &t_body_pts);
   }
 
+  // The field of view in the body frame per row (the observability sweep's windows): half-width
+  // (negative: the row is outside it) and centre azimuth, H values each. Until set, no pixel is in
+  // it (nothing is covered, so with memory on every empty pixel is unknown).
+  void set_field_of_view(const double* half_width_rad, const double* centre_rad);
+  // The body's motion since the previous build (p_curr = R p_prev + t): moves the memory. Call it
+  // before each build when memory is on; without it the memory stays where it was.
+  void move_memory(const Mat3& R_curr_prev, const Vec3& t_curr_prev);
+  // Never covered within the memory and empty: neither a surface nor open space (beyond range).
+  bool unknown(int r, int c) const { return unknown_[idx(r, c)] != 0; }
+  bool remembered(int r, int c) const { return remembered_[idx(r, c)] != 0; }
+
   float range(int r, int c) const { return range_[idx(r, c)]; }
   bool has_point(int r, int c) const { return range_[idx(r, c)] < kEmpty; }
   Vec3 point(int r, int c) const {
@@ -241,6 +261,39 @@ class Panorama {
   std::array<std::int32_t, W> row_has_normal_{};  // one row's flags as the vectorised pass writes them
   std::array<float, HL * WL> low_{};
   PanoramaStats stats_{};
+
+  // Memory: last frame's pixels with a point in the rows with normals (SoA, that frame's body frame, or this one's once
+  // moved), their normals and ages in frames; where a moved one lands this frame (nearest wins).
+  void project_batch(float min_r2);  // bx_, by_, bz_ -> bpixel_, brange_
+  int band_first_row() const { return Grid::row_of_elevation(cfg_.normal_elev_max_rad); }
+  int band_last_row() const { return Grid::row_of_elevation(cfg_.normal_elev_min_rad); }
+  void merge_memory();
+  void store_memory();
+  int seen_col(int c) const {  // column c of the body frame in the coverage's yaw-fixed frame
+    const int k = (c + seen_offset_cols_) % W;
+    return k < 0 ? k + W : k;
+  }
+  bool in_fov(int r, int c) const {  // inside the row's arc of columns
+    const std::size_t i = static_cast<std::size_t>(r);
+    const int d = c - fov_first_col_[i];
+    return (d < 0 ? d + W : d) < fov_cols_[i];
+  }
+  static constexpr std::size_t kMemPadded = (kPixels + kBatch - 1) / kBatch * kBatch;  // whole batches
+  std::array<float, kMemPadded> mem_x_{}, mem_y_{}, mem_z_{}, mem_nx_{}, mem_ny_{}, mem_nz_{};
+  std::array<std::uint16_t, kPixels> mem_age_{};
+  std::array<std::uint8_t, kPixels> mem_normal_{};
+  std::size_t mem_n_ = 0;
+  std::array<std::uint64_t, kPixels> carried_{};  // per pixel: range bits << 32 | memory index
+  std::array<std::uint8_t, kPixels> remembered_{};
+  std::array<std::uint16_t, kPixels> pix_age_{};  // frames since the pixel's point was measured
+  // Coverage: per row and yaw-fixed column, the frame (from 1) the field of view last covered it.
+  std::array<std::uint32_t, kPixels> seen_{};
+  std::uint32_t frame_ = 0;
+  int seen_offset_cols_ = 0;
+  double seen_yaw_rad_ = 0.0;  // the body's yaw in the coverage frame
+  std::array<std::uint8_t, kPixels> unknown_{};
+  // The field of view per row: the first column of its arc and how many (0: the row is outside).
+  std::array<int, H> fov_first_col_{}, fov_cols_{};
 };
 
 // atan2 to about 1e-5 rad, branch-light so that projection loops vectorise (bins are 1e-2 rad).

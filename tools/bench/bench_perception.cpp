@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "board/common/config.hpp"
+#include "board/common/stack.hpp"
 #include "models/sensor.hpp"
 #include "tasks/observability/observability.hpp"
 #include "tasks/panorama/panorama.hpp"
@@ -53,7 +54,7 @@ Points hall() {
 
 int bench_perception(const std::vector<std::string>& args) {
   bool json = false;
-  bool scalar = false;  // the ScanBlock's scalar carry even where the AVX-512 path is built (A/B)
+  bool scalar = false, memory = true;  // the ScanBlock's scalar carry even where the AVX-512 path is built (A/B)
   int frames = 200;
   const models::LidarModel* sensor = &models::kAvia;
   for (std::size_t i = 0; i < args.size(); ++i) {
@@ -65,11 +66,15 @@ int bench_perception(const std::vector<std::string>& args) {
                   "  and the brute-force virtual-scan sweep (p50 of 3) for the speed-up and the largest\n"
                   "  relative difference of J_obs over all candidates. Also times the safe flight corridor built\n"
                   "  from the same ScanBlock with the pilot pushing 2 m/s in a random direction. --scalar times\n"
-                  "  the ScanBlock's scalar carry where the build has the AVX-512 one (same block; for A/B).\n",
+                  "  the ScanBlock's scalar carry where the build has the AVX-512 one (same block; for A/B).\n"
+                  "  --no-memory: the panorama of the ScanBlock alone, without its memory of the\n"
+                  "  surroundings (for A/B).\n",
                   Cap::kScanBlockPoints);
       return 0;
     } else if (a == "--scalar") {
       scalar = true;
+    } else if (a == "--no-memory") {
+      memory = false;
     } else if (a == "--json") {
       json = true;
     } else if (a == "--frames" && i + 1 < args.size()) {
@@ -94,6 +99,7 @@ int bench_perception(const std::vector<std::string>& args) {
   tasks::PanoramaConfig pano_cfg;
   pano_cfg.normal_elev_min_rad = sensor->elev_min_rad;  // the sweep reads normals only in the band
   pano_cfg.normal_elev_max_rad = sensor->elev_max_rad;
+  pano_cfg.memory_frames = memory ? board::StackConfig{}.panorama_memory_frames : 0;  // as the board flies it
   const auto pano = std::make_unique<Pano>(pano_cfg);
   const auto sweep = std::make_unique<Sweep>();
   const auto sfc = std::make_unique<Sfc>();
@@ -102,6 +108,14 @@ int bench_perception(const std::vector<std::string>& args) {
   std::vector<double> t_sfc, faces;
   std::vector<float> bxs(Cap::kScanBlockPoints), bys(Cap::kScanBlockPoints), bzs(Cap::kScanBlockPoints);
   sweep->configure(*sensor, tasks::ObservabilityConfig{});
+  {
+    std::array<double, Cap::kPanoRows> half{}, centre{};
+    for (int r = 0; r < Cap::kPanoRows; ++r) {
+      half[static_cast<std::size_t>(r)] = sweep->half_width(r);
+      centre[static_cast<std::size_t>(r)] = sweep->window_centre(r);
+    }
+    pano->set_field_of_view(half.data(), centre.data());
+  }
   const Points world = hall();
   std::mt19937_64 rng(42);
   std::uniform_int_distribution<std::size_t> pick(0, world.size() - 1);
@@ -140,6 +154,7 @@ int bench_perception(const std::vector<std::string>& args) {
     const auto t0 = clock::now();
     (void)block->update(T_curr_prev.linear(), T_curr_prev.translation(), scan.data(), scan.size());
     const auto t1 = clock::now();
+    pano->move_memory(T_curr_prev.linear(), T_curr_prev.translation());
     (void)pano->build(block->x(), block->y(), block->z(), block->size(), block->R_body_block(), block->t_body_block());
     const auto t2 = clock::now();
     (void)sweep->sweep(*pano);
@@ -167,8 +182,14 @@ int bench_perception(const std::vector<std::string>& args) {
     bruteforce_sweep(*pano, *sweep, &ref);
     t_brute.push_back(us(t0, clock::now()));
   }
+  // The reference scores surfaces only: compare a sweep without the unknown pixels' prior.
+  const auto plain = std::make_unique<Sweep>();
+  tasks::ObservabilityConfig plain_cfg;
+  plain_cfg.unknown_prior_scale = 0.0;
+  plain->configure(*sensor, plain_cfg);
+  (void)plain->sweep(*pano);
   double max_rel = 0.0;
-  for (int k = 0; k < Cap::kYawCandidates; ++k) max_rel = std::max(max_rel, std::abs(sweep->j(k) - ref[k]) / ref[k]);
+  for (int k = 0; k < Cap::kYawCandidates; ++k) max_rel = std::max(max_rel, std::abs(plain->j(k) - ref[k]) / ref[k]);
   const double brute_p50 = percentile(t_brute, 0.5);
   const double sweep_p50 = percentile(t_sweep, 0.5);
   const double speedup = sweep_p50 > 0 ? brute_p50 / sweep_p50 : 0.0;

@@ -12,6 +12,7 @@
 
 #include "board/common/options.hpp"
 #include "board/sil/sil_board.hpp"
+#include "tools/eval/stats.hpp"
 #include "tools/eval/trajectory_eval.hpp"
 #include "tools/quantize/states_io.hpp"
 #include "tools/sim/planner.hpp"
@@ -109,6 +110,7 @@ class Flight {
   std::ofstream trace_;
   double min_clearance_ = 1e9, yaw_rate_abs_ = 0.0, lambda_sum_ = 0.0, corridor_violation_max_ = 0.0;
   int collisions_ = 0, flying_frames_ = 0, samples_ = 0;
+  std::vector<double> heading_gap_deg_, obs_gain_;  // per frame with a sweep
   bool in_collision_ = false, recorded_now_ = false, have_scan_ = false;
   double clearance_ = 0.0;
   sim::Frame frame_;
@@ -195,7 +197,7 @@ int Flight::setup(std::string* error) {
   nan_rng_.seed(cfg_.seed);
   trace_.open(cfg_.out_dir + "/trace.csv");
   trace_ << "t_s,yaw_rad,yaw_rate_rad_s,lambda_p,lambda_v,lambda_a,lambda_yaw_rate,lambda_obs,j_obs_current,"
-            "best_heading_rad\n";
+            "best_heading_rad,j_obs_best,unknown_current,unknown_pano\n";
   return 0;
 }
 
@@ -264,7 +266,13 @@ void Flight::record_estimate() {
   const double yaw_true = yaw_of(truth_at_scan_.q_world_body.toRotationMatrix());
   trace_ << truth_at_scan_.t_s << ',' << yaw_true << ',' << fl_.world->vehicle().state().w_body_rps.z() << ','
          << w.lambda_p << ',' << w.lambda_v << ',' << w.lambda_a << ',' << w.lambda_yaw_rate << ',' << w.lambda_obs
-         << ',' << jnum(r.j_current) << ',' << std::remainder(yaw_true + r.best_yaw_body_rad, 2 * kPi) << '\n';
+         << ',' << jnum(r.j_current) << ',' << std::remainder(yaw_true + r.best_yaw_body_rad, 2 * kPi) << ','
+         << jnum(r.best_j) << ',' << r.unknown_current << ','
+         << static_cast<double>(stack().tasks.pano.stats().unknown_pixels) / board::Pano::kPixels << '\n';
+  if (r.informative_pixels > 0 && r.best_j > 0.0) {  // the yaw behaviour: how far and how much better the best heading is
+    heading_gap_deg_.push_back(std::fabs(r.best_yaw_body_rad) * 180.0 / kPi);
+    obs_gain_.push_back(r.j_current / r.best_j);
+  }
   lambda_sum_ += w.lambda_obs;
   ++samples_;
   if (states_.is_open()) (void)states_.append(stack().tasks.policy.last_input());
@@ -384,6 +392,12 @@ void Flight::write_metrics(const eval::ApeStats& a, bool ape_ok) const {
     << ", \"frame_ms_p99\": " << jnum(pct(frame_ms_, 0.99)) << ", \"frame_ms_max\": " << jnum(pct(frame_ms_, 1.0))
     << ", \"yaw_rate_abs_mean\": " << jnum(flying_frames_ ? yaw_rate_abs_ / flying_frames_ : 0.0)
     << ", \"lambda_obs_mean\": " << jnum(samples_ ? lambda_sum_ / samples_ : 0.0)
+    << ", \"heading_gap_deg_median\": " << jnum(heading_gap_deg_.empty() ? 0.0 : eval::median(heading_gap_deg_))
+    << ", \"obs_gain_median\": " << jnum(obs_gain_.empty() ? 0.0 : eval::median(obs_gain_)) << ", \"obs_gain_over_2_frac\": "
+    << jnum(obs_gain_.empty() ? 0.0
+                              : static_cast<double>(std::count_if(obs_gain_.begin(), obs_gain_.end(),
+                                                                  [](double g) { return g >= 2.0; })) /
+                                    static_cast<double>(obs_gain_.size()))
     << ", \"diverged\": " << (diverged ? "true" : "false") << ", \"sensor\": \"" << cfg_.sensor.name
     << "\", \"pilot\": \"" << cfg_.pilot << "\", \"fault\": \"" << cfg_.fault << "\", \"safe_mode_entries\": "
     << es.safe_mode_entries << ", \"lio_degraded_scans\": " << st.tasks.lio.status().degraded_scans
