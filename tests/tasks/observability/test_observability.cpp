@@ -209,3 +209,114 @@ TEST_CASE("a mounted sensor's windows: yawed, rolled and pitched mounts", "[perc
   CHECK(mounted.elevation_min_rad() == Approx(models::deg(-68.6)).margin(models::deg(1.0)));
   CHECK(mounted.elevation_max_rad() == Approx(models::deg(12.8)).margin(models::deg(1.0)));
 }
+
+namespace {
+// A panorama with memory whose coverage follows the sweep's field of view (as the board wires it).
+void remember_like_the_board(Pano* pano, const Sweep& sweep) {
+  PanoramaConfig pc;
+  pc.memory_frames = 100;
+  pc.normal_elev_min_rad = sweep.elevation_min_rad();
+  pc.normal_elev_max_rad = sweep.elevation_max_rad();
+  pano->configure(pc);
+  std::array<double, 180> half{}, centre{};
+  for (int r = 0; r < 180; ++r) {
+    half[static_cast<std::size_t>(r)] = sweep.half_width(r);
+    centre[static_cast<std::size_t>(r)] = sweep.window_centre(r);
+  }
+  pano->set_field_of_view(half.data(), centre.data());
+}
+
+// Points of `all` the sensor sees from the origin at heading 0 (Avia: +-35.2 deg, -38.6..+38.6 deg).
+Points in_view(const Points& all) {
+  Points v;
+  for (const auto& q : all) {
+    const double az = std::atan2(q.y, q.x), el = std::atan2(q.z, std::hypot(q.x, q.y));
+    if (std::fabs(az) <= 0.5 * models::kAvia.fov_h_rad && el >= models::kAvia.elev_min_rad &&
+        el <= models::kAvia.elev_max_rad) {
+      v.push_back(q);
+    }
+  }
+  return v;
+}
+}  // namespace
+
+TEST_CASE("unknown pixels: a panorama with nothing in it gives a flat curve and no preference", "[perception]") {
+  static Pano never, looked;
+  static Sweep sweep;
+  PanoramaConfig pc;
+  pc.memory_frames = 100;
+  never.configure(pc);  // its field of view never set: it has covered nothing, all of it is unknown
+  build(&never, Points{});
+  CHECK(sweep.sweep(never) == Status::kEmpty);
+  CHECK(never.stats().unknown_pixels == 180u * 360u);
+  for (int k = 1; k < 360; ++k) CHECK(sweep.j(k) == sweep.j(0));
+  CHECK(sweep.result().unknown_current == Approx(1.0));
+  // Looked ahead and saw nothing: ahead is open (not unknown), the rest unknown; still flat.
+  remember_like_the_board(&looked, sweep);
+  build(&looked, Points{});
+  CHECK(sweep.sweep(looked) == Status::kEmpty);
+  for (int k = 1; k < 360; ++k) CHECK(sweep.j(k) == sweep.j(0));
+  CHECK(sweep.result().unknown_current == Approx(0.0));
+  CHECK(sweep.result().unknown_cobs[4] == Approx(1.0));
+}
+
+TEST_CASE("unknown pixels get the prior: an unseen heading is neither forbidden nor preferred", "[perception]") {
+  // A closed box room; the sensor has looked only ahead, so behind is unknown.
+  Points room;
+  aware::tools::add_box(&room, Vec3(-6.0, -4.0, -1.5), Vec3(6.0, 4.0, 2.5), 0.05);
+  const Points seen = in_view(room);
+  static Pano pano;
+  static Sweep with_prior, without;
+  ObservabilityConfig none;
+  none.unknown_prior_scale = 0.0;
+  without.configure(models::kAvia, none);
+  remember_like_the_board(&pano, with_prior);
+  build(&pano, seen);
+  REQUIRE(with_prior.sweep(pano) == Status::kOk);
+  REQUIRE(without.sweep(pano) == Status::kOk);
+  const double nothing = 6.0 / with_prior.config().regularisation;
+  INFO("J ahead " << with_prior.j(cand(0)) << ", behind " << with_prior.j(cand(180)) << " (without the prior "
+                  << without.j(cand(180)) << ", nothing " << nothing << "); unknown behind "
+                  << with_prior.result().unknown_cobs[4]);
+  CHECK(with_prior.result().unknown_current < 0.05);
+  CHECK(with_prior.result().unknown_cobs[4] > 0.95);  // c_obs sample 4 looks back (180 deg)
+  CHECK(without.j(cand(180)) == Approx(nothing).epsilon(1e-9));  // today's "constrains nothing"
+  CHECK(with_prior.j(cand(180)) < 0.5 * nothing);                 // not forbidden
+  // Nor preferred: behind scores like the average of what was seen (here: the view ahead).
+  CHECK(std::fabs(std::log(with_prior.j(cand(180)) / with_prior.j(cand(0)))) < std::log(2.0));
+  CHECK(with_prior.j(cand(0)) == Approx(without.j(cand(0))).epsilon(1e-9));  // seen headings are unchanged
+}
+
+TEST_CASE("the memory carries the surroundings: a wall seen before stays behind the vehicle after it turns", "[perception]") {
+  Points room;
+  aware::tools::add_box(&room, Vec3(-6.0, -4.0, -1.5), Vec3(6.0, 4.0, 2.5), 0.05);
+  static Pano pano;
+  static Sweep sweep;
+  remember_like_the_board(&pano, sweep);
+  // Look ahead, then turn by 180 deg in 18 steps of 10 deg, each frame seeing only its own view.
+  const Mat3 step = Eigen::AngleAxisd(-10.0 * kPi / 180.0, Vec3::UnitZ()).toRotationMatrix();  // p_curr = R p_prev
+  Mat3 R_body_world = Mat3::Identity();
+  for (int f = 0; f <= 18; ++f) {
+    if (f > 0) {
+      pano.move_memory(step, Vec3::Zero());
+      R_body_world = step * R_body_world;
+    }
+    Points body;
+    for (const auto& q : room) {
+      const Vec3 b = R_body_world * Vec3(q.x, q.y, q.z);
+      body.push_back({static_cast<float>(b.x()), static_cast<float>(b.y()), static_cast<float>(b.z())});
+    }
+    build(&pano, in_view(body));
+  }
+  REQUIRE(sweep.sweep(pano) == Status::kOk);
+  INFO("remembered " << pano.stats().remembered_pixels << ", unknown " << pano.stats().unknown_pixels << ", J ahead "
+                     << sweep.j(cand(0)) << ", behind " << sweep.j(cand(180)));
+  CHECK(pano.stats().remembered_pixels > 5000);
+  CHECK(sweep.result().unknown_cobs[4] < 0.05);  // where it looked first is behind it now, and known
+  // The first wall, now behind, is in the panorama where it is: x < 0 in the body frame.
+  int behind = 0;
+  for (int c = 0; c < 360; ++c) {
+    if (pano.has_point(90, c) && pano.remembered(90, c) && pano.point(90, c).x() < -5.5) ++behind;
+  }
+  CHECK(behind > 20);
+}
