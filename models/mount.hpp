@@ -20,6 +20,7 @@ struct SensorMount {
   double imu_rpy_deg[3] = {0.0, 0.0, 0.0};    // R_body_imu (the IMU at the body origin)
   // What the LIO refines online from these starting values (estimate_calibration = rotation,time).
   bool estimate_rotation = false, estimate_translation = false, estimate_time_offset = false;
+  bool estimates_calibration() const { return estimate_rotation || estimate_translation || estimate_time_offset; }
 
   bool is_identity() const {
     for (int i = 0; i < 3; ++i)

@@ -191,7 +191,6 @@ class LioTask {
 
   LioConfig cfg_{};
   bool mounted_ = false;  // a LiDAR extrinsic other than the identity
-  DurationNs offset_{};  // the LiDAR's time offset: stamps + this = the IMU clock
   Ingest ingest_{};
   LioStatus status_{};
   LioState x_{};

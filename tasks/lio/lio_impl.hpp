@@ -89,7 +89,6 @@ template <std::size_t S, std::size_t V, int K, std::size_t I>
 void LioTask<S, V, K, I>::configure(const LioConfig& cfg) {
   cfg_ = cfg;
   mounted_ = !cfg.R_body_lidar.isIdentity(0.0) || !cfg.t_body_lidar_m.isZero(0.0) || cfg.estimates_calibration();
-  offset_ = DurationNs::from_s(cfg.lidar_time_offset_s);
   map_.configure(cfg.map_voxel_m, cfg.map_min_distance_m);
   reset();
 }
@@ -100,7 +99,6 @@ void LioTask<S, V, K, I>::reset() {
   status_.R_body_lidar = cfg_.R_body_lidar;
   status_.t_body_lidar_m = cfg_.t_body_lidar_m;
   status_.lidar_time_offset_s = cfg_.lidar_time_offset_s;
-  offset_ = DurationNs::from_s(cfg_.lidar_time_offset_s);
   x_ = LioState{};
   P_.setIdentity();
   P_ *= 1e-4;
@@ -194,112 +192,6 @@ Status LioTask<S, V, K, I>::add_checked_imu(const ImuSample& s_imu, bool gap) {
   }
   imu_[imu_n_++] = s;
   return st;
-}
-
-template <std::size_t S, std::size_t V, int K, std::size_t I>
-void LioTask<S, V, K, I>::predict(const Vec3& gyro, const Vec3& accel, double dt) {
-  if (!(dt > 0.0)) return;
-  const Vec3 w = gyro - x_.gyro_bias;
-  const Vec3 a_body = accel - x_.accel_bias;
-  const Mat3 R = x_.R_world_body;
-  const Vec3 a_world = R * a_body + x_.gravity_m_s2;
-  Mat<18, 18> F = Mat<18, 18>::Identity();
-  F.template block<3, 3>(0, 0) = lio_detail::so3_exp(-w * dt);
-  F.template block<3, 3>(0, 9) = -Mat3::Identity() * dt;
-  F.template block<3, 3>(3, 6) = Mat3::Identity() * dt;
-  F.template block<3, 3>(6, 0) = -R * lio_detail::skew(a_body) * dt;
-  F.template block<3, 3>(6, 12) = -R * dt;
-  F.template block<3, 3>(6, 15) = Mat3::Identity() * dt;
-  x_.p_world_m += x_.v_world_m_s * dt + 0.5 * a_world * dt * dt;
-  x_.v_world_m_s += a_world * dt;
-  x_.R_world_body = R * lio_detail::so3_exp(w * dt);
-  // Coefficient-based products: Eigen's blocked GEMM for 18 x 18 would take its blocks with
-  // alloca, a dynamically sized frame in the cycle path (tools/stack-usage).
-  const Mat<18, 18> FP = F.lazyProduct(P_);
-  P_ = FP.lazyProduct(F.transpose());
-  const double qg = cfg_.gyro_noise_rad_s * dt, qa = cfg_.accel_noise_m_s2 * dt;
-  P_.diagonal().template segment<3>(0).array() += qg * qg;
-  P_.diagonal().template segment<3>(6).array() += qa * qa;
-  P_.diagonal().template segment<3>(9).array() += cfg_.gyro_bias_walk * cfg_.gyro_bias_walk * dt;
-  P_.diagonal().template segment<3>(12).array() += cfg_.accel_bias_walk * cfg_.accel_bias_walk * dt;
-  if (cfg_.estimates_calibration()) {  // the calibration states are constant but for a slow walk
-    Pac_ = F.lazyProduct(Pac_);
-    Pcc_.diagonal().template head<3>().array() += cfg_.extrinsic_rotation_walk * cfg_.extrinsic_rotation_walk * dt;
-    Pcc_.diagonal().template segment<3>(3).array() +=
-        cfg_.extrinsic_translation_walk * cfg_.extrinsic_translation_walk * dt;
-    Pcc_(6, 6) += cfg_.time_offset_walk * cfg_.time_offset_walk * dt;
-  }
-}
-
-// Integrates the buffered IMU up to t_s, recording deskew nodes along the way. A sample is the
-// rate at its stamp, so between two samples the mean of the line through them is used (the
-// midpoint rule, as FAST-LIO averages consecutive samples); holding each sample until the next
-// would lag the state by half an IMU period. Past the last sample, it is held.
-template <std::size_t S, std::size_t V, int K, std::size_t I>
-void LioTask<S, V, K, I>::propagate_to(double t_s) {
-  auto step = [&](const Vec3& gyro, const Vec3& accel, double t_next_s) {
-    if (nodes_n_ == nodes_.size()) {  // keep the latest ones
-      for (std::size_t k = 1; k < nodes_.size(); ++k) nodes_[k - 1] = nodes_[k];
-      --nodes_n_;
-    }
-    const Vec3 w = gyro - x_.gyro_bias;
-    const Vec3 a = x_.R_world_body * (accel - x_.accel_bias) + x_.gravity_m_s2;
-    nodes_[nodes_n_++] = Node{t_state_s_, x_.R_world_body, x_.p_world_m, x_.v_world_m_s, a, w};
-    predict(gyro, accel, t_next_s - t_state_s_);
-  };
-  std::size_t used = 0;
-  while (used < imu_n_ && imu_[used].stamp.to_s() <= t_s) {
-    const ImuSample& next = imu_[used];
-    const double t0 = last_imu_.stamp.to_s(), t1 = next.stamp.to_s();
-    // The line through the two samples, at the middle of [t_state, t1].
-    const double u = t1 > t0 ? std::clamp((0.5 * (t_state_s_ + t1) - t0) / (t1 - t0), 0.0, 1.0) : 1.0;
-    step(last_imu_.gyro_rad_s + u * (next.gyro_rad_s - last_imu_.gyro_rad_s),
-         last_imu_.accel_m_s2 + u * (next.accel_m_s2 - last_imu_.accel_m_s2), t1);
-    t_state_s_ = std::max(t_state_s_, t1);
-    last_imu_ = next;
-    ++used;
-  }
-  for (std::size_t k = used; k < imu_n_; ++k) imu_[k - used] = imu_[k];
-  imu_n_ -= used;
-  if (t_s > t_state_s_) {
-    step(last_imu_.gyro_rad_s, last_imu_.accel_m_s2, t_s);
-    t_state_s_ = t_s;
-  }
-}
-
-template <std::size_t S, std::size_t V, int K, std::size_t I>
-void LioTask<S, V, K, I>::prepare_deskew(const Mat3& R1, const Vec3& p1) {
-  const Mat3 R1t = R1.transpose();
-  for (std::size_t k = 0; k < nodes_n_; ++k) {
-    const Node& n = nodes_[k];
-    deskew_[k] = DeskewNode{n.t_s, R1t * n.R, R1t * (n.p - p1), R1t * n.v, 0.5 * (R1t * n.a_world), n.w_body};
-  }
-}
-
-template <std::size_t S, std::size_t V, int K, std::size_t I>
-Vec3 LioTask<S, V, K, I>::deskew(double t_s, const Vec3& p_body, std::size_t* cursor) const {
-  std::size_t k = *cursor;
-  if (k >= nodes_n_ || deskew_[k].t_s > t_s) k = 0;  // points out of time order: search again
-  while (k + 1 < nodes_n_ && deskew_[k + 1].t_s <= t_s) ++k;
-  *cursor = k;
-  const DeskewNode& n = deskew_[k];
-  const double dt = t_s - n.t_s;
-  // Exp(phi) p by Rodrigues; within one IMU interval |phi| is small, where the series of
-  // sin(th)/th and (1 - cos th)/th^2 to th^6 is exact to double precision (next term < 3e-14).
-  const Vec3 phi = n.w_body_rad_s * dt;
-  const double th2 = phi.squaredNorm();
-  double s, c;
-  if (th2 < 1e-2) {
-    s = 1.0 - th2 / 6.0 * (1.0 - th2 / 20.0 * (1.0 - th2 / 42.0));
-    c = 0.5 - th2 / 24.0 * (1.0 - th2 / 30.0 * (1.0 - th2 / 56.0));
-  } else {
-    const double th = std::sqrt(th2);
-    s = std::sin(th) / th;
-    c = (1.0 - std::cos(th)) / th2;
-  }
-  const Vec3 wxp = phi.cross(p_body);
-  const Vec3 rotated = p_body + s * wxp + c * phi.cross(wxp);
-  return n.R_end_node * rotated + n.p_end_m + n.v_end_m_s * dt + n.half_a_end_m_s2 * (dt * dt);
 }
 
 // The plane through the k nearest map points of registration point i (at pw in the world), as
@@ -539,7 +431,6 @@ void LioTask<S, V, K, I>::apply_calibration(const Vec<7>& c) {
                      cfg_.estimate_time_offset ? 1.0 : 0.0)
                         .finished();
   status_.calibration_sigma = Pcc_.diagonal().cwiseSqrt().cwiseProduct(on);
-  offset_ = DurationNs::from_s(status_.lidar_time_offset_s);
 }
 
 template <std::size_t S, std::size_t V, int K, std::size_t I>
@@ -601,9 +492,6 @@ Status LioTask<S, V, K, I>::process_scan(TimeNs scan_start, DurationNs duration,
   }
   const LioState before = x_;
   const Mat<18, 18> P_before = P_;
-  const Mat<18, 7> Pac_before = Pac_;
-  const Mat<7, 7> Pcc_before = Pcc_;
-  const LioStatus calib_before = status_;
   nodes_n_ = 0;
   propagate_to(t1);
   const Mat3 R1 = x_.R_world_body;
@@ -643,15 +531,11 @@ Status LioTask<S, V, K, I>::process_scan(TimeNs scan_start, DurationNs duration,
       v_end_body_ = x_.R_world_body.transpose() * x_.v_world_m_s;
     }
     st = cfg_.estimates_calibration() ? update<7>() : update<0>();
+    // A failed update returns before it touches the covariance or the calibration: only the
+    // iterated state needs restoring.
     if (st == Status::kNumericalFailure) {  // keep the prediction, not a broken update
       x_ = before;
       P_ = P_before;
-      Pac_ = Pac_before;
-      Pcc_ = Pcc_before;
-      status_.R_body_lidar = calib_before.R_body_lidar;
-      status_.t_body_lidar_m = calib_before.t_body_lidar_m;
-      status_.lidar_time_offset_s = calib_before.lidar_time_offset_s;
-      offset_ = DurationNs::from_s(status_.lidar_time_offset_s);
       nodes_n_ = 0;
       propagate_to(t1);
     }
@@ -666,7 +550,7 @@ Status LioTask<S, V, K, I>::process_scan(TimeNs scan_start, DurationNs duration,
     x_ = before;  // report the last good state
     P_ = P_before;
     out->state = x_;
-    out->stamp = scan_start + duration + offset_;
+    out->stamp = scan_start + duration + DurationNs::from_s(status_.lidar_time_offset_s);
     return status_.last = Status::kNumericalFailure;
   }
   if (st == Status::kOk && reg_n_ > 0) {
@@ -688,7 +572,7 @@ Status LioTask<S, V, K, I>::process_scan(TimeNs scan_start, DurationNs duration,
       q = PointXYZ{v.x(), v.y(), v.z()};
     }
   }
-  out->stamp = scan_start + duration + offset_;
+  out->stamp = scan_start + duration + DurationNs::from_s(status_.lidar_time_offset_s);
   out->state = x_;
   Mat6 C;
   C << P_.template block<3, 3>(0, 0), P_.template block<3, 3>(0, 3), P_.template block<3, 3>(3, 0),
@@ -703,3 +587,5 @@ Status LioTask<S, V, K, I>::process_scan(TimeNs scan_start, DurationNs duration,
 }
 
 }  // namespace aware::tasks
+
+#include "tasks/lio/lio_propagation_impl.hpp"

@@ -147,8 +147,7 @@ int bench_lio(const std::vector<std::string>& args) {
                 r.extrinsic_rotation_error0_deg, r.extrinsic_rotation_error_deg, r.extrinsic_translation_error0_mm,
                 r.extrinsic_translation_error_mm, r.time_offset_error0_ms, r.time_offset_error_ms,
                 models::calibration_list(cfg.mount).c_str());
-    if (cfg.lio.estimates_calibration() || cfg.mount.estimate_rotation || cfg.mount.estimate_translation ||
-        cfg.mount.estimate_time_offset) {
+    if (cfg.mount.estimates_calibration()) {
       const auto& sg = st.calibration_sigma;
       std::printf("  calibration    the filter's sigma: rotation %.3f deg, translation %.2f mm, time offset %.3f ms\n",
                   sg.head<3>().maxCoeff() * 180.0 / kPi, sg.segment<3>(3).maxCoeff() * 1e3, sg[6] * 1e3);

@@ -413,7 +413,7 @@ void Flight::write_metrics(const eval::ApeStats& a, bool ape_ok) const {
     << mt.lidar_xyz_m[2] << "], \"lidar_time_offset_ms\": " << mt.lidar_time_offset_s * 1e3 << ", \"imu_rpy_deg\": ["
     << mt.imu_rpy_deg[0] << ", " << mt.imu_rpy_deg[1] << ", " << mt.imu_rpy_deg[2] << "], \"estimate_calibration\": \""
     << models::calibration_list(mt).c_str() << "\"}";
-  if (mt.estimate_rotation || mt.estimate_translation || mt.estimate_time_offset) {
+  if (mt.estimates_calibration()) {
     // What the LIO refined the mount to, and its own sigmas.
     const tasks::LioStatus& ls = st.tasks.lio.status();
     double rpy[3];
