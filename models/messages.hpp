@@ -61,6 +61,8 @@ struct ObservabilityResult {
   double h = 0.0, g = 0.0, c = 0.0;  // J_obs(d) ~ 1/2 h d^2 + g d + c, d = yaw offset (rad)
   bool fit_valid = false;
   bool clamped = false;              // the landscape was concave here; h was clamped
+  bool guided = false;               // h, g pull toward target_yaw_body_rad beyond the fit window
+  double target_yaw_body_rad = 0.0;  // the quadratic's minimum (guided) or the local fit's vertex
   double best_yaw_body_rad = 0.0;    // global minimum of the sweep, wrapped to [-pi, pi)
   double best_j = 0.0;
   double j_current = 0.0;            // at the current heading (offset 0)

@@ -12,7 +12,7 @@ function(aware_add_test name)
   # Catch2 2.13 passes PROPERTIES through a command line that splits lists, so a test with two
   # labels would lose the second; label the discovered tests in a ctest include file instead.
   set(label_file ${CMAKE_CURRENT_BINARY_DIR}/${name}_labels.cmake)
-  file(WRITE ${label_file} "if(${name}_TESTS)\n  set_tests_properties(\${${name}_TESTS} PROPERTIES LABELS \"${T_LABELS}\")\nendif()\n")
+  file(WRITE ${label_file} "if(${name}_TESTS)\n  set_tests_properties(\${${name}_TESTS} PROPERTIES LABELS \"${T_LABELS}\" SKIP_RETURN_CODE 77)\nendif()\n")
   set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${label_file})
 endfunction()
 
@@ -21,6 +21,7 @@ target_link_libraries(aware_test_support INTERFACE aware_core aware_hal)
 target_include_directories(aware_test_support INTERFACE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/tests)
 
 aware_add_test(test_containers LABELS unit SOURCES core/test_containers.cpp LIBS aware_core)
+aware_add_test(test_parse LABELS unit fault SOURCES core/test_parse.cpp LIBS aware_core)
 aware_add_test(test_perf_counter LABELS unit timing SOURCES core/test_perf_counter.cpp LIBS aware_core)
 aware_add_test(test_scheduling LABELS unit SOURCES core/test_scheduling.cpp LIBS aware_test_support)
 aware_add_test(test_deadline LABELS timing SOURCES core/test_deadline.cpp LIBS aware_test_support)
@@ -127,12 +128,32 @@ aware_add_test(test_policy_task LABELS policy fault SOURCES tasks/policy/test_po
 aware_add_test(test_can LABELS unit fault SOURCES hal/test_can.cpp LIBS aware_hal_can)
 aware_add_test(test_can_messages LABELS unit fault SOURCES models/test_can_messages.cpp LIBS aware_models)
 target_compile_definitions(test_can_messages PRIVATE AWARE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-add_executable(fuzz_udp_frame fuzz/fuzz_udp_frame.cpp)
-target_link_libraries(fuzz_udp_frame PRIVATE aware_hal_can)
-set_target_properties(fuzz_udp_frame PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
-add_test(NAME "fuzz: udp frame decoder on its corpus"
-         COMMAND fuzz_udp_frame ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/udp_frame 20000)
-set_tests_properties("fuzz: udp frame decoder on its corpus" PROPERTIES LABELS "fuzz;fault")
+# Fuzz targets (tests/fuzz): each defines LLVMFuzzerTestOneInput. With g++ they link a driver that
+# replays the corpus plus MUTATIONS seeded mutations per file (the `fuzz` label); configured with
+# -DAWARE_LIBFUZZER=ON under clang they link libFuzzer instead (tools/fuzz runs the campaigns).
+option(AWARE_LIBFUZZER "build the fuzz targets with clang's libFuzzer" OFF)
+function(aware_add_fuzz name corpus mutations)
+  add_executable(${name} fuzz/${name}.cpp)
+  target_link_libraries(${name} PRIVATE ${ARGN})
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  if(AWARE_LIBFUZZER)
+    target_compile_options(${name} PRIVATE -fsanitize=fuzzer)
+    target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+    set(run ${name} -runs=${mutations} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/${corpus})
+  else()
+    target_sources(${name} PRIVATE fuzz/fuzz_driver.cpp)
+    set(run ${name} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/${corpus} ${mutations})
+  endif()
+  add_test(NAME "fuzz: ${name} on its corpus and fresh mutations" COMMAND ${run}
+           WORKING_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  set_tests_properties("fuzz: ${name} on its corpus and fresh mutations" PROPERTIES LABELS "fuzz;fault" TIMEOUT 120)
+endfunction()
+aware_add_fuzz(fuzz_udp_frame udp_frame 20000 aware_hal_can)
+aware_add_fuzz(fuzz_map map 20000 aware_sim)
+aware_add_fuzz(fuzz_policy policy 1000 aware_tasks)
+aware_add_fuzz(fuzz_files files 1500 aware_quantize aware_sim)
+aware_add_fuzz(fuzz_sector sector 40000 aware_models)
 add_test(NAME "interop: python3-can udp_multicast <-> aware can"
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/interop/test_python_can.py $<TARGET_FILE:aware>)
 set_tests_properties("interop: python3-can udp_multicast <-> aware can" PROPERTIES LABELS "interop" SKIP_RETURN_CODE 77
@@ -153,5 +174,8 @@ set_tests_properties("hil: two processes over udp multicast (mount)" PROPERTIES 
 # the printed defaults parse back; the jitter measurement runs (its figures are reported, not
 # asserted).
 add_test(NAME "aware-fc: configuration errors exit with status 2"
-         COMMAND sh -c "b=$<TARGET_FILE:aware-fc>; for c in 'bogus=1' 'cpu=abc' 'priority=200' 'lock_memory=maybe' 'sensor=velodyne' '--config /nonexistent.conf' 'noequals'; do $b $c >/dev/null 2>&1; test $? -eq 2 || exit 1; done; $b --print-config > /tmp/aware_fc_test.conf && $b --config /tmp/aware_fc_test.conf --jitter 0.2 cpu=-1 priority=0 lock_memory=false | grep -q latency_us_p99")
+         COMMAND sh -c "b=$<TARGET_FILE:aware-fc>; for c in 'bogus=1' 'cpu=abc' 'cpu=1.5' 'priority=200' 'priority=' 'duration=nan' 'lock_memory=maybe' 'sensor=velodyne' 'method=static:1e9' 'method=bogus' '--config /nonexistent.conf' '--config /tmp' 'noequals'; do $b $c >/dev/null 2>&1; test $? -eq 2 || exit 1; done; $b --print-config > /tmp/aware_fc_test.conf && $b --config /tmp/aware_fc_test.conf --jitter 0.2 cpu=-1 priority=0 lock_memory=false | grep -q latency_us_p99")
 set_tests_properties("aware-fc: configuration errors exit with status 2" PROPERTIES LABELS "unit;fault")
+add_test(NAME "aware-fc: an error names the file, line, key and bad value; a NUL byte is refused"
+         COMMAND sh -c "b=$<TARGET_FILE:aware-fc>; d=$(mktemp -d); printf 'cpu = 1\\npriority = 2x\\n' > $d/a.conf; $b --config $d/a.conf --print-config 2> $d/err; test $? -eq 2 && grep -qF \"$d/a.conf:2: priority must be an integer in [0, 99], got '2x'\" $d/err && printf 'method = static:5\\0000\\n' > $d/n.conf && ! $b --config $d/n.conf --print-config 2> $d/err2 && grep -q 'NUL byte' $d/err2 && $b method=fixed-fast cpu=-1 --print-config | grep -q '^method = fixed-fast$'; r=$?; rm -rf $d; exit $r")
+set_tests_properties("aware-fc: an error names the file, line, key and bad value; a NUL byte is refused" PROPERTIES LABELS "unit;fault")

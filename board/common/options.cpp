@@ -1,5 +1,7 @@
 #include "board/common/options.hpp"
 
+#include "core/parse.hpp"
+
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -17,12 +19,8 @@ bool configure_method(const char* m, StackConfig* sc, char* why, std::size_t why
     return true;
   }
   if (std::strncmp(m, "static:", 7) == 0) {
-    char* end = nullptr;
-    const double lambda = std::strtod(m + 7, &end);
-    if (m[7] == '\0' || *end != '\0' || !(lambda >= 0.0 && lambda <= 1e5)) {
-      std::snprintf(why, why_len, "static:LAMBDA needs a lambda_obs in [0, 100000], got '%s'", m + 7);
-      return false;
-    }
+    double lambda = 0.0;
+    if (!parse_real("static:LAMBDA's lambda_obs", m + 7, 0.0, 1e5, &lambda, why, why_len)) return false;
     sc->yaw_mode = tasks::YawMode::kObservability;
     sc->static_weights.lambda_obs = lambda;
     return true;

@@ -6,6 +6,7 @@
 //   aware-fc [--config FILE] [key=value ...]     run the executive (keys as in the file)
 //   aware-fc --jitter SECONDS [key=value ...]    cyclictest-style wake-up latency of the loop
 //   aware-fc --print-config [--config FILE] [key=value ...]   the configuration in effect, as a file
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -15,8 +16,10 @@
 #include <sstream>
 #include <string>
 
+#include "board/common/options.hpp"
 #include "board/fc-n305/rt_setup.hpp"
 #include "board/hil/hil.hpp"
+#include "core/parse.hpp"
 
 namespace {
 
@@ -42,7 +45,15 @@ const char* kKeyOrder[] = {"can", "method", "policy", "sensor", "cpu", "priority
                            "rig_timeout", "lidar_rpy_deg", "lidar_xyz_m", "lidar_time_offset_ms", "imu_rpy_deg",
                            "estimate_calibration"};
 
-bool parse_kv(const std::string& line, std::map<std::string, std::string>* kv, std::string* error) {
+// Where each key's value came from ("FILE:LINE", "command line" or "default"), for the errors.
+using Origins = std::map<std::string, std::string>;
+
+bool parse_kv(const std::string& line, const std::string& origin, std::map<std::string, std::string>* kv,
+              Origins* origins, std::string* error) {
+  if (line.find('\0') != std::string::npos) {  // a NUL would cut the value short where it is read as a C string
+    *error = "a NUL byte in the line";
+    return false;
+  }
   std::string s = line.substr(0, line.find('#'));
   const auto eq = s.find('=');
   const auto trim = [](std::string t) {
@@ -62,20 +73,25 @@ bool parse_kv(const std::string& line, std::map<std::string, std::string>* kv, s
     return false;
   }
   (*kv)[k] = v;
+  (*origins)[k] = origin;
   return true;
 }
 
-bool number(const std::map<std::string, std::string>& kv, const char* key, double lo, double hi, double* out,
-            std::string* error) {
+// "ORIGIN: KEY must be ..., got 'VALUE'" (strict: the whole value is the number, in range).
+bool number(const std::map<std::string, std::string>& kv, const Origins& origins, const char* key, double lo,
+            double hi, bool integer, double* out, std::string* error) {
   const auto it = kv.find(key);
   if (it == kv.end()) return true;
-  char* end = nullptr;
-  const double v = std::strtod(it->second.c_str(), &end);
-  if (it->second.empty() || *end != '\0' || !(v >= lo && v <= hi)) {
-    *error = std::string(key) + " must be a number in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
+  char why[256];
+  std::int64_t n = 0;
+  const bool ok = integer ? aware::parse_int(key, it->second.c_str(), static_cast<std::int64_t>(lo),
+                                             static_cast<std::int64_t>(hi), &n, why, sizeof why)
+                          : aware::parse_real(key, it->second.c_str(), lo, hi, out, why, sizeof why);
+  if (!ok) {
+    *error = origins.at(key) + ": " + why;
     return false;
   }
-  *out = v;
+  if (integer) *out = static_cast<double>(n);
   return true;
 }
 
@@ -83,11 +99,12 @@ bool number(const std::map<std::string, std::string>& kv, const char* key, doubl
 
 int main(int argc, char** argv) {
   std::map<std::string, std::string> kv;
+  Origins origins;
   std::string error;
   {
     std::istringstream d(kDefaults);
     std::string line;
-    while (std::getline(d, line)) (void)parse_kv(line, &kv, &error);
+    while (std::getline(d, line)) (void)parse_kv(line, "default", &kv, &origins, &error);
   }
   double jitter_s = 0;
   bool print_config = false;
@@ -113,20 +130,19 @@ int main(int argc, char** argv) {
       int n = 0;
       while (std::getline(f, line)) {
         ++n;
-        if (!parse_kv(line, &kv, &error)) {
+        if (!parse_kv(line, std::string(argv[i]) + ":" + std::to_string(n), &kv, &origins, &error)) {
           std::fprintf(stderr, "aware-fc: %s:%d: %s\n", argv[i], n, error.c_str());
           return 2;
         }
       }
     } else if (a == "--jitter" && i + 1 < argc) {
-      char* end = nullptr;
-      jitter_s = std::strtod(argv[++i], &end);
-      if (*end != '\0' || !(jitter_s > 0 && jitter_s <= 3600)) {
-        std::fprintf(stderr, "aware-fc: --jitter needs seconds in (0, 3600]\n");
+      char why[256];
+      if (!aware::parse_real("--jitter (s)", argv[++i], 0.001, 3600, &jitter_s, why, sizeof why)) {
+        std::fprintf(stderr, "aware-fc: %s\n", why);
         return 2;
       }
     } else if (a.find('=') != std::string::npos) {
-      if (!parse_kv(a, &kv, &error)) {
+      if (!parse_kv(a, "command line", &kv, &origins, &error)) {
         std::fprintf(stderr, "aware-fc: %s\n", error.c_str());
         return 2;
       }
@@ -136,26 +152,39 @@ int main(int argc, char** argv) {
     }
   }
   double cpu = 1, priority = 80, duration = 0, rig_timeout = 3;
-  if (!number(kv, "cpu", -1, 1023, &cpu, &error) || !number(kv, "priority", 0, 99, &priority, &error) ||
-      !number(kv, "duration", 0, 1e7, &duration, &error) || !number(kv, "rig_timeout", 0, 1e6, &rig_timeout, &error)) {
+  // Everything is validated before --print-config answers: it is the preflight check.
+  if (!number(kv, origins, "cpu", -1, 1023, true, &cpu, &error) ||
+      !number(kv, origins, "priority", 0, 99, true, &priority, &error) ||
+      !number(kv, origins, "duration", 0, 1e7, false, &duration, &error) ||
+      !number(kv, origins, "rig_timeout", 0, 1e6, false, &rig_timeout, &error)) {
     std::fprintf(stderr, "aware-fc: %s\n", error.c_str());
     return 2;
   }
   if (kv["lock_memory"] != "true" && kv["lock_memory"] != "false") {
-    std::fprintf(stderr, "aware-fc: lock_memory must be true or false\n");
+    std::fprintf(stderr, "aware-fc: %s: lock_memory must be true or false, got '%s'\n", origins["lock_memory"].c_str(),
+                 kv["lock_memory"].c_str());
     return 2;
   }
   aware::models::SensorMount mount;
   for (const char* k : {"lidar_rpy_deg", "lidar_xyz_m", "lidar_time_offset_ms", "imu_rpy_deg", "estimate_calibration"}) {
     char why[256];
     if (!aware::models::set_mount_key(&mount, k, kv[k].c_str(), why, sizeof why)) {
-      std::fprintf(stderr, "aware-fc: %s\n", why);
+      std::fprintf(stderr, "aware-fc: %s: %s\n", origins[k].c_str(), why);
       return 2;
     }
   }
   if (aware::models::sensor_by_name(kv["sensor"].c_str()) == nullptr) {
-    std::fprintf(stderr, "aware-fc: unknown sensor '%s' (%s)\n", kv["sensor"].c_str(), aware::models::kSensorNames);
+    std::fprintf(stderr, "aware-fc: %s: unknown sensor '%s' (%s)\n", origins["sensor"].c_str(), kv["sensor"].c_str(),
+                 aware::models::kSensorNames);
     return 2;
+  }
+  {
+    aware::board::StackConfig probe;
+    char why[256];
+    if (!aware::board::configure_method(kv["method"].c_str(), &probe, why, sizeof why)) {
+      std::fprintf(stderr, "aware-fc: %s: %s\n", origins["method"].c_str(), why);
+      return 2;
+    }
   }
   // The configuration in effect: --print-config writes it (a file that parses back), and every run
   // starts by echoing it.

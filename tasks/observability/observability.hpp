@@ -34,6 +34,12 @@ struct ObservabilityConfig {
   // open space alike): a heading the vehicle has not looked at scores like an average one of the
   // scene, neither forbidden (no information) nor preferred blindly. 0: unknown constrains nothing.
   double unknown_prior_scale = 1.0;
+  // The fit sees +-fit_half_window only, and where the sensor sees one kind of surface the landscape
+  // is flat there. When some heading beyond the window scores at most guide_ratio x J(current),
+  // the MPC gets instead the quadratic through J(current) whose minimum is the nearest such basin
+  // (paper: "guiding the UAV towards the global minimum of uncertainty"). 0 (default): the local
+  // fit only; 0.5 flown in eight scenes did not lower APE (README, "How the predictor sees").
+  double guide_ratio = 0.0;
 };
 
 using msg::kCobsSamples;
@@ -108,6 +114,7 @@ class ObservabilitySweep {
   template <class T, class Acc>
   static void window_sum(const std::array<T, W + 1>& prefix, double psi, double w, Acc* out);
   void fit();
+  void guide();
   void mounted_windows(const models::LidarModel& sensor, const Mat3& R_body_lidar);
 
   ObservabilityConfig cfg_{};

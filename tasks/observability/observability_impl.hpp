@@ -261,8 +261,40 @@ void ObservabilitySweep<H, W, K>::fit() {
     res_.g = gc(0);
     res_.c = gc(1);
   }
+  res_.target_yaw_body_rad = std::clamp(-res_.g / res_.h, -kPi, kPi);
+  guide();
   res_.fit_valid = std::isfinite(res_.h) && std::isfinite(res_.g) && std::isfinite(res_.c);
   res_.status = res_.fit_valid ? Status::kOk : Status::kNumericalFailure;
+}
+
+template <int H, int W, int K>
+void ObservabilitySweep<H, W, K>::guide() {
+  const double j0 = j_[0];
+  if (!(cfg_.guide_ratio > 0.0) || !(j0 > 0.0) || std::abs(res_.best_yaw_body_rad) <= cfg_.fit_half_window_rad) return;
+  const double good = cfg_.guide_ratio * j0;
+  auto at = [this](int k) { return j_[static_cast<std::size_t>(((k % K) + K) % K)]; };
+  // The nearest heading on either side that is good enough, then down its basin: the least turn to
+  // a heading that pays, and a target that stays put while the vehicle turns toward it.
+  int side = 0, k = 0;
+  for (int off = 1; off <= K / 2 && side == 0; ++off) {
+    const bool left = at(off) <= good, right = at(-off) <= good;
+    if (left && right) side = at(off) <= at(-off) ? 1 : -1;
+    else if (left) side = 1;
+    else if (right) side = -1;
+    k = off;
+  }
+  if (side == 0) return;
+  k *= side;
+  for (int n = 0; n < K / 2 && at(k + side) < at(k); ++n) k += side;
+  const double d = candidate_yaw(((k % K) + K) % K);
+  if (std::abs(d) <= cfg_.fit_half_window_rad) return;  // the local fit already sees it
+  const double jt = at(k);
+  res_.h = std::max(2.0 * (j0 - jt) / (d * d), cfg_.h_min);  // 1/2 h d^2 + g d = jt - j0 at the target
+  res_.g = -res_.h * d;
+  res_.c = j0;
+  res_.clamped = false;
+  res_.guided = true;
+  res_.target_yaw_body_rad = d;
 }
 
 }  // namespace aware::tasks

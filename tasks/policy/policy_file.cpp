@@ -76,13 +76,17 @@ void put_encoding(Writer* w, const StateEncoding& e) {
     w->put(v);
 }
 
+// A valid checksum says the file is what was written, not that it is sane: every scale must lie in
+// a range a trained network can have (a state scale of 1e-30 would saturate every input).
+bool plausible_scale(float v, float lo, float hi) { return std::isfinite(v) && v >= lo && v <= hi; }
+
 bool get_encoding(Reader* r, StateEncoding* e) {
   float* f[] = {&e->pano_range_max_m, &e->goal_horizon_s, &e->dp_scale_m, &e->v_scale_m_s, &e->a_scale_m_s2,
                 &e->yaw_rate_scale_rad_s, &e->c_obs_decades};
   bool ok = true;
   for (float* v : f) {
     *v = r->get<float>();
-    ok = ok && std::isfinite(*v) && *v > 0.0f;
+    ok = ok && plausible_scale(*v, 1e-3f, 1e5f);
   }
   return ok;
 }
@@ -131,11 +135,11 @@ Status get_header(Reader* r, PolicyFileKind kind, std::size_t expected, StateEnc
   for (const auto& s : kShapes) {
     const auto in = r->get<std::uint32_t>(), out = r->get<std::uint32_t>();
     const auto act = r->get<std::uint8_t>(), bits = r->get<std::uint8_t>();
-    (void)r->get<std::uint16_t>();
+    if (r->get<std::uint16_t>() != 0) return fail(Status::kCorrupt, "a reserved field is not zero");
     if (in != s.in || out != s.out || act != static_cast<std::uint8_t>(s.act) || bits != s.in_bits)
       return fail(Status::kInvalidArgument, "network shape differs from this build (3200-128 | 148-256-256-128-5)");
   }
-  if (!get_encoding(r, enc)) return fail(Status::kCorrupt, "state encoding has a non-positive or non-finite scale");
+  if (!get_encoding(r, enc)) return fail(Status::kCorrupt, "a state encoding scale is outside 1e-3..1e5 or not finite");
   if (r->size != expected) return fail(Status::kCorrupt, "file size differs from the network's");
   return Status::kOk;
 }
@@ -192,9 +196,10 @@ Status decode_policy(const std::uint8_t* buf, std::size_t n, QuantPolicy* q, Sta
     r.bytes(l.bias.data(), 4 * s.out);
     l.w.fill(0);
     for (std::uint32_t o = 0; o < s.out; ++o) r.bytes(l.w.data() + o * l.kInPad, s.in);
-    finite = finite && std::isfinite(l.in_scale) && l.in_scale > 0.0f && std::isfinite(l.out_scale) &&
-             l.out_scale > 0.0f;
-    for (float v : l.w_scale) finite = finite && std::isfinite(v) && v > 0.0f;
+    const std::int32_t zp_max = s.in_bits == 16 ? 32767 : 127;
+    finite = finite && plausible_scale(l.in_scale, 1e-12f, 1e6f) && plausible_scale(l.out_scale, 1e-12f, 1e6f) &&
+             l.in_zp >= -zp_max - 1 && l.in_zp <= zp_max;
+    for (float v : l.w_scale) finite = finite && plausible_scale(v, 1e-12f, 1e6f);
     finalize_layer(&l);
   });
   if (!r.ok || r.n + 4 != n) {
@@ -202,7 +207,7 @@ Status decode_policy(const std::uint8_t* buf, std::size_t n, QuantPolicy* q, Sta
     return Status::kCorrupt;
   }
   if (!finite) {
-    *why = "a scale is zero, negative or not finite";
+    *why = "a scale or zero point is out of range (scales 1e-12..1e6, zero points within the input's bits)";
     return Status::kCorrupt;
   }
   return Status::kOk;
@@ -216,15 +221,15 @@ Status decode_policy(const std::uint8_t* buf, std::size_t n, FloatPolicy* f, Sta
   for_each_layer(*f, [&](auto& l, const LayerShape&) {
     r.bytes(l.w.data(), 4 * l.w.size());
     r.bytes(l.b.data(), 4 * l.b.size());
-    for (float v : l.w) finite = finite && std::isfinite(v);
-    for (float v : l.b) finite = finite && std::isfinite(v);
+    for (float v : l.w) finite = finite && std::isfinite(v) && std::fabs(v) <= 1e6f;
+    for (float v : l.b) finite = finite && std::isfinite(v) && std::fabs(v) <= 1e6f;
   });
   if (!r.ok || r.n + 4 != n) {
     *why = "layer data does not fill the file";
     return Status::kCorrupt;
   }
   if (!finite) {
-    *why = "a weight is not finite";
+    *why = "a weight or bias is not finite or beyond 1e6";
     return Status::kCorrupt;
   }
   return Status::kOk;

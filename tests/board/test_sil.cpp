@@ -74,8 +74,9 @@ TEST_CASE("a short closed-loop flight per method completes with finite metrics",
   for (const char* method : {"fixed-slow", "fixed-fast", "static:500"}) {
     const sil::SilConfig c = flight(method, "", 8.0 * kScale);
     std::string error;
+    const auto rc = sil::run_sil(c, &error);
     INFO(method << ": " << error);
-    REQUIRE(sil::run_sil(c, &error) == 0);
+    REQUIRE(rc == 0);
     check_outputs(c);
     const std::string m = slurp(c.out_dir + "/metrics.json");
     if (std::string(method) == "fixed-fast") CHECK(field(m, "yaw_rate_abs_mean") > 5.0);
@@ -116,8 +117,9 @@ TEST_CASE("tilted and rolled mounts fly end to end: a 30 deg pitched-down Avia, 
     }
     c.out_dir = std::string("/tmp/aware_test_sil_mount_") + k.name;
     std::string error;
+    const auto rc = sil::run_sil(c, &error);
     INFO(k.name << ": " << error);
-    REQUIRE(sil::run_sil(c, &error) == 0);
+    REQUIRE(rc == 0);
     check_outputs(c);
     const std::string m = slurp(c.out_dir + "/metrics.json");
     INFO(m);
@@ -151,8 +153,9 @@ TEST_CASE("every fault is survived with a status and finite outputs", "[sim][sil
   for (const char* fault : {"lidar-dropout", "imu-gap", "nan-points", "clock-jump", "overrun", "pilot-loss"}) {
     const sil::SilConfig c = flight("static:500", fault, 10.0 * kScale);
     std::string error;
+    const auto rc = sil::run_sil(c, &error);
     INFO(fault << ": " << error);
-    REQUIRE(sil::run_sil(c, &error) == 0);
+    REQUIRE(rc == 0);
     check_outputs(c);
     const std::string m = slurp(c.out_dir + "/metrics.json");
     if (std::string(fault) == "nan-points") CHECK(field(m, "points_rejected") > 1000);
@@ -215,8 +218,9 @@ TEST_CASE("method aware flies a policy file calibrated on states recorded in fli
   // 3. Fly it: the weights come from the network every frame.
   sil::SilConfig c = flight("aware", "", 5.0 * kScale);
   c.policy_file = file;
+  const auto rc = sil::run_sil(c, &error);
   INFO(error);
-  REQUIRE(sil::run_sil(c, &error) == 0);
+  REQUIRE(rc == 0);
   check_outputs(c);
   const std::string m = slurp(c.out_dir + "/metrics.json");
   CHECK(field(m, "policy_inferences") > 20);
@@ -242,8 +246,9 @@ static void wall_push(const char* scene) {
   c.pilot = "wall-push";
   c.out_dir = std::string("/tmp/aware_test_sil_wallpush_") + scene;
   std::string error;
+  const auto rc = sil::run_sil(c, &error);
   INFO(scene << ": " << error);
-  REQUIRE(sil::run_sil(c, &error) == 0);
+  REQUIRE(rc == 0);
   const std::string m = slurp(c.out_dir + "/metrics.json");
   INFO(m);
   CHECK(field(m, "collisions") == 0);

@@ -1,15 +1,10 @@
-// Fuzz target for the UDP multicast frame decoder, run on its corpus (tests/fuzz/corpus/udp_frame)
-// plus seeded mutations of every corpus file. Built as a plain driver (no libFuzzer in Debian's
-// g++); under the sanitizer preset it runs with ASan and UBSan.
+// Fuzz target for the UDP multicast frame decoder (corpus: tests/fuzz/corpus/udp_frame): a decoded
+// frame keeps the bus rules and re-encodes to one that decodes the same.
 #include <cstdio>
-#include <cstdlib>
 #include <cstring>
-#include <dirent.h>
-#include <random>
-#include <string>
-#include <vector>
 
 #include "hal/can/udp_multicast.hpp"
+#include "tests/fuzz/fuzz_check.hpp"
 
 using namespace aware;
 
@@ -38,49 +33,7 @@ int run_one(const std::uint8_t* d, std::size_t n) {
 }
 }  // namespace
 
-int main(int argc, char** argv) {
-  if (argc < 2) {
-    std::fprintf(stderr, "usage: fuzz_udp_frame CORPUS_DIR [MUTATIONS_PER_FILE]\n");
-    return 2;
-  }
-  const int mutations = argc > 2 ? std::atoi(argv[2]) : 20000;
-  std::vector<std::vector<std::uint8_t>> corpus;
-  if (DIR* d = opendir(argv[1])) {
-    while (dirent* e = readdir(d)) {
-      if (e->d_name[0] == '.') continue;
-      const std::string path = std::string(argv[1]) + "/" + e->d_name;
-      if (FILE* f = std::fopen(path.c_str(), "rb")) {
-        std::vector<std::uint8_t> b(4096);
-        b.resize(std::fread(b.data(), 1, b.size(), f));
-        std::fclose(f);
-        corpus.push_back(b);
-      }
-    }
-    closedir(d);
-  }
-  if (corpus.empty()) {
-    std::fprintf(stderr, "fuzz_udp_frame: no corpus files in %s\n", argv[1]);
-    return 2;
-  }
-  std::mt19937 rng(12345);
-  long runs = 0, failures = 0;
-  for (const auto& c : corpus) {
-    failures += run_one(c.data(), c.size());
-    ++runs;
-    for (int k = 0; k < mutations; ++k) {
-      std::vector<std::uint8_t> m = c;
-      const int edits = 1 + static_cast<int>(rng() % 6);
-      for (int e = 0; e < edits; ++e) {
-        const unsigned op = rng() % 4;
-        if (op == 0 && !m.empty()) m[rng() % m.size()] = static_cast<std::uint8_t>(rng());  // overwrite
-        if (op == 1 && !m.empty()) m.resize(rng() % m.size());                              // truncate
-        if (op == 2) m.insert(m.begin() + static_cast<long>(m.empty() ? 0 : rng() % m.size()), static_cast<std::uint8_t>(rng()));
-        if (op == 3 && m.size() > 1) m[rng() % m.size()] ^= static_cast<std::uint8_t>(1u << (rng() % 8));  // bit flip
-      }
-      failures += run_one(m.data(), m.size());
-      ++runs;
-    }
-  }
-  std::printf("fuzz_udp_frame: %ld inputs from %zu corpus files, %ld invariant failures\n", runs, corpus.size(), failures);
-  return failures == 0 ? 0 : 1;
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  FUZZ_CHECK(run_one(data, size) == 0, "a decoded frame re-encodes and decodes the same");
+  return 0;
 }

@@ -13,6 +13,7 @@
 #include <random>
 #include <string>
 
+#include "support/skip.hpp"
 #include "hal/can/open_bus.hpp"
 
 using namespace aware;
@@ -126,8 +127,7 @@ TEST_CASE("two UDP multicast buses exchange frames, with filters, skipping their
   REQUIRE(a->send(f) == Status::kOk);
   CanFrame g;
   if (receive_within(b, &g, 1000) != Status::kOk) {
-    WARN("no multicast loopback on this host (no route for 239.0.0.0/8?): the exchange is not checked");
-    return;
+    aware::test::skip("no multicast loopback on this host (no route for 239.0.0.0/8?): the exchange is not checked");
   }
   CHECK(same(f, g));
   CHECK(g.rx_time.ns > 0);

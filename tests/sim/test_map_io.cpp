@@ -65,8 +65,9 @@ TEST_CASE("every PCD and PLY encoding round-trips exactly", "[sim][map_io]") {
     std::string error;
     REQUIRE((c.pcd ? write_pcd(path, pts, c.pe, &error) : write_ply(path, pts, c.ye, &error)));
     MapCloud back;
+    const bool ok = load_map(path, &back, &error);
     INFO(path << ": " << error);
-    REQUIRE(load_map(path, &back, &error));
+    REQUIRE(ok);
     REQUIRE(back.points.size() == pts.size());
     for (std::size_t i = 0; i < pts.size(); ++i) REQUIRE(back.points[i] == pts[i]);
   }
@@ -170,6 +171,57 @@ TEST_CASE("malformed map files fail with one line naming the file and the proble
   expect_error(tmp("map.xyz"), "unknown map format");
 }
 
+TEST_CASE("crafted headers cannot make a loader allocate what the file does not hold", "[sim][map_io][fault]") {
+  // Each of these aborted or crashed a loader that trusted the header's counts (issue: hostile input).
+  const std::string xyz = "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\n";
+  write_text(tmp("huge_ascii.pcd"), xyz + "WIDTH 999999999999\nPOINTS 999999999999\nDATA ascii\n1 2 3\n");
+  expect_error(tmp("huge_ascii.pcd"), "truncated");
+  write_text(tmp("huge_binary.pcd"), xyz + "WIDTH 999999999999\nPOINTS 999999999999\nDATA binary\n0123456789ab");
+  expect_error(tmp("huge_binary.pcd"), "truncated");
+  // WIDTH x HEIGHT and POINTS x record size that wrap around 2^64 (to a small or zero product).
+  write_text(tmp("wrap_wh.pcd"), xyz + "WIDTH 999999999999\nHEIGHT 999999999999\nDATA binary\n");
+  expect_error(tmp("wrap_wh.pcd"), "overflows");
+  write_text(tmp("wrap_rec.pcd"), "FIELDS x y z w\nSIZE 4 4 4 8\nTYPE F F F F\nCOUNT 1 1 1 999999999999\n"
+                                  "WIDTH 999999999999\nPOINTS 999999999999\nDATA binary\n");
+  expect_error(tmp("wrap_rec.pcd"), "overflows");
+  // A field COUNT larger than the file: the buffer for one ascii record is refused.
+  write_text(tmp("count_ascii.pcd"), "FIELDS x y z w\nSIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 999999999999\n"
+                                     "WIDTH 1\nPOINTS 1\nDATA ascii\n1 2 3 4\n");
+  expect_error(tmp("count_ascii.pcd"), "cannot fit");
+  // A few bytes of "compressed" data that claim 4 GB raw.
+  std::string tiny = xyz + "WIDTH 357913941\nPOINTS 357913941\nDATA binary_compressed\n";
+  const std::uint32_t sizes[2] = {8u, 357913941u * 12u};
+  tiny.append(reinterpret_cast<const char*>(sizes), 8);
+  tiny.append("\x01\x00\x00\x00\x00\x00\x00\x00", 8);
+  write_text(tmp("bomb.pcd"), tiny);
+  expect_error(tmp("bomb.pcd"), "LZF decodes at most");
+  // PLY: a vertex count the file cannot hold, a skipped element larger than the file.
+  const std::string ply = "ply\nformat binary_little_endian 1.0\n";
+  const std::string props = "property float x\nproperty float y\nproperty float z\n";
+  write_text(tmp("huge.ply"), ply + "element vertex 999999999999\n" + props + "end_header\n0123456789ab");
+  expect_error(tmp("huge.ply"), "truncated");
+  std::string wide = ply + "element face 999999999999\n";
+  for (int i = 0; i < 40; ++i) wide += "property double p" + std::to_string(i) + "\n";
+  write_text(tmp("wrap.ply"), wide + "element vertex 1\n" + props + "end_header\n0123456789ab");
+  expect_error(tmp("wrap.ply"), "truncated");
+  write_text(tmp("huge_ascii.ply"), "ply\nformat ascii 1.0\nelement vertex 999999999999\n" + props + "end_header\n1 2 3\n");
+  expect_error(tmp("huge_ascii.ply"), "truncated");
+  // Nothing usable: every point non-finite or absurdly far.
+  write_text(tmp("allnan.pcd"), xyz + "WIDTH 2\nPOINTS 2\nDATA ascii\nnan 0 0\n0 inf 0\n");
+  expect_error(tmp("allnan.pcd"), "no usable point (2 non-finite, 0 beyond 1e6 m)");
+}
+
+TEST_CASE("points beyond 1e6 m are counted and skipped, not loaded", "[sim][map_io]") {
+  write_text(tmp("far.pcd"), "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 3\nPOINTS 3\nDATA ascii\n"
+                             "1 2 3\n4e6 0 0\n0 0 -2e7\n");
+  MapCloud c;
+  std::string error;
+  REQUIRE(load_map(tmp("far.pcd"), &c, &error));
+  CHECK(c.points.size() == 1);
+  CHECK(c.dropped_far == 2);
+  CHECK(c.dropped_nonfinite == 0);
+}
+
 #ifdef AWARE_SHARED_DIR
 TEST_CASE("the three shared real maps load in their three encodings", "[sim][map_io]") {
   struct Map {
@@ -183,8 +235,9 @@ TEST_CASE("the three shared real maps load in their three encodings", "[sim][map
     MapCloud c;
     std::string error;
     const std::string path = std::string(AWARE_SHARED_DIR) + "/maps/" + m.file;
+    const bool ok = load_map(path, &c, &error);
     INFO(path << ": " << error);
-    REQUIRE(load_map(path, &c, &error));
+    REQUIRE(ok);
     CHECK(c.points.size() + c.dropped_nonfinite == m.points);
     Eigen::Vector3f lo = c.points[0], hi = c.points[0];
     for (const auto& p : c.points) {

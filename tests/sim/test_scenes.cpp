@@ -83,6 +83,8 @@ TEST_CASE("the free-space planner finds a long path through a map", "[sim][plann
   Path path;
   PlanReport report;
   REQUIRE(plan_free_path(tunnel.points, PlannerConfig{}, &path, &report, &error));
+  const Path report_path = path;
+  REQUIRE(report_path.size() > 6);
   INFO("planned " << report.length_m << " m, clearance " << report.min_clearance_m);
   CHECK(report.length_m > 70.0);  // end to end through the tunnel
   CHECK(report.min_clearance_m > 0.4);
@@ -101,6 +103,29 @@ TEST_CASE("the free-space planner finds a long path through a map", "[sim][plann
   }
   CHECK_FALSE(load_path_file("/tmp/aware_path_bad.txt", &path, &error));
   CHECK(error == "/tmp/aware_path_bad.txt:2: expected three finite numbers 'x y z'");
+  // A path file is checked against the map: the planned path passes, one through the wall or
+  // under the floor is refused with the file's line.
+  CHECK(check_path(tunnel.points, report_path, {}, "planned", &error));
+  {
+    // From a point of the planned path 6 m sideways: across the wall of the 4.5 m tunnel.
+    const std::size_t mid = report_path.size() / 2;
+    const Eigen::Vector3d a = report_path[mid], d = (report_path[mid + 1] - a).normalized();
+    const Eigen::Vector3d b = a + 6.0 * Eigen::Vector3d(-d.y(), d.x(), 0.0).normalized();
+    std::FILE* f = std::fopen("/tmp/aware_path_wall.txt", "w");
+    std::fprintf(f, "# into the wall\n%g %g %g\n%g %g %g\n", a.x(), a.y(), a.z(), b.x(), b.y(), b.z());
+    std::fclose(f);
+  }
+  std::vector<int> lines;
+  REQUIRE(load_path_file("/tmp/aware_path_wall.txt", &path, &error, &lines));
+  CHECK(lines == std::vector<int>{2, 3});
+  CHECK_FALSE(check_path(tunnel.points, path, lines, "/tmp/aware_path_wall.txt", &error));
+  INFO(error);
+  CHECK(error.rfind("/tmp/aware_path_wall.txt:2-3: the path passes", 0) == 0);
+  CHECK(error.find("through or against a surface") != std::string::npos);
+  const Path under = {report_path[5] - Eigen::Vector3d(0, 0, 20), report_path[6] - Eigen::Vector3d(0, 0, 20)};
+  CHECK_FALSE(check_path(tunnel.points, under, {7, 8}, "under.txt", &error));
+  CHECK(error.rfind("under.txt:7: path point", 0) == 0);
+  CHECK(error.find("is outside the map") != std::string::npos);
 }
 
 #ifdef AWARE_SHARED_DIR
@@ -117,8 +142,9 @@ TEST_CASE("expert paths are planned through the three real maps", "[sim][planner
     std::string error;
     PlanReport report;
     const std::string spec = std::string("map:") + AWARE_SHARED_DIR + "/maps/" + m.file;
+    const bool ok = open_scene(spec, SceneOptions{}, "", &s, &error, &report);
     INFO(spec << ": " << error);
-    REQUIRE(open_scene(spec, SceneOptions{}, "", &s, &error, &report));
+    REQUIRE(ok);
     INFO("path " << report.length_m << " m, clearance " << report.min_clearance_m << " m");
     CHECK(report.length_m > m.min_length_m);
     CHECK(report.min_clearance_m > 0.3);

@@ -3,11 +3,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
 #include <vector>
 
+#include "core/parse.hpp"
 #include "models/sensor.hpp"
 
 namespace aware::tools {
@@ -15,16 +17,29 @@ namespace aware::tools {
 // Sensor by name (avia, mid70, mid360); nullptr for anything else.
 inline const models::LidarModel* sensor_by_name(const std::string& s) { return models::sensor_by_name(s.c_str()); }
 
-// Parses a number option; prints "CMD: --NAME must be ..." and returns false when out of range.
+// Parses a number option strictly (core/parse.hpp: the whole text, finite, in range); prints
+// "CMD: NAME must be ..., got 'TEXT'" and returns false otherwise.
 inline bool parse_number(const char* cmd, const std::string& name, const std::string& text, double lo, double hi,
                          double* out) {
-  char* end = nullptr;
-  const double v = std::strtod(text.c_str(), &end);
-  if (text.empty() || end == nullptr || *end != '\0' || !std::isfinite(v) || v < lo || v > hi) {
-    std::fprintf(stderr, "%s: %s must be a number in [%g, %g], got '%s'\n", cmd, name.c_str(), lo, hi, text.c_str());
+  char why[256];
+  if (!parse_real(name.c_str(), text.c_str(), lo, hi, out, why, sizeof why)) {
+    std::fprintf(stderr, "%s: %s\n", cmd, why);
     return false;
   }
-  *out = v;
+  return true;
+}
+
+// The same for counts, seeds and indices: "1.5", "1e9" and "3abc" are errors, not 1, 1 and 3.
+template <class T>
+inline bool parse_integer(const char* cmd, const std::string& name, const std::string& text, std::int64_t lo,
+                          std::int64_t hi, T* out) {
+  char why[256];
+  std::int64_t n = 0;
+  if (!parse_int(name.c_str(), text.c_str(), lo, hi, &n, why, sizeof why)) {
+    std::fprintf(stderr, "%s: %s\n", cmd, why);
+    return false;
+  }
+  *out = static_cast<T>(n);
   return true;
 }
 

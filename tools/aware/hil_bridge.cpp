@@ -65,13 +65,11 @@ int cmd_hil_bridge(const std::vector<std::string>& args) {
       }
       cfg.sensor = *s;
     } else if (v && a == "--seed") {
-      if (!parse_number("aware hil-bridge", a, args[++i], 0, 1e9, &x)) return 2;
-      cfg.seed = static_cast<std::uint64_t>(x);
+      if (!parse_integer("aware hil-bridge", a, args[++i], 0, INT64_MAX, &cfg.seed)) return 2;
     } else if (v && a == "--duration") {
       if (!parse_number("aware hil-bridge", a, args[++i], 1, 1e5, &cfg.duration_s)) return 2;
     } else if (v && a == "--lidar-points") {
-      if (!parse_number("aware hil-bridge", a, args[++i], 100, 100000, &x)) return 2;
-      cfg.lidar_points = static_cast<int>(x);
+      if (!parse_integer("aware hil-bridge", a, args[++i], 100, 100000, &cfg.lidar_points)) return 2;
     } else if (v && (a == "--drop" || a == "--duplicate" || a == "--corrupt")) {
       if (!parse_number("aware hil-bridge", a, args[++i], 0, 0.5, &x)) return 2;
       (a == "--drop" ? cfg.drop : a == "--duplicate" ? cfg.duplicate : cfg.corrupt) = x;

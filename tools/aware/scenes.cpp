@@ -50,8 +50,7 @@ bool scene_option(const char* cmd, const std::vector<std::string>& args, std::si
   else if (a == "--out") s->out = args[++*i];
   else if (a == "--path") s->path_file = args[++*i];
   else if (a == "--seed") {
-    if (!parse_number(cmd, a, args[++*i], 0, 1e15, &v)) return false;
-    s->options.seed = static_cast<std::uint64_t>(v);
+    if (!parse_integer(cmd, a, args[++*i], 0, INT64_MAX, &s->options.seed)) return false;
   } else if (a == "--length") {
     if (!parse_number(cmd, a, args[++*i], 20, 20000, &v)) return false;
     s->options.length_m = v;

@@ -71,13 +71,19 @@ int cmd_train(const std::vector<std::string>& args) {
     const std::string& v = args[++i];
     double x = 0.0;
     auto num = [&](double lo, double hi) { return parse_number(cmd, a, v, lo, hi, &x); };
+    auto count = [&](std::int64_t lo, std::int64_t hi) {  // counts and seeds: integers only
+      std::int64_t k = 0;
+      const bool ok = parse_integer(cmd, a, v, lo, hi, &k);
+      x = static_cast<double>(k);
+      return ok;
+    };
     if (a == "--out") {
       cfg.out_dir = v;
     } else if (a == "--steps") {
-      if (!num(1, 1e10)) return 2;
+      if (!count(1, 10000000000)) return 2;
       cfg.total_steps = static_cast<long>(x);
     } else if (a == "--envs") {
-      if (!num(1, 64)) return 2;
+      if (!count(1, 64)) return 2;
       cfg.envs = static_cast<int>(x);
     } else if (a == "--episode-s") {
       if (!num(2, 3600)) return 2;
@@ -88,22 +94,22 @@ int cmd_train(const std::vector<std::string>& args) {
         return 2;
       }
     } else if (a == "--seed") {
-      if (!num(0, 4e9)) return 2;
+      if (!count(0, 4000000000)) return 2;
       cfg.seed = static_cast<std::uint64_t>(x);
     } else if (a == "--scene-seeds") {
-      if (!num(1, 1e6)) return 2;
+      if (!count(1, 1000000)) return 2;
       cfg.scene_seeds = static_cast<int>(x);
     } else if (a == "--scene-seed-base") {
-      if (!num(0, 1e12)) return 2;
+      if (!count(0, 1000000000000)) return 2;
       cfg.scene_seed_base = static_cast<std::uint64_t>(x);
     } else if (a == "--rollout") {
-      if (!num(2, 1e6)) return 2;
+      if (!count(2, 1000000)) return 2;
       cfg.ppo.n_steps = static_cast<int>(x);
     } else if (a == "--batch") {
-      if (!num(1, 1e6)) return 2;
+      if (!count(1, 1000000)) return 2;
       cfg.ppo.batch = static_cast<int>(x);
     } else if (a == "--epochs") {
-      if (!num(1, 1000)) return 2;
+      if (!count(1, 1000)) return 2;
       cfg.ppo.epochs = static_cast<int>(x);
     } else if (a == "--lr") {
       std::vector<std::string> p;

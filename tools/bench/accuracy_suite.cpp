@@ -8,11 +8,13 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 
+#include "core/parse.hpp"
 #include "tools/sim/planner.hpp"
 
 #ifndef AWARE_SHARED_DIR
@@ -174,13 +176,22 @@ bool read_suite(const std::string& out_dir, Suite* s, std::string* error) {
     ++keys;
     if (k == "suite") s->suite = v;
     else if (k == "clock") s->clock = v;
-    else if (k == "seeds") s->seeds = std::atoi(v.c_str());
+    else if (k == "seeds" || k == "duration_s") {
+      char why[256];
+      std::int64_t n = 0;
+      const bool ok = k == "seeds" ? parse_int("seeds", v.c_str(), 1, 100, &n, why, sizeof why)
+                                   : parse_real("duration_s", v.c_str(), 1, 36000, &s->duration_s, why, sizeof why);
+      if (!ok) {
+        *error = file + ": " + why;
+        return false;
+      }
+      if (k == "seeds") s->seeds = static_cast<int>(n);
+    }
     else if (k == "methods") s->methods = split_list(v);
     else if (k == "scenes") s->scenes = split_list(v);
     else if (k == "maps") s->maps = v == "yes";
     else if (k == "reference") s->reference = v;
     else if (k == "skipped") s->skipped = split_list(v);
-    else if (k == "duration_s") s->duration_s = std::atof(v.c_str());
     else if (k == "realism") s->realism = v;
     else --keys;
   }

@@ -110,16 +110,14 @@ bool parse(const std::vector<std::string>& args, Options* o, bool* help) {
       o->suite.suite = val;
       o->suite_flags = true;
     } else if (a == "--seeds") {
-      if (!parse_number(kCmd, a, val, 1, 100, &v)) return false;
-      o->suite.seeds = static_cast<int>(v);
+      if (!parse_integer(kCmd, a, val, 1, 100, &o->suite.seeds)) return false;
       o->seeds_given = o->suite_flags = true;
     } else if (a == "--duration") {
       if (!parse_number(kCmd, a, val, 1, 36000, &v)) return false;
       o->suite.duration_s = v;
       o->suite_flags = true;
     } else if (a == "--jobs") {
-      if (!parse_number(kCmd, a, val, 1, 256, &v)) return false;
-      o->jobs = static_cast<int>(v);
+      if (!parse_integer(kCmd, a, val, 1, 256, &o->jobs)) return false;
     } else if (a == "--methods") {
       o->suite.methods = acc::split_list(val);
       o->suite_flags = true;

@@ -90,8 +90,7 @@ int bench_lio(const std::vector<std::string>& args) {
         return 2;
       }
     } else if (a == "--seed" && i + 1 < args.size()) {
-      if (!parse_number("aware bench lio", a, args[++i], 0, 1e9, &v)) return 2;
-      cfg.seed = static_cast<std::uint64_t>(v);
+      if (!parse_integer("aware bench lio", a, args[++i], 0, INT64_MAX, &cfg.seed)) return 2;
     } else if (a == "--sensor" && i + 1 < args.size()) {
       const models::LidarModel* s = sensor_by_name(args[++i]);
       if (s == nullptr) {

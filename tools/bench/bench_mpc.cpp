@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "tools/alloc/alloc_counter.hpp"
+#include "tools/aware/cli.hpp"
 #include "tools/aware/commands.hpp"
 #include "tools/bench/mpc_reference.hpp"
 
@@ -124,35 +125,20 @@ int bench_mpc(const std::vector<std::string>& args) {
     } else if (a == "--repeats") {
       const auto* v = value("--repeats");
       if (v == nullptr) return 2;
-      repeats = std::atoi(v->c_str());
-      if (repeats < 1 || repeats > 1000) {
-        std::fprintf(stderr, "aware bench mpc: --repeats must be in 1..1000\n");
-        return 2;
-      }
+      if (!parse_integer("aware bench mpc", a, *v, 1, 1000, &repeats)) return 2;
     } else if (a == "--max-iters") {
       const auto* v = value("--max-iters");
       if (v == nullptr) return 2;
-      st.max_iters = std::atoi(v->c_str());
-      if (st.max_iters < 1 || st.max_iters > 1000) {
-        std::fprintf(stderr, "aware bench mpc: --max-iters must be in 1..1000\n");
-        return 2;
-      }
+      if (!parse_integer("aware bench mpc", a, *v, 1, 1000, &st.max_iters)) return 2;
     } else if (a == "--init-slack") {
       const auto* v = value("--init-slack");
       if (v == nullptr) return 2;
-      st.init_slack = std::atof(v->c_str());
-      if (!(st.init_slack > 0.0)) {
-        std::fprintf(stderr, "aware bench mpc: --init-slack must be positive\n");
-        return 2;
-      }
+      if (!parse_number("aware bench mpc", a, *v, 1e-9, 1e6, &st.init_slack)) return 2;
     } else if (a == "--tol") {
       const auto* v = value("--tol");
       if (v == nullptr) return 2;
-      const double t = std::atof(v->c_str());
-      if (!(t > 0.0 && t < 1.0)) {
-        std::fprintf(stderr, "aware bench mpc: --tol must be in (0, 1)\n");
-        return 2;
-      }
+      double t = 0.0;
+      if (!parse_number("aware bench mpc", a, *v, 1e-12, 0.5, &t)) return 2;
       st.tol_stat = t;
       st.tol_ineq = t * 1e-1;
       st.tol_comp = t * 1e-1;

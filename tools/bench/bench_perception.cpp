@@ -78,11 +78,7 @@ int bench_perception(const std::vector<std::string>& args) {
     } else if (a == "--json") {
       json = true;
     } else if (a == "--frames" && i + 1 < args.size()) {
-      frames = std::atoi(args[++i].c_str());
-      if (frames < 1 || frames > 100000) {
-        std::fprintf(stderr, "aware bench perception: --frames must be in 1..100000\n");
-        return 2;
-      }
+      if (!parse_integer("aware bench perception", a, args[++i], 1, 100000, &frames)) return 2;
     } else if (a == "--sensor" && i + 1 < args.size()) {
       const std::string s = args[++i];
       sensor = sensor_by_name(s);

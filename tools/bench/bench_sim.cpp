@@ -37,8 +37,7 @@ int bench_sim(const std::vector<std::string>& args) {
     } else if (a == "--map" && i + 1 < args.size()) {
       map = args[++i];
     } else if (a == "--frames" && i + 1 < args.size()) {
-      if (!parse_number("aware bench sim", a, args[++i], 1, 100000, &v)) return 2;
-      frames = static_cast<int>(v);
+      if (!parse_integer("aware bench sim", a, args[++i], 1, 100000, &frames)) return 2;
     } else if (a == "--yaw-rate" && i + 1 < args.size()) {
       if (!parse_number("aware bench sim", a, args[++i], -20, 20, &yaw_rate)) return 2;
     } else if (a == "--sensor" && i + 1 < args.size()) {

@@ -39,7 +39,7 @@ int bench_timing(const std::vector<std::string>& args) {
     } else if (a == "--json") {
       json = true;
     } else if (v && a == "--frames") {
-      if (!parse_number("aware bench timing", a, args[++i], 10, 1e6, &frames)) return 2;
+      if (!parse_integer("aware bench timing", a, args[++i], 10, 1000000, &frames)) return 2;
     } else if (v && a == "--scene") {
       cfg.scene = args[++i];
     } else if (v && a == "--method") {
@@ -47,9 +47,7 @@ int bench_timing(const std::vector<std::string>& args) {
     } else if (v && a == "--policy") {
       cfg.policy_file = args[++i];
     } else if (v && a == "--seed") {
-      double s = 0;
-      if (!parse_number("aware bench timing", a, args[++i], 0, 1e9, &s)) return 2;
-      cfg.seed = static_cast<std::uint64_t>(s);
+      if (!parse_integer("aware bench timing", a, args[++i], 0, INT64_MAX, &cfg.seed)) return 2;
     } else if (v && a == "--sensor") {
       const models::LidarModel* s = sensor_by_name(args[++i]);
       if (s == nullptr) {

@@ -2,7 +2,8 @@
 """Plots for AWARE-RT flights (Debian's python3-matplotlib and python3-numpy).
 
   aware_plots.py flight DIR [DIR ...]   per flight: trajectory (est vs gt: top, side, altitude), per-frame APE,
-                                        yaw rate and lambda_obs over time -> DIR/*.png
+                                        yaw rate and lambda_obs over time, and the observability landscape
+                                        (J_obs over world heading and time, the yaw on top) -> DIR/*.png
   aware_plots.py accuracy DIR           over an `aware bench accuracy` output: APE box plots per method
                                         (log scale), per scene with the seeds and the mean's interval,
                                         and the CDF of per-frame error -> DIR/*.png
@@ -111,7 +112,49 @@ def plot_flight(d):
     axs[2].set_xlabel("time (s)")
     fig.savefig(os.path.join(d, "traces.png"), dpi=100, bbox_inches="tight")
     plt.close(fig)
-    return [os.path.join(d, "trajectory.png"), os.path.join(d, "traces.png")]
+    out = [os.path.join(d, "trajectory.png"), os.path.join(d, "traces.png")]
+    if os.path.exists(os.path.join(d, "landscape.csv")):
+        out.append(plot_landscape(d, title))
+    return out
+
+
+def plot_landscape(d, title):
+    """J_obs over world heading (vertical) and time, relative to the frame's best heading, with the
+    vehicle's yaw and the best heading on top: where the predictor wants to look and where it looks."""
+    ls = np.genfromtxt(os.path.join(d, "landscape.csv"), delimiter=",", names=True)
+    if ls.size == 0 or ls.ndim == 0:
+        raise ValueError("%s/landscape.csv has no frames" % d)
+    cols = [n for n in ls.dtype.names if n.startswith("j_body_deg_")]
+    body_deg = np.array([float(n[len("j_body_deg_"):].replace("m", "-")) for n in cols])
+    j = np.column_stack([ls[n] for n in cols])
+    t, yaw_deg = ls["t_s"], np.degrees(ls["yaw_rad"])
+    step = 1.0 if len(body_deg) < 2 else float(np.median(np.diff(np.sort(body_deg))))
+    world = np.arange(-180.0, 180.0, step)
+    img = np.full((len(world), len(t)), np.nan)
+    for i in range(len(t)):  # body-frame candidates turned by the frame's yaw onto the world grid
+        w = (body_deg + yaw_deg[i] + 180.0) % 360.0 - 180.0
+        idx = np.clip(np.round((w + 180.0) / step).astype(int), 0, len(world) - 1)
+        row = j[i]
+        ok = np.isfinite(row) & (row > 0)
+        if ok.any():
+            img[idx[ok], i] = np.log10(row[ok] / row[ok].min())
+    fig, ax = plt.subplots(figsize=(12, 5))
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.1
+    im = ax.imshow(img, origin="lower", aspect="auto", cmap="viridis_r", vmin=0.0, vmax=1.0,
+                   extent=[t[0] - dt / 2, t[-1] + dt / 2, -180.0 - step / 2, 180.0 - step / 2], interpolation="nearest")
+    wrap = lambda a: (a + 180.0) % 360.0 - 180.0  # noqa: E731
+    ax.plot(t, wrap(yaw_deg), "r.", ms=2, label="vehicle yaw")
+    ax.plot(t, wrap(np.degrees(ls["best_heading_rad"])), "w.", ms=1.5, label="best heading")
+    ax.set_ylim(-180, 180)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("world heading (deg)")
+    ax.set_title(title + "\nJ_obs relative to the best heading (log10; dark: best)")
+    fig.colorbar(im, ax=ax, label="log10 J_obs / J_obs(best)")
+    ax.legend(loc="upper right", fontsize=8, markerscale=4)
+    path = os.path.join(d, "landscape.png")
+    fig.savefig(path, dpi=100, bbox_inches="tight")
+    plt.close(fig)
+    return path
 
 
 def plot_by_scene(root):

@@ -206,10 +206,41 @@ std::array<double, kActions> forward_float(const FloatPolicy& p, const PolicyInp
   return a->out;
 }
 
+const char* degenerate_calibration(const std::vector<PolicyInput>& calib) {
+  // The ranges of every layer come from these states: a set that does not vary gives ranges of
+  // zero width, and a network pinned at one output that still "matches" the float one on them.
+  if (calib.size() < kMinCalibrationStates) return "fewer than 16 states";
+  std::size_t varying = 0, nonzero = 0;
+  const auto scan = [&](auto member, std::size_t count) {
+    for (std::size_t i = 0; i < count; ++i) {
+      float lo = (calib[0].*member)[i], hi = lo;
+      for (const auto& c : calib) {
+        const float v = (c.*member)[i];
+        if (!std::isfinite(v)) return false;
+        lo = std::min(lo, v);
+        hi = std::max(hi, v);
+      }
+      varying += hi > lo;
+      nonzero += hi != 0.0f || lo != 0.0f;
+    }
+    return true;
+  };
+  if (!scan(&PolicyInput::pano, kPanoInputs) || !scan(&PolicyInput::state, kStateInputs)) {
+    return "a state holds NaN or Inf";
+  }
+  if (nonzero == 0) return "every input is zero in every state";
+  if (varying == 0) return "every state is the same";
+  return nullptr;
+}
+
 bool quantize_policy(const FloatPolicy& fp, const std::vector<PolicyInput>& calib, const QuantizeOptions& opt,
                      QuantPolicy* q, std::vector<LayerReport>* layers, std::string* error) {
   if (calib.empty()) {
     *error = "quantize: no calibration states";
+    return false;
+  }
+  if (const char* why = degenerate_calibration(calib)) {
+    *error = std::string("quantize: degenerate calibration set: ") + why;
     return false;
   }
   const auto n = static_cast<Eigen::Index>(calib.size());

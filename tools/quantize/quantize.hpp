@@ -61,7 +61,12 @@ struct ErrorReport {
   std::array<double, kActions> max_abs_err_per_action{};
 };
 
-// Quantizes `fp` with `calib` (at least one state). Returns false with a one-line reason.
+// Why a calibration set cannot calibrate (fewer than kMinCalibrationStates states, non-finite
+// values, all zero, or all alike), or nullptr.
+inline constexpr std::size_t kMinCalibrationStates = 16;
+const char* degenerate_calibration(const std::vector<PolicyInput>& calib);
+
+// Quantizes `fp` with `calib` (not degenerate_calibration). Returns false with a one-line reason.
 bool quantize_policy(const FloatPolicy& fp, const std::vector<PolicyInput>& calib, const QuantizeOptions& opt,
                      QuantPolicy* out, std::vector<LayerReport>* layers, std::string* error);
 

@@ -1,5 +1,6 @@
 #include "tools/quantize/states_io.hpp"
 
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 
@@ -149,6 +150,15 @@ bool read_states(const std::string& path, std::vector<tasks::policy::PolicyInput
     tasks::policy::PolicyInput s;
     std::memcpy(s.pano.data(), rec.data(), 4 * s.pano.size());
     std::memcpy(s.state.data(), rec.data() + 4 * s.pano.size(), 4 * s.state.size());
+    bool finite = true;
+    for (float v : s.pano) finite = finite && std::isfinite(v);
+    for (float v : s.state) finite = finite && std::isfinite(v);
+    if (!finite) {  // the recorder writes encoded (finite) states: this file was altered
+      std::fclose(f);
+      *error = path + ": record " + std::to_string(out->size()) + " holds NaN or Inf";
+      out->clear();
+      return false;
+    }
     out->push_back(s);
   }
   std::fclose(f);

@@ -1,6 +1,7 @@
 #include "tools/sil/flight.hpp"
 
 #include <chrono>
+#include <cstdint>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -11,6 +12,7 @@
 #include <sstream>
 
 #include "board/common/options.hpp"
+#include "core/parse.hpp"
 #include "board/sil/sil_board.hpp"
 #include "tools/eval/stats.hpp"
 #include "tools/eval/trajectory_eval.hpp"
@@ -24,6 +26,7 @@ namespace {
 constexpr double kVehicleRadius_m = 0.25;
 constexpr double kHover_s = 1.5;  // the LIO's static initialisation
 constexpr double kFairProgress = 0.8;  // below this share of the pilot's plan a flight stopped short
+constexpr int kLandscapeStep = 5;  // landscape.csv: every 5th candidate (5 deg with 360 candidates)
 
 TimeNs to_ns(double t_s) { return TimeNs(static_cast<std::int64_t>(std::llround(t_s * 1e9))); }
 
@@ -108,6 +111,7 @@ class Flight {
   board::SilBoard::MajorFrameMs major_ms_this_frame_;
   eval::Trajectory gt_, est_;
   std::ofstream trace_;
+  std::ofstream landscape_;  // J_obs per frame at every kLandscapeStep-th candidate heading
   double min_clearance_ = 1e9, yaw_rate_abs_ = 0.0, lambda_sum_ = 0.0, corridor_violation_max_ = 0.0;
   int collisions_ = 0, flying_frames_ = 0, samples_ = 0;
   std::vector<double> heading_gap_deg_, obs_gain_;  // per frame with a sweep
@@ -126,6 +130,7 @@ int Flight::setup(std::string* error) {
   board::StackConfig sc;
   sc.sensor = cfg_.sensor;
   sc.mount = cfg_.mount;
+  sc.observability.guide_ratio = cfg_.obs_guide_ratio;
   char why[512] = "";
   if (!board::configure_method(cfg_.method.c_str(), &sc, why, sizeof why)) {
     *error = why;
@@ -196,8 +201,12 @@ int Flight::setup(std::string* error) {
   current_ = hold_;
   nan_rng_.seed(cfg_.seed);
   trace_.open(cfg_.out_dir + "/trace.csv");
+  landscape_.open(cfg_.out_dir + "/landscape.csv");
+  landscape_ << "t_s,yaw_rad,best_heading_rad";
+  for (int k = 0; k < board::Sweep::kCandidates; k += kLandscapeStep) landscape_ << ",j_body_deg_" << 360 * k / board::Sweep::kCandidates;
+  landscape_ << '\n';
   trace_ << "t_s,yaw_rad,yaw_rate_rad_s,lambda_p,lambda_v,lambda_a,lambda_yaw_rate,lambda_obs,j_obs_current,"
-            "best_heading_rad,j_obs_best,unknown_current,unknown_pano\n";
+            "best_heading_rad,j_obs_best,unknown_current,unknown_pano,guided,target_heading_rad\n";
   return 0;
 }
 
@@ -268,7 +277,11 @@ void Flight::record_estimate() {
          << w.lambda_p << ',' << w.lambda_v << ',' << w.lambda_a << ',' << w.lambda_yaw_rate << ',' << w.lambda_obs
          << ',' << jnum(r.j_current) << ',' << std::remainder(yaw_true + r.best_yaw_body_rad, 2 * kPi) << ','
          << jnum(r.best_j) << ',' << r.unknown_current << ','
-         << static_cast<double>(stack().tasks.pano.stats().unknown_pixels) / board::Pano::kPixels << '\n';
+         << static_cast<double>(stack().tasks.pano.stats().unknown_pixels) / board::Pano::kPixels << ','
+         << (r.guided ? 1 : 0) << ',' << std::remainder(yaw_true + r.target_yaw_body_rad, 2 * kPi) << '\n';
+  landscape_ << truth_at_scan_.t_s << ',' << yaw_true << ',' << std::remainder(yaw_true + r.best_yaw_body_rad, 2 * kPi);
+  for (int k = 0; k < board::Sweep::kCandidates; k += kLandscapeStep) landscape_ << ',' << jnum(stack().tasks.sweep.j(k));
+  landscape_ << '\n';
   if (r.informative_pixels > 0 && r.best_j > 0.0) {  // the yaw behaviour: how far and how much better the best heading is
     heading_gap_deg_.push_back(std::fabs(r.best_yaw_body_rad) * 180.0 / kPi);
     obs_gain_.push_back(r.j_current / r.best_j);
@@ -403,6 +416,8 @@ void Flight::write_metrics(const eval::ApeStats& a, bool ape_ok) const {
     << es.safe_mode_entries << ", \"lio_degraded_scans\": " << st.tasks.lio.status().degraded_scans
     << ", \"points_rejected\": " << st.tasks.lio.status().points_rejected
     << ", \"setpoints_rejected\": " << st.diag.output.rejected
+    << ", \"policy_load_status\": \"" << to_string(st.tasks.policy.stats().load_status) << '"'
+    << ", \"policy_fallback_frames\": " << st.tasks.policy.stats().fallback_frames
     << ", \"policy_inferences\": " << st.tasks.policy.stats().inferences
     << ", \"policy_nonfinite_inputs\": " << st.tasks.policy.stats().nonfinite_inputs
     << ", \"states_recorded\": " << states_.written() << ", \"clock\": \""
@@ -485,6 +500,7 @@ void Flight::write_timing() const {
 int Flight::finish(std::string* error) {
   if (cfg_.progress) std::fprintf(stderr, "\n");
   trace_.close();
+  landscape_.close();
   eval::ApeStats a;
   const bool ape_ok = eval::ape(est_, gt_, true, &a, error);
   if (!sim::write_tum(cfg_.out_dir + "/gt.tum", gt_, error) || !sim::write_tum(cfg_.out_dir + "/est.tum", est_, error)) {
@@ -502,7 +518,7 @@ const char* sil_usage() {
          "                 [--sensor avia|mid70|mid360] [--pilot expert|wall-push] [--fault NAME]\n"
          "                 [--policy FILE] [--path FILE] [--record-states FILE] [--lidar-points N]\n"
          "                 [--clock wall|sim] [--whole-path] [--mount KEYS|FILE]\n"
-         "                 [--realism ideal|nominal|harsh|FILE] [--progress]\n"
+         "                 [--realism ideal|nominal|harsh|FILE] [--obs-guide RATIO] [--progress]\n"
          "  Flies the onboard stack (LIO, perception, observability, corridor, MPC, output) in lockstep\n"
          "  with the simulator and writes DIR/metrics.json, gt.tum, est.tum, trace.csv, timing.json.\n"
          "  METHOD: fixed-slow (1 rad/s), fixed-fast (8 rad/s), static:LAMBDA (lambda_obs fixed, e.g.\n"
@@ -527,6 +543,8 @@ const char* sil_usage() {
          "  metrics.json path_progress: the share of the pilot's plan flown (what a flawless vehicle\n"
          "  flies in the same time); below 0.8, stop_reason says why (divergence, collision,\n"
          "  pilot_timeout, corridor_held, slow).\n"
+         "  --obs-guide RATIO (default 0): where a heading beyond the +-30 deg fit window scores at most\n"
+         "  RATIO x J_obs(current), the MPC's yaw term pulls toward it; 0: the paper's local fit only.\n"
          "  --fault: lidar-dropout, imu-gap, nan-points, clock-jump, overrun, pilot-loss (at mid-flight).\n"
          "  Scenes: aware scenes. The flight starts with 1.5 s of hover for the LIO's static initialisation.\n";
 }
@@ -553,25 +571,19 @@ bool parse_sil_args(const std::vector<std::string>& args, SilConfig* cfg, std::s
       return false;
     }
     const std::string v = args[++i];
-    char* end = nullptr;
+    char why[256] = "";
+    std::int64_t n = 0;
+    double x = 0.0;
     if (a == "--scene") {
       cfg->scene = v;
     } else if (a == "--method") {
       cfg->method = v;
     } else if (a == "--seed") {
-      const unsigned long long s = std::strtoull(v.c_str(), &end, 10);
-      if (v.empty() || *end != '\0') {
-        *error = "--seed must be a non-negative integer, got '" + v + "'";
-        return false;
-      }
-      cfg->seed = s;
+      if (!parse_int("--seed", v.c_str(), 0, INT64_MAX, &n, why, sizeof why)) return (*error = why, false);
+      cfg->seed = static_cast<std::uint64_t>(n);
     } else if (a == "--duration") {
-      const double d = std::strtod(v.c_str(), &end);
-      if (v.empty() || *end != '\0' || !(d >= 1.0 && d <= 36000.0)) {
-        *error = "--duration must be in [1, 36000] s, got '" + v + "'";
-        return false;
-      }
-      cfg->duration_s = d;
+      if (!parse_real("--duration (s)", v.c_str(), 1.0, 36000.0, &x, why, sizeof why)) return (*error = why, false);
+      cfg->duration_s = x;
       cfg->duration_given = true;
     } else if (a == "--out") {
       cfg->out_dir = v;
@@ -606,12 +618,7 @@ bool parse_sil_args(const std::vector<std::string>& args, SilConfig* cfg, std::s
     } else if (a == "--policy") {
       cfg->policy_file = v;
     } else if (a == "--lidar-points") {
-      char* stop = nullptr;
-      const long n = std::strtol(v.c_str(), &stop, 10);
-      if (v.empty() || *stop != '\0' || n < 100 || n > 1000000) {
-        *error = "--lidar-points must be an integer in [100, 1000000], got '" + v + "'";
-        return false;
-      }
+      if (!parse_int("--lidar-points", v.c_str(), 100, 1000000, &n, why, sizeof why)) return (*error = why, false);
       cfg->lidar_points = static_cast<int>(n);
     } else if (a == "--record-states") {
       cfg->record_states = v;
@@ -623,6 +630,9 @@ bool parse_sil_args(const std::vector<std::string>& args, SilConfig* cfg, std::s
       cfg->clock = v == "wall" ? SilClockKind::kWall : SilClockKind::kSim;
     } else if (a == "--path") {
       cfg->path_file = v;
+    } else if (a == "--obs-guide") {
+      if (!parse_real("--obs-guide", v.c_str(), 0.0, 0.95, &x, why, sizeof why)) return (*error = why, false);
+      cfg->obs_guide_ratio = x;
     } else {
       *error = "unknown option '" + a + "'";
       return false;

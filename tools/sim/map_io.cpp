@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -24,11 +25,21 @@ std::string lower(std::string s) {
 }
 
 bool read_whole_file(const std::string& path, std::string* bytes, std::string* error) {
+  // Only regular files of bounded size: a FIFO or /dev/zero would never end, a directory has no bytes.
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) return fail(error, path, "cannot open file");
+  if (!std::filesystem::is_regular_file(path, ec)) return fail(error, path, "not a regular file");
+  const std::uintmax_t size = std::filesystem::file_size(path, ec);
+  if (ec) return fail(error, path, "cannot read its size");
+  if (size > kMapFileMaxBytes) {
+    return fail(error, path, std::to_string(size) + " bytes, more than the " + std::to_string(kMapFileMaxBytes >> 20) +
+                                 " MiB a map may have");
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) return fail(error, path, "cannot open file");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  *bytes = ss.str();
+  bytes->resize(static_cast<std::size_t>(size));
+  in.read(bytes->data(), static_cast<std::streamsize>(size));
+  if (static_cast<std::uintmax_t>(in.gcount()) != size) return fail(error, path, "read error");
   return true;
 }
 
@@ -73,9 +84,23 @@ struct Field {
   std::size_t offset = 0;  // byte offset inside one record (binary) or token index (ascii)
 };
 
+// Sizes from a header are products of untrusted numbers: each one is checked before it is used.
+bool mul(std::size_t a, std::size_t b, std::size_t* r) { return !__builtin_mul_overflow(a, b, r); }
+bool add(std::size_t a, std::size_t b, std::size_t* r) { return !__builtin_add_overflow(a, b, r); }
+
+// At most what `bytes` can hold, so a header that claims more points than the file has cannot make
+// the loader reserve them.
+std::size_t reserve_bound(std::size_t claimed, std::size_t bytes, std::size_t min_record_bytes) {
+  return std::min(claimed, bytes / std::max<std::size_t>(min_record_bytes, 1));
+}
+
 void push_point(MapCloud* out, double x, double y, double z) {
   if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) {
     ++out->dropped_nonfinite;
+    return;
+  }
+  if (std::fabs(x) > kMapCoordMax_m || std::fabs(y) > kMapCoordMax_m || std::fabs(z) > kMapCoordMax_m) {
+    ++out->dropped_far;
     return;
   }
   out->points.emplace_back(static_cast<float>(x), static_cast<float>(y), static_cast<float>(z));
@@ -110,6 +135,11 @@ bool find_xyz(const std::vector<Field>& fields, int xyz[3], const std::string& p
 bool parse_ascii_records(const std::string& bytes, std::size_t pos, std::size_t records, std::size_t tokens_per_record,
                          const std::vector<Field>& fields, const int xyz[3], MapCloud* out, const std::string& path,
                          std::string* error) {
+  // A record of n numbers takes at least 2n - 1 bytes ("0 0 0"): more tokens than the file could
+  // hold is a bad header, refused before the buffer for one record is made.
+  if (tokens_per_record == 0 || tokens_per_record > bytes.size() / 2 + 1) {
+    return fail(error, path, "a record of " + std::to_string(tokens_per_record) + " values cannot fit in the file");
+  }
   std::vector<double> values(tokens_per_record);
   std::size_t line_no = 0;
   std::size_t done = 0;
@@ -178,10 +208,14 @@ Scalar pcd_scalar(char type, std::size_t size) {
 }  // namespace
 
 bool load_pcd(const std::string& path, MapCloud* out, std::string* error) {
-  out->points.clear();
-  out->dropped_nonfinite = 0;
+  *out = MapCloud{};
   std::string bytes;
   if (!read_whole_file(path, &bytes, error)) return false;
+  return parse_pcd(bytes, path, out, error);
+}
+
+bool parse_pcd(const std::string& bytes, const std::string& path, MapCloud* out, std::string* error) {
+  *out = MapCloud{};
 
   std::vector<std::string> names, sizes, types, counts;
   std::size_t width = 0, height = 1, points = 0;
@@ -222,12 +256,14 @@ bool load_pcd(const std::string& path, MapCloud* out, std::string* error) {
   }
   if (counts.empty()) counts.assign(names.size(), "1");
   if (counts.size() != names.size()) return fail(error, path, "FIELDS and COUNT disagree in length");
+  std::size_t wh = 0;
+  if (!mul(width, height, &wh)) return fail(error, path, "WIDTH x HEIGHT overflows");
   if (!have_points) {
     if (!have_width) return fail(error, path, "no POINTS or WIDTH line");
-    points = width * height;
+    points = wh;
   }
-  if (have_width && width * height != points) {
-    return fail(error, path, "WIDTH x HEIGHT (" + std::to_string(width * height) + ") disagrees with POINTS (" +
+  if (have_width && wh != points) {
+    return fail(error, path, "WIDTH x HEIGHT (" + std::to_string(wh) + ") disagrees with POINTS (" +
                                  std::to_string(points) + ")");
   }
 
@@ -245,12 +281,20 @@ bool load_pcd(const std::string& path, MapCloud* out, std::string* error) {
       return fail(error, path, "unsupported type " + types[i] + std::to_string(size) + " for field '" + names[i] + "'");
     }
     fields[i].offset = data == "ascii" ? tokens : record_size;
-    record_size += size * count;
-    tokens += count;
+    std::size_t field_bytes = 0;
+    if (!mul(size, count, &field_bytes) || !add(record_size, field_bytes, &record_size) || !add(tokens, count, &tokens)) {
+      return fail(error, path, "field sizes overflow (field '" + names[i] + "', COUNT " + counts[i] + ")");
+    }
   }
   int xyz[3];
   if (!find_xyz(fields, xyz, path, error)) return false;
-  out->points.reserve(points);
+  const std::size_t body = bytes.size() - std::min(pos, bytes.size());
+  std::size_t need = 0;
+  if (!mul(points, record_size, &need)) return fail(error, path, "POINTS x record size overflows");
+  // ascii: a record takes at least two bytes per value; binary: record_size bytes; compressed: its
+  // raw size is bounded below by what the compressed block can decode to (checked there).
+  out->points.reserve(reserve_bound(points, data == "binary_compressed" ? body * kLzfMaxExpansion : body,
+                                    data == "ascii" ? 2 * tokens : record_size));
 
   if (data == "ascii") {
     if (!parse_ascii_records(bytes, pos, points, tokens, fields, xyz, out, path, error)) {
@@ -260,10 +304,9 @@ bool load_pcd(const std::string& path, MapCloud* out, std::string* error) {
     return true;
   }
   if (data == "binary") {
-    const std::size_t need = points * record_size;
-    if (bytes.size() - std::min(pos, bytes.size()) < need) {
-      return fail(error, path, "truncated binary data: " + std::to_string(bytes.size() - std::min(pos, bytes.size())) +
-                                   " bytes, " + std::to_string(need) + " expected");
+    if (body < need) {
+      return fail(error, path, "truncated binary data: " + std::to_string(body) + " bytes, " + std::to_string(need) +
+                                   " expected");
     }
     parse_binary_records(bytes.data() + pos, points, record_size, fields, xyz, out);
     return true;
@@ -274,13 +317,18 @@ bool load_pcd(const std::string& path, MapCloud* out, std::string* error) {
     std::uint32_t compressed = 0, raw = 0;
     std::memcpy(&compressed, bytes.data() + pos, 4);
     std::memcpy(&raw, bytes.data() + pos + 4, 4);
-    if (raw != points * record_size) {
+    if (raw != need) {
       return fail(error, path, "binary_compressed size " + std::to_string(raw) + " disagrees with the header (" +
-                                   std::to_string(points * record_size) + " bytes)");
+                                   std::to_string(need) + " bytes)");
     }
     if (bytes.size() - (pos + 8) < compressed) {
       return fail(error, path, "truncated compressed data: " + std::to_string(bytes.size() - pos - 8) + " of " +
                                    std::to_string(compressed) + " bytes");
+    }
+    if (static_cast<std::uint64_t>(raw) > static_cast<std::uint64_t>(compressed) * kLzfMaxExpansion) {
+      return fail(error, path, "binary_compressed claims " + std::to_string(raw) + " bytes from " +
+                                   std::to_string(compressed) + " compressed (LZF decodes at most " +
+                                   std::to_string(kLzfMaxExpansion) + "x)");
     }
     std::vector<char> soa(raw);
     if (raw > 0) {
@@ -332,10 +380,14 @@ struct PlyElement {
 }  // namespace
 
 bool load_ply(const std::string& path, MapCloud* out, std::string* error) {
-  out->points.clear();
-  out->dropped_nonfinite = 0;
+  *out = MapCloud{};
   std::string bytes;
   if (!read_whole_file(path, &bytes, error)) return false;
+  return parse_ply(bytes, path, out, error);
+}
+
+bool parse_ply(const std::string& bytes, const std::string& path, MapCloud* out, std::string* error) {
+  *out = MapCloud{};
   std::size_t pos = 0;
   std::string format;
   std::vector<PlyElement> elements;
@@ -405,14 +457,18 @@ bool load_ply(const std::string& path, MapCloud* out, std::string* error) {
     if (e.count > 0 && e.has_list && !ascii) {
       return fail(error, path, "unsupported: list element '" + e.name + "' before the vertices");
     }
-    skip_bytes += e.count * e.record_size;
+    std::size_t element_bytes = 0;
+    if (!mul(e.count, e.record_size, &element_bytes) || !add(skip_bytes, element_bytes, &skip_bytes)) {
+      return fail(error, path, "element '" + e.name + "' sizes overflow");
+    }
     skip_lines += e.count;
   }
   if (vertex == nullptr) return fail(error, path, "no vertex element");
   if (vertex->has_list) return fail(error, path, "unsupported: list property in the vertex element");
   int xyz[3];
   if (!find_xyz(vertex->props, xyz, path, error)) return false;
-  out->points.reserve(vertex->count);
+  const std::size_t body = bytes.size() - std::min(pos, bytes.size());
+  out->points.reserve(reserve_bound(vertex->count, body, ascii ? 2 * vertex->props.size() : vertex->record_size));
   if (ascii) {
     for (std::size_t i = 0; i < skip_lines; ++i) {
       const std::size_t end = bytes.find('\n', pos);
@@ -427,12 +483,13 @@ bool load_ply(const std::string& path, MapCloud* out, std::string* error) {
     }
     return true;
   }
-  pos += skip_bytes;
-  const std::size_t need = vertex->count * vertex->record_size;
-  if (pos > bytes.size() || bytes.size() - pos < need) {
-    return fail(error, path, "truncated binary data: " + std::to_string(pos > bytes.size() ? 0 : bytes.size() - pos) +
+  std::size_t need = 0;
+  if (!mul(vertex->count, vertex->record_size, &need)) return fail(error, path, "vertex count x record size overflows");
+  if (skip_bytes > body || body - skip_bytes < need) {
+    return fail(error, path, "truncated binary data: " + std::to_string(skip_bytes > body ? 0 : body - skip_bytes) +
                                  " bytes, " + std::to_string(need) + " expected");
   }
+  pos += skip_bytes;
   parse_binary_records(bytes.data() + pos, vertex->count, vertex->record_size, vertex->props, xyz, out);
   return true;
 }
@@ -443,10 +500,17 @@ bool load_map(const std::string& path, MapCloud* out, std::string* error) {
     const std::size_t n = std::strlen(s);
     return l.size() >= n && l.compare(l.size() - n, n, s) == 0;
   };
-  if (ends_with(".pcd")) return load_pcd(path, out, error);
-  if (ends_with(".ply")) return load_ply(path, out, error);
-  out->points.clear();
-  return fail(error, path, "unknown map format (expected .pcd or .ply)");
+  const bool pcd = ends_with(".pcd");
+  if (!pcd && !ends_with(".ply")) {
+    out->points.clear();
+    return fail(error, path, "unknown map format (expected .pcd or .ply)");
+  }
+  if (!(pcd ? load_pcd(path, out, error) : load_ply(path, out, error))) return false;
+  if (out->points.empty()) {
+    return fail(error, path, "no usable point (" + std::to_string(out->dropped_nonfinite) + " non-finite, " +
+                                 std::to_string(out->dropped_far) + " beyond 1e6 m)");
+  }
+  return true;
 }
 
 bool write_pcd(const std::string& path, const Points& points, PcdEncoding encoding, std::string* error) {

@@ -290,8 +290,9 @@ bool plan_free_path(const Points& map, const PlannerConfig& cfg, Path* out, Plan
   return true;
 }
 
-bool load_path_file(const std::string& file, Path* out, std::string* error) {
+bool load_path_file(const std::string& file, Path* out, std::string* error, std::vector<int>* lines) {
   out->clear();
+  if (lines) lines->clear();
   std::ifstream in(file);
   if (!in) {
     if (error) *error = file + ": cannot open path file";
@@ -316,6 +317,7 @@ bool load_path_file(const std::string& file, Path* out, std::string* error) {
       return false;
     }
     out->emplace_back(x, y, z);
+    if (lines) lines->push_back(n);
   }
   if (out->size() < 2) {
     if (error) *error = file + ": a path needs at least two points";
@@ -325,11 +327,56 @@ bool load_path_file(const std::string& file, Path* out, std::string* error) {
   return true;
 }
 
+bool check_path(const Points& map, const Path& path, const std::vector<int>& lines, const std::string& file,
+                std::string* error) {
+  if (map.empty() || path.empty()) return true;
+  Eigen::Vector3f lo = map[0], hi = map[0];
+  for (const auto& p : map) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  const auto line = [&](std::size_t i) { return i < lines.size() ? lines[i] : static_cast<int>(i) + 1; };
+  const Eigen::Vector3d m(kPathBoundsMargin_m, kPathBoundsMargin_m, kPathBoundsMargin_m);
+  const Eigen::Vector3d lo_d = lo.cast<double>() - m, hi_d = hi.cast<double>() + m;
+  char b[320];
+  for (std::size_t i = 0; i < path.size(); ++i) {
+    const Eigen::Vector3d& p = path[i];
+    if ((p.array() < lo_d.array()).any() || (p.array() > hi_d.array()).any()) {
+      std::snprintf(b, sizeof b, "%s:%d: path point (%.2f, %.2f, %.2f) is outside the map (%.1f..%.1f, %.1f..%.1f, %.1f..%.1f m)",
+                    file.c_str(), line(i), p.x(), p.y(), p.z(), lo.x(), hi.x(), lo.y(), hi.y(), lo.z(), hi.z());
+      if (error) *error = b;
+      return false;
+    }
+  }
+  const NearestIndex index(map, 0.5);
+  for (std::size_t i = 0; i + 1 < path.size(); ++i) {
+    const Eigen::Vector3d a = path[i], d = path[i + 1] - a;
+    const int steps = std::max(1, static_cast<int>(std::ceil(d.norm() / 0.1)));
+    for (int k = 0; k <= steps; ++k) {
+      const Eigen::Vector3d p = a + d * (static_cast<double>(k) / steps);
+      const double c = index.nearest(p, kPathClearance_m);
+      if (c < kPathClearance_m) {
+        std::snprintf(b, sizeof b,
+                      "%s:%d-%d: the path passes %.2f m from the map at (%.2f, %.2f, %.2f), through or against a "
+                      "surface (the vehicle needs %.2f m)",
+                      file.c_str(), line(i), line(i + 1), c, p.x(), p.y(), p.z(), kPathClearance_m);
+        if (error) *error = b;
+        return false;
+      }
+    }
+  }
+  return true;
+}
+
 bool open_scene(const std::string& spec, const SceneOptions& options, const std::string& path_file, Scene* out,
                 std::string* error, PlanReport* report) {
+  std::vector<int> lines;
   if (spec.rfind("map:", 0) != 0) {
     if (!make_scene(spec, options, out, error)) return false;
-    if (!path_file.empty() && !load_path_file(path_file, &out->path, error)) return false;
+    if (!path_file.empty() && (!load_path_file(path_file, &out->path, error, &lines) ||
+                               !check_path(out->points, out->path, lines, path_file, error))) {
+      return false;
+    }
     out->path_length_m = path_length(out->path);
     return true;
   }
@@ -337,11 +384,16 @@ bool open_scene(const std::string& spec, const SceneOptions& options, const std:
   out->name = spec;
   MapCloud cloud;
   if (!load_map(spec.substr(4), &cloud, error)) return false;
+  if (cloud.dropped_nonfinite + cloud.dropped_far > 0) {  // reported, never dropped silently
+    std::fprintf(stderr, "%s: %zu points loaded; skipped %zu non-finite and %zu beyond 1e6 m\n", spec.c_str() + 4,
+                 cloud.points.size(), cloud.dropped_nonfinite, cloud.dropped_far);
+  }
   out->points = std::move(cloud.points);
   out->point_spacing_m = estimate_spacing_m(out->points);
   out->normals = estimate_normals(out->points, 3.0 * out->point_spacing_m);
   if (!path_file.empty()) {
-    if (!load_path_file(path_file, &out->path, error)) return false;
+    if (!load_path_file(path_file, &out->path, error, &lines)) return false;
+    if (!check_path(out->points, out->path, lines, path_file, error)) return false;
   } else {
     std::string why;
     if (!plan_free_path(out->points, PlannerConfig{}, &out->path, report, &why)) {

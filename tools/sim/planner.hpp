@@ -5,6 +5,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "tools/sim/scenes.hpp"
 
@@ -25,11 +26,20 @@ struct PlanReport {
 };
 
 bool plan_free_path(const Points& map, const PlannerConfig& config, Path* out, PlanReport* report, std::string* error);
-bool load_path_file(const std::string& file, Path* out, std::string* error);
+// lines (optional): the file's line number of each point, for errors.
+bool load_path_file(const std::string& file, Path* out, std::string* error, std::vector<int>* lines = nullptr);
+
+// A path file is flown only if it stays inside the map's bounds (plus the margin) and keeps the
+// clearance from every map point along each segment (sampled every 0.1 m); otherwise false and
+// "FILE:LINE: ..." naming where it runs outside or through a surface.
+inline constexpr double kPathClearance_m = 0.25;  // the vehicle's radius
+inline constexpr double kPathBoundsMargin_m = 1.0;
+bool check_path(const Points& map, const Path& path, const std::vector<int>& lines, const std::string& file,
+                std::string* error);
 
 // A scene by name ("tunnel") or a map file ("map:PATH", .pcd or .ply) with its expert path: the
 // procedural path, `path_file` when given, or one planned through the map's free space. For a map,
-// options.length_m > 0 trims the path to that length.
+// options.length_m > 0 trims the path to that length. A path file must pass check_path.
 bool open_scene(const std::string& spec, const SceneOptions& options, const std::string& path_file, Scene* out,
                 std::string* error, PlanReport* report = nullptr);
 

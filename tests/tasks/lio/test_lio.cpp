@@ -20,8 +20,9 @@ LioFlightResult fly(const std::string& scene, double seconds, double yaw_rate, b
   cfg.lio.deskew = deskew;
   LioFlightResult r;
   std::string error;
+  const bool ok = fly_lio(cfg, &r, &error);
   INFO(error);
-  REQUIRE(fly_lio(cfg, &r, &error));
+  REQUIRE(ok);
   return r;
 }
 
@@ -120,8 +121,9 @@ LioFlightResult fly_calibrating(const char* what, const sim::Realism& realism, s
   REQUIRE(board::parse_mount(key.c_str(), &cfg.mount, why, sizeof why));
   LioFlightResult r;
   std::string error;
+  const bool ok = fly_lio(cfg, &r, &error);
   INFO(error);
-  REQUIRE(fly_lio(cfg, &r, &error));
+  REQUIRE(ok);
   return r;
 }
 

@@ -147,6 +147,38 @@ TEST_CASE("the quadratic fit recovers a parabola and clamps a concave landscape"
   CHECK(sweep.result().c_obs[4] == Approx(j[180]));  // the sample behind
 }
 
+TEST_CASE("guidance: a basin beyond the fit window pulls toward its minimum, a flat window alone does not", "[perception]") {
+  static Sweep sweep;
+  // Flat within +-60 deg, a basin centred at -120 deg (a third of J at its bottom), a shallower one at +150.
+  std::array<double, 360> j{};
+  for (int k = 0; k < 360; ++k) {
+    const double d = Sweep::candidate_yaw(k) * 180.0 / kPi;
+    double v = 3.0;
+    if (std::abs(d + 120.0) < 40.0) v -= 2.0 * (1.0 - std::abs(d + 120.0) / 40.0);
+    if (std::abs(d - 150.0) < 20.0) v -= 1.0 * (1.0 - std::abs(d - 150.0) / 20.0);
+    j[static_cast<std::size_t>(k)] = v;
+  }
+  REQUIRE(sweep.fit_landscape(j) == Status::kOk);  // default: the paper's local fit, flat here
+  CHECK_FALSE(sweep.result().guided);
+  CHECK(std::abs(sweep.result().g) < 1e-9);
+  ObservabilityConfig cfg;
+  cfg.guide_ratio = 0.5;
+  sweep.configure(models::kAvia, cfg);
+  REQUIRE(sweep.fit_landscape(j) == Status::kOk);
+  REQUIRE(sweep.result().guided);
+  const double d = sweep.result().target_yaw_body_rad;
+  CHECK(d == Approx(models::deg(-120)).margin(models::deg(1)));
+  // The quadratic passes through J(current) at 0 and has its minimum J(target) at the target.
+  const double h = sweep.result().h, g = sweep.result().g;
+  CHECK(-g / h == Approx(d).margin(1e-9));
+  CHECK(sweep.result().c + 0.5 * h * d * d + g * d == Approx(1.0).margin(1e-2));
+  // Only 0.5 x J(current) counts: with the ratio at 0.2 neither basin is good enough.
+  cfg.guide_ratio = 0.2;
+  sweep.configure(models::kAvia, cfg);
+  REQUIRE(sweep.fit_landscape(j) == Status::kOk);
+  CHECK_FALSE(sweep.result().guided);
+}
+
 TEST_CASE("degenerate inputs: empty, a single plane, NaN points: finite scores and a status", "[perception][fault]") {
   static Pano pano;
   static Sweep sweep;

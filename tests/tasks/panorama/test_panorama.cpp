@@ -6,6 +6,7 @@
 #include <random>
 
 #include "tools/bench/synthetic_scenes.hpp"
+#include "support/skip.hpp"
 #include "tasks/panorama/panorama.hpp"
 
 using namespace aware;
@@ -244,7 +245,7 @@ TEST_CASE("ScanBlock rejects NaN, Inf, too close and too far, a bad pose restart
 
 TEST_CASE("ScanBlock: the AVX-512 carry and the scalar loop give the same block, bit for bit", "[perception]") {
 #if !defined(AWARE_SCANBLOCK_AVX512)
-  WARN("this build has no AVX-512 path: both blocks take the scalar loop");
+  aware::test::skip("this build has no AVX-512 path: both blocks would take the scalar loop, nothing to compare");
 #endif
   // Revisited voxels (merges), a short range (points leave by range), a short window (by age) and
   // a capacity the scans overflow, so that every way out of the block is taken on both paths.

@@ -116,6 +116,28 @@ TEST_CASE("corrupt, truncated and mismatched policy files are rejected", "[polic
   std::memset(zero.data() + first_scale, 0, 4);
   fix_crc(&zero);
   CHECK(decode_policy(zero.data(), zero.size(), out.get(), &enc, &why) == Status::kCorrupt);
+  // Absurd but finite values with a valid checksum: a scale of 1e30, a state scale of 1e-30, an int8
+  // input zero point of 1000. Each is refused with a reason.
+  const auto with_float = [&](std::size_t at, float v) {
+    auto f = fx.file;
+    std::memcpy(f.data() + at, &v, 4);
+    fix_crc(&f);
+    return f;
+  };
+  auto huge = with_float(first_scale, 1e30f);
+  CHECK(decode_policy(huge.data(), huge.size(), out.get(), &enc, &why) == Status::kCorrupt);
+  CHECK(std::strstr(why, "out of range") != nullptr);
+  const std::size_t encoding_at = first_scale - 7 * 4;  // StateEncoding: the 7 floats before the layers
+  auto tiny = with_float(encoding_at + 8, 1e-30f);      // dp_scale_m
+  CHECK(decode_policy(tiny.data(), tiny.size(), out.get(), &enc, &why) == Status::kCorrupt);
+  CHECK(std::strstr(why, "state encoding") != nullptr);
+  auto zp = fx.file;
+  const std::int32_t bad_zp = 1000;
+  std::memcpy(zp.data() + first_scale + 4, &bad_zp, 4);  // encoder in_zp (int8 input)
+  fix_crc(&zp);
+  CHECK(decode_policy(zp.data(), zp.size(), out.get(), &enc, &why) == Status::kCorrupt);
+  // The unmodified file still decodes: the ranges hold for a real quantised network.
+  CHECK(decode_policy(fx.file.data(), fx.file.size(), out.get(), &enc, &why) == Status::kOk);
 }
 
 TEST_CASE("the policy task falls back to the static weights without a good policy", "[policy][fault]") {
@@ -190,4 +212,24 @@ TEST_CASE("the state encoding follows the paper's s_int and s_ext", "[policy]") 
   CHECK(bad >= 1);
   for (float v : in.state) CHECK(std::isfinite(v));
   CHECK(in.state[12] == 0.0f);
+}
+
+TEST_CASE("aware quantize refuses degenerate calibration sets", "[policy][fault]") {
+  auto fp = std::make_unique<FloatPolicy>();
+  q::random_policy(3, fp.get());
+  auto qp = std::make_unique<QuantPolicy>();
+  std::string err;
+  const std::vector<PolicyInput> zeros(64);  // all-zero states: every range would be zero wide
+  CHECK_FALSE(q::quantize_policy(*fp, zeros, {}, qp.get(), nullptr, &err));
+  CHECK(err.find("every input is zero") != std::string::npos);
+  std::vector<PolicyInput> same(64, q::synthetic_states(3, 1)[0]);
+  CHECK_FALSE(q::quantize_policy(*fp, same, {}, qp.get(), nullptr, &err));
+  CHECK(err.find("every state is the same") != std::string::npos);
+  CHECK_FALSE(q::quantize_policy(*fp, q::synthetic_states(3, 10), {}, qp.get(), nullptr, &err));
+  CHECK(err.find("fewer than 16") != std::string::npos);
+  auto nan = q::synthetic_states(3, 30);
+  nan[7].state[2] = std::nanf("");
+  CHECK_FALSE(q::quantize_policy(*fp, nan, {}, qp.get(), nullptr, &err));
+  CHECK(err.find("NaN") != std::string::npos);
+  CHECK(q::quantize_policy(*fp, q::synthetic_states(3, 30), {}, qp.get(), nullptr, &err));
 }
