@@ -6,6 +6,7 @@
 
 #include "board/common/options.hpp"
 #include "board/hil/hil.hpp"
+#include "core/parse.hpp"
 
 namespace {
 const char* kUsage =
@@ -27,7 +28,6 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     const bool v = i + 1 < argc;
-    char* end = nullptr;
     if (a == "--help" || a == "-h") {
       std::printf("%s", kUsage);
       return 0;
@@ -53,9 +53,10 @@ int main(int argc, char** argv) {
       }
       cfg.sensor = *s;
     } else if (v && (a == "--duration" || a == "--rig-timeout")) {
-      const double x = std::strtod(argv[++i], &end);
-      if (*end != '\0' || !(x >= 0 && x < 1e7)) {
-        std::fprintf(stderr, "aware-hil: %s must be a number of seconds, got '%s'\n", a.c_str(), argv[i]);
+      double x = 0.0;
+      char why[256];
+      if (!aware::parse_real((a + " (s)").c_str(), argv[++i], 0, 1e7, &x, why, sizeof why)) {
+        std::fprintf(stderr, "aware-hil: %s\n", why);
         return 2;
       }
       (a == "--duration" ? cfg.duration_s : cfg.rig_timeout_s) = x;

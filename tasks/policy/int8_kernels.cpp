@@ -7,17 +7,28 @@
 #include "tasks/policy/int8_gemv_rows.hpp"
 
 #if defined(__x86_64__)
+#include <cpuid.h>
 #include <immintrin.h>
 #endif
 
 namespace aware::tasks::policy {
+
+#if defined(__x86_64__)
+namespace {
+// CPUID leaf 7, sub-leaf 1, EAX bit 4 (Intel SDM): clang 14's __builtin_cpu_supports has no name for it.
+bool cpu_has_avx_vnni() {
+  unsigned a = 0, b = 0, c = 0, d = 0;
+  return __get_cpuid_count(7, 1, &a, &b, &c, &d) != 0 && ((a >> 4) & 1u) != 0;
+}
+}  // namespace
+#endif
 
 bool kernel_available(Kernel k) {
   switch (k) {
     case Kernel::kScalar: return true;
 #if defined(__x86_64__)
     case Kernel::kAvx2: return __builtin_cpu_supports("avx2");
-    case Kernel::kAvxVnni: return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("avxvnni");
+    case Kernel::kAvxVnni: return __builtin_cpu_supports("avx2") && cpu_has_avx_vnni();
 #else
     default: return false;
 #endif

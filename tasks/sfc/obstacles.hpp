@@ -110,8 +110,10 @@ class SfcObstacles {
     stats_.points = n_;
   }
 
-  // Observed if any pixel within about 8 deg of u_body has a return: the panorama cannot tell
-  // "nothing within range" from "not looked at" for one pixel; a neighbourhood can.
+  // Observed if any pixel within about 8 deg of u_body has a live return: the panorama cannot tell
+  // "nothing within range" from "not looked at" for one pixel; a neighbourhood can. A pixel the
+  // panorama's memory filled does not count: its point is in neither the ScanBlock nor (at that
+  // density) the LIO map, so the corridor would not see the surface it stands for.
   template <class Pano>
   static bool seen_towards(const Pano& pano, const Vec3& u_body) {
     using Grid = typename Pano::Grid;
@@ -121,7 +123,7 @@ class SfcObstacles {
       for (int dc = -8; dc <= 8; ++dc) {
         const int r = std::clamp(r0 + dr, 0, Grid::kRows - 1);
         const int c = (c0 + dc + Grid::kCols) % Grid::kCols;
-        if (pano.has_point(r, c)) return true;
+        if (pano.has_point(r, c) && !pano.remembered(r, c)) return true;
       }
     return false;
   }

@@ -218,7 +218,9 @@ bool plan_free_path(const Points& map, const PlannerConfig& cfg, Path* out, Plan
     q.push({0.0f, src});
     std::size_t far = src;
     while (!q.empty()) {
-      const auto [di, i] = q.top();
+      const auto [top_d, top_i] = q.top();  // copied: clang 14 cannot capture structured bindings
+      const auto di = top_d;
+      const auto i = top_i;
       q.pop();
       if (di > d[i]) continue;
       if (!weighted && di > d[far]) far = i;

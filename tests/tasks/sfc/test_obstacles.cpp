@@ -43,12 +43,15 @@ struct FakeMap {  // world-frame points; for_each_near as VoxelMap's (a cube of 
 
 struct FakePano {  // returns in the pixels marked
   using Grid = PanoramaGrid<180, 360>;
-  std::vector<bool> hit = std::vector<bool>(180 * 360, false);
+  std::vector<bool> hit = std::vector<bool>(180 * 360, false), memory = std::vector<bool>(180 * 360, false);
   bool has_point(int r, int c) const { return hit[static_cast<std::size_t>(r * 360 + c)]; }
-  void see(const Vec3& u_body) {
-    hit[static_cast<std::size_t>(Grid::row_of_elevation(std::asin(u_body.normalized().z())) * 360 +
-                                 Grid::col_of_azimuth(std::atan2(u_body.y(), u_body.x())))] = true;
+  bool remembered(int r, int c) const { return memory[static_cast<std::size_t>(r * 360 + c)]; }
+  static std::size_t at(const Vec3& u_body) {
+    return static_cast<std::size_t>(Grid::row_of_elevation(std::asin(u_body.normalized().z())) * 360 +
+                                    Grid::col_of_azimuth(std::atan2(u_body.y(), u_body.x())));
   }
+  void see(const Vec3& u_body) { hit[at(u_body)] = true; }
+  void remember(const Vec3& u_body) { hit[at(u_body)] = memory[at(u_body)] = true; }
 };
 
 using aware::test::worst_inside;
@@ -123,7 +126,13 @@ TEST_CASE("pushing into unseen space raises one virtual wall, dropped once that 
   CHECK(worst_inside(out.faces, p + Vec3(0.5, 0, 0)) <= 0.0);
   CHECK(worst_inside(out.faces, p + Vec3(1.2 - 0.55 + 0.05, 0, 0)) > 0.0);
   CHECK(out.backup_world_m_s.isZero(0.0));  // 1.2 m from the wall: outside the margin
-  // The direction is seen now (a return straight ahead): the wall goes, and no new one comes.
+  // A return the panorama only remembers (its point is not among the obstacles): still unseen.
+  pano.remember(Vec3(1, 0, 0));
+  obs.begin(block);
+  obs.add_unseen_walls(pano, R, p, ref_end);
+  CHECK(obs.walls().size() == 1);
+  // The direction is seen now (a live return straight ahead): the wall goes, and no new one comes.
+  pano = FakePano{};
   pano.see(Vec3(1, 0, 0));
   obs.begin(block);
   obs.add_unseen_walls(pano, R, p, ref_end);
@@ -169,3 +178,4 @@ TEST_CASE("the backup velocity is the builder's vector times the gain, capped, a
   cfg.backup_gain_1_s = 0.0;                        // off
   CHECK(backup_velocity_world(cfg, R, Vec3(0, -2.0, 0)).isZero(0.0));
 }
+
