@@ -129,7 +129,7 @@ aware_add_test(test_can LABELS unit fault SOURCES hal/test_can.cpp LIBS aware_ha
 aware_add_test(test_can_messages LABELS unit fault SOURCES models/test_can_messages.cpp LIBS aware_models)
 target_compile_definitions(test_can_messages PRIVATE AWARE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # Fuzz targets (tests/fuzz): each defines LLVMFuzzerTestOneInput. With g++ they link a driver that
-# replays the corpus plus MUTATIONS seeded mutations per file (the `fuzz` label); configured with
+# replays the corpus plus MUTATIONS seeded mutations in all (the `fuzz` label); configured with
 # -DAWARE_LIBFUZZER=ON under clang they link libFuzzer instead (tools/fuzz runs the campaigns).
 option(AWARE_LIBFUZZER "build the fuzz targets with clang's libFuzzer" OFF)
 function(aware_add_fuzz name corpus mutations)
@@ -149,11 +149,11 @@ function(aware_add_fuzz name corpus mutations)
            WORKING_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
   set_tests_properties("fuzz: ${name} on its corpus and fresh mutations" PROPERTIES LABELS "fuzz;fault" TIMEOUT 120)
 endfunction()
-aware_add_fuzz(fuzz_udp_frame udp_frame 20000 aware_hal_can)
-aware_add_fuzz(fuzz_map map 20000 aware_sim)
+aware_add_fuzz(fuzz_udp_frame udp_frame 120000 aware_hal_can)
+aware_add_fuzz(fuzz_map map 140000 aware_sim)
 aware_add_fuzz(fuzz_policy policy 1000 aware_tasks)
-aware_add_fuzz(fuzz_files files 1500 aware_quantize aware_sim)
-aware_add_fuzz(fuzz_sector sector 40000 aware_models)
+aware_add_fuzz(fuzz_files files 6000 aware_quantize aware_sim)
+aware_add_fuzz(fuzz_sector sector 120000 aware_models)
 add_test(NAME "interop: python3-can udp_multicast <-> aware can"
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/interop/test_python_can.py $<TARGET_FILE:aware>)
 set_tests_properties("interop: python3-can udp_multicast <-> aware can" PROPERTIES LABELS "interop" SKIP_RETURN_CODE 77

@@ -110,12 +110,14 @@ class SfcObstacles {
     stats_.points = n_;
   }
 
-  // Observed if any pixel within about 8 deg of u_body has a live return: the panorama cannot tell
+  // Observed if any pixel within about 8 deg of u_body has a return: the panorama cannot tell
   // "nothing within range" from "not looked at" for one pixel; a neighbourhood can. A pixel the
-  // panorama's memory filled does not count: its point is in neither the ScanBlock nor (at that
-  // density) the LIO map, so the corridor would not see the surface it stands for.
+  // panorama's memory filled counts only beyond where the virtual wall would stand: a remembered
+  // surface nearer than that is in neither the ScanBlock nor (at that density) the LIO map, so
+  // the corridor would not see it, while a farther one shows the space before it is free.
   template <class Pano>
-  static bool seen_towards(const Pano& pano, const Vec3& u_body) {
+  bool seen_towards(const Pano& pano, const Vec3& u_body) const {
+    const auto near = static_cast<float>(cfg_.unseen_obstacle_m + cfg_.vehicle_radius_m + cfg_.margin_m);
     using Grid = typename Pano::Grid;
     const int c0 = Grid::col_of_azimuth(std::atan2(u_body.y(), u_body.x()));
     const int r0 = Grid::row_of_elevation(std::asin(std::clamp(u_body.z(), -1.0, 1.0)));
@@ -123,7 +125,7 @@ class SfcObstacles {
       for (int dc = -8; dc <= 8; ++dc) {
         const int r = std::clamp(r0 + dr, 0, Grid::kRows - 1);
         const int c = (c0 + dc + Grid::kCols) % Grid::kCols;
-        if (pano.has_point(r, c) && !pano.remembered(r, c)) return true;
+        if (pano.has_point(r, c) && (!pano.remembered(r, c) || pano.range(r, c) > near)) return true;
       }
     return false;
   }

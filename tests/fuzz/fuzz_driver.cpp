@@ -1,8 +1,9 @@
-// Replays a fuzz target's corpus and a bounded number of seeded mutations of it, for builds without
+// Replays a fuzz target's corpus and a fixed total of seeded mutations of it, for builds without
 // libFuzzer (Debian's g++; the `fuzz` CTest label). The same targets link libFuzzer under clang
 // for campaigns (tools/fuzz). A target reports a broken invariant by aborting; this driver then
 // names the input and writes it to fuzz-crash-<target>.bin in the working directory.
-//   fuzz_TARGET CORPUS_DIR [MUTATIONS_PER_FILE] [SEED]
+//   fuzz_TARGET CORPUS_DIR [MUTATIONS] [SEED]   (MUTATIONS in all, shared evenly by the corpus files,
+//   so a corpus that grows with campaigns does not make the test longer)
 #include <algorithm>
 #include <csignal>
 #include <cstdint>
@@ -81,7 +82,7 @@ int main(int argc, char** argv) {
   long mutations = 2000, seed = 1;
   if (argc < 2 || (argc > 2 && !parse_count(argv[2], 0, 100000000, &mutations)) ||
       (argc > 3 && !parse_count(argv[3], 0, 1000000000, &seed))) {
-    std::fprintf(stderr, "usage: %s CORPUS_DIR [MUTATIONS_PER_FILE] [SEED]\n", argv[0]);
+    std::fprintf(stderr, "usage: %s CORPUS_DIR [MUTATIONS] [SEED]\n", argv[0]);
     return 2;
   }
   const char* base = std::strrchr(argv[0], '/');
@@ -112,6 +113,7 @@ int main(int argc, char** argv) {
   std::signal(SIGFPE, on_fatal);
   std::signal(SIGALRM, on_fatal);
   std::mt19937_64 rng(static_cast<std::uint64_t>(seed));
+  const long per_file = std::max(1L, mutations / static_cast<long>(corpus.size()));
   long runs = 0;
   for (const auto& [path, bytes] : corpus) {
     std::snprintf(g_origin, sizeof g_origin, "%s", path.c_str());
@@ -119,7 +121,7 @@ int main(int argc, char** argv) {
     alarm(10);
     LLVMFuzzerTestOneInput(bytes.data(), bytes.size());
     ++runs;
-    for (long k = 0; k < mutations; ++k) {
+    for (long k = 0; k < per_file; ++k) {
       std::vector<std::uint8_t> m = bytes;
       mutate(&m, &rng);
       std::snprintf(g_origin, sizeof g_origin, "%s, mutation %ld (seed %ld)", path.c_str(), k, seed);

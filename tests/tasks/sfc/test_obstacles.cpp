@@ -46,6 +46,8 @@ struct FakePano {  // returns in the pixels marked
   std::vector<bool> hit = std::vector<bool>(180 * 360, false), memory = std::vector<bool>(180 * 360, false);
   bool has_point(int r, int c) const { return hit[static_cast<std::size_t>(r * 360 + c)]; }
   bool remembered(int r, int c) const { return memory[static_cast<std::size_t>(r * 360 + c)]; }
+  float range_m = 1.0f;  // every marked pixel's range
+  float range(int, int) const { return range_m; }
   static std::size_t at(const Vec3& u_body) {
     return static_cast<std::size_t>(Grid::row_of_elevation(std::asin(u_body.normalized().z())) * 360 +
                                     Grid::col_of_azimuth(std::atan2(u_body.y(), u_body.x())));
@@ -126,11 +128,16 @@ TEST_CASE("pushing into unseen space raises one virtual wall, dropped once that 
   CHECK(worst_inside(out.faces, p + Vec3(0.5, 0, 0)) <= 0.0);
   CHECK(worst_inside(out.faces, p + Vec3(1.2 - 0.55 + 0.05, 0, 0)) > 0.0);
   CHECK(out.backup_world_m_s.isZero(0.0));  // 1.2 m from the wall: outside the margin
-  // A return the panorama only remembers (its point is not among the obstacles): still unseen.
+  // A near return the panorama only remembers (its point is not among the obstacles): still unseen.
   pano.remember(Vec3(1, 0, 0));
   obs.begin(block);
   obs.add_unseen_walls(pano, R, p, ref_end);
   CHECK(obs.walls().size() == 1);
+  // A remembered return beyond where the wall stands (1.2 + 0.55 m) shows the space before it free.
+  pano.range_m = 3.0f;
+  obs.begin(block);
+  obs.add_unseen_walls(pano, R, p, ref_end);
+  CHECK(obs.walls().empty());
   // The direction is seen now (a live return straight ahead): the wall goes, and no new one comes.
   pano = FakePano{};
   pano.see(Vec3(1, 0, 0));
