@@ -520,7 +520,7 @@ const char* sil_usage() {
          "                 [--clock wall|sim] [--whole-path] [--mount KEYS|FILE]\n"
          "                 [--realism ideal|nominal|harsh|FILE] [--obs-guide RATIO] [--progress]\n"
          "  Flies the onboard stack (LIO, perception, observability, corridor, MPC, output) in lockstep\n"
-         "  with the simulator and writes DIR/metrics.json, gt.tum, est.tum, trace.csv, timing.json.\n"
+         "  with the simulator and writes DIR/metrics.json, gt.tum, est.tum, trace.csv, landscape.csv, timing.json.\n"
          "  METHOD: fixed-slow (1 rad/s), fixed-fast (8 rad/s), static:LAMBDA (lambda_obs fixed, e.g.\n"
          "  static:500), aware (the trained int8 policy; --policy FILE for another one).\n"
          "  --record-states FILE: the policy's encoded state every frame (any method), for aware quantize.\n"

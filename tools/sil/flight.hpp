@@ -67,7 +67,7 @@ struct SilConfig {
 bool parse_sil_args(const std::vector<std::string>& args, SilConfig* cfg, std::string* error, bool* help);
 const char* sil_usage();
 
-// Flies it and writes DIR/metrics.json, gt.tum, est.tum, trace.csv, timing.json. Returns the
+// Flies it and writes DIR/metrics.json, gt.tum, est.tum, trace.csv, landscape.csv, timing.json. Returns the
 // process exit status: 0, or 2 with *error for bad input (files, methods), 1 if the run failed.
 int run_sil(const SilConfig& cfg, std::string* error);
 
