@@ -13,5 +13,7 @@ add_executable(aware-hil hil/main.cpp)
 target_link_libraries(aware-hil PRIVATE aware_board_hil)
 
 # Flight computer (Intel N305 class; build with the n305 preset for x86-64-v3 + AVX-VNNI).
+add_library(aware_fc_config STATIC fc-n305/fc_config.cpp)
+target_link_libraries(aware_fc_config PUBLIC aware_board_common)
 add_executable(aware-fc fc-n305/main.cpp fc-n305/rt_setup.cpp)
-target_link_libraries(aware-fc PRIVATE aware_board_hil)
+target_link_libraries(aware-fc PRIVATE aware_board_hil aware_fc_config)

@@ -154,6 +154,7 @@ aware_add_fuzz(fuzz_map map 140000 aware_sim)
 aware_add_fuzz(fuzz_policy policy 1000 aware_tasks)
 aware_add_fuzz(fuzz_files files 6000 aware_quantize aware_sim)
 aware_add_fuzz(fuzz_sector sector 120000 aware_models)
+aware_add_fuzz(fuzz_fc_config fc_config 20000 aware_fc_config)
 add_test(NAME "interop: python3-can udp_multicast <-> aware can"
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/interop/test_python_can.py $<TARGET_FILE:aware>)
 set_tests_properties("interop: python3-can udp_multicast <-> aware can" PROPERTIES LABELS "interop" SKIP_RETURN_CODE 77

@@ -163,9 +163,16 @@ Status sfc_row(Stack& s, const FrameInfo& f) {
   const Vec3 ref_end = x.p_world_m + s.in.pilot.get().vel_world_m_s * horizon_s;
   const LioMap* map = odom.valid ? t.lio_map.get().of : nullptr;
   const Status st = tasks::sfc_frame(s.tasks.sfc, s.tasks.obstacles, *t.scan_block.get(), map, *t.panorama.get(),
-                                     x.R_world_body, x.p_world_m, ref_end, &s.topics.corridor.edit());
+                                     x.R_world_body, x.p_world_m, x.v_world_m_s, ref_end,
+                                     &s.topics.corridor.edit());
   s.topics.corridor.publish(f.start);
   if (!s.topics.corridor.get().backup_world_m_s.isZero(0.0)) ++s.diag.backup_frames;
+  const bool refused = s.tasks.sfc.stats().seed_shortened;
+  const bool unseen = s.tasks.obstacles.stats().push_unseen;
+  s.diag.push_refused = refused;
+  s.diag.push_unseen = refused && unseen;
+  s.diag.push_refused_frames += refused ? 1u : 0u;
+  s.diag.push_unseen_frames += refused && unseen ? 1u : 0u;
   return st;
 }
 

@@ -109,6 +109,9 @@ struct StackTasks {
 struct StackDiagnostics {
   tasks::OutputStats output{};
   std::uint64_t backup_frames = 0;          // frames whose corridor backed away from an obstacle
+  std::uint64_t push_refused_frames = 0;    // frames whose corridor stopped the pilot's push short of an obstacle
+  std::uint64_t push_unseen_frames = 0;     // ... of which the pilot pushed toward space no scan has shown
+  bool push_refused = false, push_unseen = false;  // the last frame's (STATUS bits 6 and 7)
   const ExecStatus* exec_status = nullptr;  // wired by the board once the executive exists
 };
 

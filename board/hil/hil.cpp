@@ -241,7 +241,9 @@ void HilBoard::send_frame_reports() {
                                        ((hf & msg::kPilotStale) ? mc::kStatusPilotStale : 0) |
                                        ((hf & msg::kImuStale) ? mc::kStatusImuStale : 0) |
                                        ((hf & msg::kScanStale) ? mc::kStatusLidarStale : 0) |
-                                       (st.tasks.mpc.status().corridor_violated ? mc::kStatusCorridorViolated : 0));
+                                       (st.tasks.mpc.status().corridor_violated ? mc::kStatusCorridorViolated : 0) |
+                                       (st.diag.push_refused ? mc::kStatusPushRefused : 0) |
+                                       (st.diag.push_unseen ? mc::kStatusPushUnseen : 0));
   sm.deadline_misses = static_cast<std::uint32_t>(es.deadline_misses);
   sm.frames = static_cast<std::uint32_t>(es.major_frames);
   sm.inputs_rejected = static_cast<std::uint32_t>(inputs_rejected_);

@@ -34,7 +34,8 @@ struct StatusMsg {
   std::uint32_t deadline_misses = 0, frames = 0, inputs_rejected = 0;
 };
 inline constexpr std::uint8_t kStatusOdometryValid = 1, kStatusPolicyLoaded = 2, kStatusPilotStale = 4,
-                              kStatusImuStale = 8, kStatusLidarStale = 16, kStatusCorridorViolated = 32;
+                              kStatusImuStale = 8, kStatusLidarStale = 16, kStatusCorridorViolated = 32,
+                              kStatusPushRefused = 64, kStatusPushUnseen = 128;
 struct EstimateMsg {
   std::uint64_t stamp_us = 0;
   double p[3]{};

@@ -27,6 +27,7 @@ struct ObstacleStats {
   std::size_t points = 0;                 // this frame: block + map + virtual
   std::uint64_t unseen_walls_added = 0;   // virtual walls raised so far
   std::uint64_t map_points_dropped = 0;   // map points beyond the capacity, so far
+  bool push_unseen = false;  // this frame: the pilot pushes toward space no scan has shown (a virtual wall stands there)
 };
 
 // BlockPoints: the ScanBlock's capacity; MapPoints: at most this many map points a frame;
@@ -37,6 +38,7 @@ class SfcObstacles {
   static constexpr std::size_t kWallPoints = (2 * PatchHalf + 1) * (2 * PatchHalf + 1);
   static constexpr std::size_t kCapacity = BlockPoints + MapPoints + MaxWalls * kWallPoints;
   static constexpr double kPatchSpacing_m = 0.4;
+  static constexpr int kSeenHalf_px = 3;
 
   void configure(const SfcConfig& cfg) { cfg_ = cfg; }
 
@@ -74,7 +76,8 @@ class SfcObstacles {
   // direction has been seen, passed or left far behind. Then every wall goes in as a square patch
   // across its direction, so the vehicle cannot slide around it.
   template <class Pano>
-  void add_unseen_walls(const Pano& pano, const Mat3& R_world_body, const Vec3& p_world_m, const Vec3& ref_end_world) {
+  void add_unseen_walls(const Pano& pano, const Mat3& R_world_body, const Vec3& p_world_m, const Vec3& v_world_m_s,
+                        const Vec3& ref_end_world) {
     const Mat3& R = R_world_body;
     std::size_t kept = 0;
     for (std::size_t i = 0; i < walls_.size(); ++i) {
@@ -88,13 +91,18 @@ class SfcObstacles {
     }
     (void)walls_.resize_down(kept);
     const Vec3 dir = R.transpose() * (ref_end_world - p_world_m);
+    stats_.push_unseen = false;
     if (dir.norm() > 0.3 && cfg_.unseen_obstacle_m > 0.0 && !seen_towards(pano, dir.normalized())) {
+      stats_.push_unseen = true;
       const Vec3 u_world = R * dir.normalized();
       bool covered = false;  // a virtual wall already stands across this direction
       for (const auto& w : walls_) covered = covered || w.normal.dot(u_world) > std::cos(0.6);
       if (!covered) {
         if (walls_.full()) (void)walls_.resize_down(walls_.size() - 1);
-        (void)walls_.push_back(UnseenWall{p_world_m + u_world * cfg_.unseen_obstacle_m, u_world});
+        const double closing_m_s = std::max(0.0, v_world_m_s.dot(u_world));
+        const double stop_m = closing_m_s * cfg_.unseen_reaction_s +
+                              (cfg_.unseen_brake_m_s2 > 0.0 ? closing_m_s * closing_m_s / (2.0 * cfg_.unseen_brake_m_s2) : 0.0);
+        (void)walls_.push_back(UnseenWall{p_world_m + u_world * (cfg_.unseen_obstacle_m + stop_m), u_world});
         ++stats_.unseen_walls_added;
       }
     }
@@ -110,19 +118,20 @@ class SfcObstacles {
     stats_.points = n_;
   }
 
-  // Observed if any pixel within about 8 deg of u_body has a return: the panorama cannot tell
-  // "nothing within range" from "not looked at" for one pixel; a neighbourhood can. A pixel the
-  // panorama's memory filled counts only beyond where the virtual wall would stand: a remembered
-  // surface nearer than that is in neither the ScanBlock nor (at that density) the LIO map, so
-  // the corridor would not see it, while a farther one shows the space before it is free.
+  // Observed if a pixel within kSeenHalf_px of u_body has a return. An empty pixel is no evidence
+  // of free space: a surface inside the LiDAR's minimum range returns nothing either. The window
+  // is narrow because a return a few degrees off the direction, through a gap or remembered from
+  // elsewhere, says nothing about a wall straight ahead. A pixel the panorama's memory filled counts
+  // only beyond where the virtual wall would stand: a remembered surface nearer than that is in
+  // neither the ScanBlock nor (at that density) the LIO map, so the corridor would not see it.
   template <class Pano>
   bool seen_towards(const Pano& pano, const Vec3& u_body) const {
     const auto near = static_cast<float>(cfg_.unseen_obstacle_m + cfg_.vehicle_radius_m + cfg_.margin_m);
     using Grid = typename Pano::Grid;
     const int c0 = Grid::col_of_azimuth(std::atan2(u_body.y(), u_body.x()));
     const int r0 = Grid::row_of_elevation(std::asin(std::clamp(u_body.z(), -1.0, 1.0)));
-    for (int dr = -8; dr <= 8; ++dr)
-      for (int dc = -8; dc <= 8; ++dc) {
+    for (int dr = -kSeenHalf_px; dr <= kSeenHalf_px; ++dr)
+      for (int dc = -kSeenHalf_px; dc <= kSeenHalf_px; ++dc) {
         const int r = std::clamp(r0 + dr, 0, Grid::kRows - 1);
         const int c = (c0 + dc + Grid::kCols) % Grid::kCols;
         if (pano.has_point(r, c) && (!pano.remembered(r, c) || pano.range(r, c) > near)) return true;
@@ -168,11 +177,11 @@ template <int MaxH, std::size_t MaxPoints, std::size_t B, std::size_t M, std::si
           class Pano>
 Status sfc_frame(SfcBuilder<MaxH, MaxPoints>& builder, SfcObstacles<B, M, W, P>& obstacles, const Block& block,
                  const Map* map, const Pano& pano, const Mat3& R_world_body, const Vec3& p_world_m,
-                 const Vec3& ref_end_world, msg::SafeCorridor<MaxH>* out) {
+                 const Vec3& v_world_m_s, const Vec3& ref_end_world, msg::SafeCorridor<MaxH>* out) {
   static_assert(SfcObstacles<B, M, W, P>::kCapacity <= MaxPoints, "the builder must take every obstacle point");
   obstacles.begin(block);
   if (map != nullptr) obstacles.add_map_points(*map, R_world_body, p_world_m);
-  obstacles.add_unseen_walls(pano, R_world_body, p_world_m, ref_end_world);
+  obstacles.add_unseen_walls(pano, R_world_body, p_world_m, v_world_m_s, ref_end_world);
   const Status st = builder.build(obstacles.x(), obstacles.y(), obstacles.z(), obstacles.size(), R_world_body,
                                   p_world_m, ref_end_world, &out->faces);
   // The builder's backup vector is zero outside the margin and on rejected (non-finite) input.

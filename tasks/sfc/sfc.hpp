@@ -27,8 +27,13 @@ struct SfcConfig {
   double local_range_m = 4.0;     // half-size of the segment-aligned box around the seed
   double max_seed_length_m = 6.0;  // a reference that leaves the map is clipped to this
   // Obstacles (tasks/sfc/obstacles.hpp). Unseen space is not free: when the panorama has no return
-  // within a few degrees of the pilot's intended direction, a virtual wall stands this far along it.
-  double unseen_obstacle_m = 1.2;
+  // within a few degrees of the pilot's intended direction, a virtual wall stands this far along it
+  // (0.25 m beyond radius + margin: a wall may stand unseen inside a LiDAR's minimum range, 1 m for
+  // the Avia; at 0.05 m beyond, the MPC needed up to 0.3 m of slack to stop in time), plus the
+  // stopping distance from the speed toward it (reaction, then braking).
+  double unseen_obstacle_m = 0.8;
+  double unseen_reaction_s = 0.3;  // a replan and the jerk-limited ramp before braking starts
+  double unseen_brake_m_s2 = 2.0;
   // The LIO map keeps a few points per 0.5 m voxel, so the surface can lie this much nearer than
   // its nearest sample (a trunk beside the path: 0.53 m to the nearest sample, 0.22 m to the
   // bark): map points are taken this much nearer to the vehicle.

@@ -78,12 +78,13 @@ def main():
         # The transport: nothing lost or refused on a clean loopback bus.
         assert ex["sector_crc_failures"] == 0 and ex["frames_malformed"] == 0 and ex["sectors_abandoned"] == 0
         assert ex["sectors_rx"] == hil["sectors_tx"], "sectors lost on a clean loopback bus"
-        assert hil["deadline_misses"] == 0
         assert not hil["diverged"] and hil["collisions"] == 0
         if hil["rig_lag_max_ms"] > MAX_RIG_LAG_MS:
             print(f"NOTE: the rig fell {hil['rig_lag_max_ms']:.0f} ms behind real time (a sanitizer build?): "
-                  "the flight is not comparable with SIL, so only the transport was checked")
+                  f"the flight is not comparable with SIL and its {hil['deadline_misses']} deadline misses say "
+                  "more about this host than the executive, so only the transport was checked")
             return 0
+        assert hil["deadline_misses"] == 0
         # The flight: the same as in-process SIL within the tolerance.
         assert hil["ape_rmse_m"] < 0.10 and sil["ape_rmse_m"] < 0.10, (hil["ape_rmse_m"], sil["ape_rmse_m"])
         assert abs(hil["ape_rmse_m"] - sil["ape_rmse_m"]) < 0.05

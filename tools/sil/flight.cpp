@@ -401,6 +401,8 @@ void Flight::write_metrics(const eval::ApeStats& a, bool ape_ok) const {
     << ", \"corridor_violation_max_m\": " << jnum(corridor_violation_max_)
     << ", \"corridor_violated_solves\": " << st.tasks.mpc.status().violated_solves
     << ", \"corridor_backup_frames\": " << st.diag.backup_frames
+    << ", \"push_refused_frames\": " << st.diag.push_refused_frames
+    << ", \"push_unseen_frames\": " << st.diag.push_unseen_frames
     << ", \"frames\": " << frame_ms_.size() << ", \"deadline_misses\": " << es.deadline_misses
     << ", \"frame_ms_p99\": " << jnum(pct(frame_ms_, 0.99)) << ", \"frame_ms_max\": " << jnum(pct(frame_ms_, 1.0))
     << ", \"yaw_rate_abs_mean\": " << jnum(flying_frames_ ? yaw_rate_abs_ / flying_frames_ : 0.0)
@@ -473,7 +475,10 @@ const char* Flight::stop_reason(double progress) const {
   if (ever_diverged_) return "divergence";
   if (collisions_ > 0) return "collision";
   if (pilot_stale_frames_ >= 10) return "pilot_timeout";
-  if (held_frames_ * 10 >= flying_frames_) return "corridor_held";
+  if (held_frames_ * 10 >= flying_frames_) {  // held: by what the stack has seen, or by space it has not
+    const auto& d = stack().diag;
+    return d.push_unseen_frames > 0 && 2 * d.push_unseen_frames >= d.push_refused_frames ? "unseen_space" : "corridor_held";
+  }
   return "slow";
 }
 

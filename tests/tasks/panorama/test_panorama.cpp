@@ -2,6 +2,8 @@
 // the block by the pose increment, voxel filter, the scan window, overflow, bad points.
 #include <catch2/catch.hpp>
 
+#include <array>
+#include <cmath>
 #include <cstring>
 #include <random>
 
@@ -45,18 +47,35 @@ TEST_CASE("fast_atan2f is within 2e-5 rad of atan2 everywhere", "[perception]") 
 }
 
 TEST_CASE("projection round trip: a point at each pixel centre lands in that pixel", "[perception]") {
+  // One build with a point at every pixel centre, each at its own range (2 m + 1 mm per pixel, mod
+  // 1 m): a point in the wrong pixel, or a shift of all of them, shows as a wrong range.
   static Pano pano;
-  for (int r = 0; r < 180; r += 7) {
-    for (int c = 0; c < 360; ++c) {
-      const Vec3 p = 4.0 * direction(Grid::azimuth_of_col(c), Grid::elevation_of_row(r));
-      const float x = static_cast<float>(p.x()), y = static_cast<float>(p.y()), z = static_cast<float>(p.z());
-      REQUIRE(pano.build(&x, &y, &z, 1) == Status::kOk);
-      REQUIRE(pano.has_point(r, c));
-      CHECK(pano.range(r, c) == Approx(4.0).epsilon(1e-6));
-      CHECK(Grid::col_of_azimuth(Grid::azimuth_of_col(c)) == c);
-      CHECK(Grid::row_of_elevation(Grid::elevation_of_row(r)) == r);
+  constexpr int kN = Grid::kRows * Grid::kCols;
+  static std::array<float, kN> x, y, z;
+  const auto range_of = [](int r, int c) { return 2.0 + 0.001 * ((r * Grid::kCols + c) % 1000); };
+  for (int r = 0; r < Grid::kRows; ++r) {
+    for (int c = 0; c < Grid::kCols; ++c) {
+      const Vec3 p = range_of(r, c) * direction(Grid::azimuth_of_col(c), Grid::elevation_of_row(r));
+      const int i = r * Grid::kCols + c;
+      x[i] = static_cast<float>(p.x());
+      y[i] = static_cast<float>(p.y());
+      z[i] = static_cast<float>(p.z());
     }
   }
+  REQUIRE(pano.build(x.data(), y.data(), z.data(), kN) == Status::kOk);
+  int wrong = 0;
+  for (int r = 0; r < Grid::kRows; ++r) {
+    for (int c = 0; c < Grid::kCols; ++c) {
+      const bool ok = pano.has_point(r, c) && std::fabs(pano.range(r, c) - range_of(r, c)) < 1e-4 &&
+                      Grid::col_of_azimuth(Grid::azimuth_of_col(c)) == c &&
+                      Grid::row_of_elevation(Grid::elevation_of_row(r)) == r;
+      if (!ok && ++wrong <= 5) {  // the first few by name
+        INFO("pixel " << r << ", " << c);
+        CHECK(ok);
+      }
+    }
+  }
+  CHECK(wrong == 0);
 }
 
 TEST_CASE("azimuth wraps at +-180 deg into one column, the minimum range wins", "[perception]") {

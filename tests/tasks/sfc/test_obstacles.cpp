@@ -92,17 +92,18 @@ TEST_CASE("map points come in pulled toward the vehicle by the gap, and beyond t
 TEST_CASE("pushing into unseen space raises one virtual wall, dropped once that direction is seen", "[sfc]") {
   static Obs obs;
   SfcConfig cfg;
-  obs.configure(cfg);  // unseen_obstacle_m = 1.2
+  obs.configure(cfg);  // unseen_obstacle_m = 0.8: 0.25 m beyond radius + margin (0.55 m)
   FakeBlock block;
   FakePano pano;
   const Mat3 R = Mat3::Identity();
-  const Vec3 p(0, 0, 1);
+  const Vec3 p(0, 0, 1), still = Vec3::Zero();
   const Vec3 ref_end = p + Vec3(4.5, 0, 0);  // the pilot wants to go 4.5 m ahead
   obs.begin(block);
-  obs.add_unseen_walls(pano, R, p, ref_end);
+  obs.add_unseen_walls(pano, R, p, still, ref_end);
   REQUIRE(obs.walls().size() == 1);
   CHECK(obs.stats().unseen_walls_added == 1);
-  CHECK((obs.walls()[0].point - Vec3(1.2, 0, 1)).norm() < 1e-12);
+  CHECK(obs.stats().push_unseen);
+  CHECK((obs.walls()[0].point - Vec3(0.8, 0, 1)).norm() < 1e-12);
   CHECK(obs.size() == Obs::kWallPoints);  // a 15 x 15 patch across the direction
   double xmin = 1e9, xmax = -1e9, ymax = 0;
   for (std::size_t i = 0; i < obs.size(); ++i) {
@@ -110,41 +111,75 @@ TEST_CASE("pushing into unseen space raises one virtual wall, dropped once that 
     xmax = std::max<double>(xmax, obs.x()[i]);
     ymax = std::max<double>(ymax, std::fabs(obs.y()[i]));
   }
-  CHECK(xmin == Approx(1.2).margin(1e-5));
-  CHECK(xmax == Approx(1.2).margin(1e-5));
+  CHECK(xmin == Approx(0.8).margin(1e-5));
+  CHECK(xmax == Approx(0.8).margin(1e-5));
   CHECK(ymax == Approx(0.4 * kHalf).margin(1e-5));
   // The same push again: the wall is kept (in the world frame), not duplicated.
   obs.begin(block);
-  obs.add_unseen_walls(pano, R, p + Vec3(0.5, 0, 0), ref_end + Vec3(0.5, 0, 0));
+  obs.add_unseen_walls(pano, R, p + Vec3(0.3, 0, 0), still, ref_end + Vec3(0.3, 0, 0));
   CHECK(obs.walls().size() == 1);
   CHECK(obs.stats().unseen_walls_added == 1);
-  CHECK(obs.x()[0] == Approx(0.7).margin(1e-5));  // 0.5 m nearer now
-  // The corridor built on it keeps the vehicle short of the wall by radius + margin.
+  CHECK(obs.x()[0] == Approx(0.5).margin(1e-5));  // 0.3 m nearer now
+  // The corridor built on it lets the vehicle go at most 0.25 m into the unseen space.
   static Builder builder;
   builder.configure(cfg);
   msg::SafeCorridor<kH> out;
-  REQUIRE(sfc_frame(builder, obs, block, static_cast<const FakeMap*>(nullptr), pano, R, p, ref_end, &out) ==
+  REQUIRE(sfc_frame(builder, obs, block, static_cast<const FakeMap*>(nullptr), pano, R, p, still, ref_end, &out) ==
           Status::kOk);
-  CHECK(worst_inside(out.faces, p + Vec3(0.5, 0, 0)) <= 0.0);
-  CHECK(worst_inside(out.faces, p + Vec3(1.2 - 0.55 + 0.05, 0, 0)) > 0.0);
-  CHECK(out.backup_world_m_s.isZero(0.0));  // 1.2 m from the wall: outside the margin
+  CHECK(worst_inside(out.faces, p + Vec3(0.24, 0, 0)) <= 0.0);
+  CHECK(worst_inside(out.faces, p + Vec3(0.26, 0, 0)) > 0.0);
+  CHECK(builder.stats().seed_shortened);     // the push is refused ...
+  CHECK(obs.stats().push_unseen);           // ... because that space is unseen
+  CHECK(out.backup_world_m_s.isZero(0.0));  // 0.8 m from the wall: outside the margin
   // A near return the panorama only remembers (its point is not among the obstacles): still unseen.
   pano.remember(Vec3(1, 0, 0));
   obs.begin(block);
-  obs.add_unseen_walls(pano, R, p, ref_end);
+  obs.add_unseen_walls(pano, R, p, still, ref_end);
   CHECK(obs.walls().size() == 1);
-  // A remembered return beyond where the wall stands (1.2 + 0.55 m) shows the space before it free.
+  // A remembered return beyond where the wall stands (0.8 + 0.55 m) shows the space before it free.
   pano.range_m = 3.0f;
   obs.begin(block);
-  obs.add_unseen_walls(pano, R, p, ref_end);
+  obs.add_unseen_walls(pano, R, p, still, ref_end);
   CHECK(obs.walls().empty());
+  CHECK_FALSE(obs.stats().push_unseen);
   // The direction is seen now (a live return straight ahead): the wall goes, and no new one comes.
   pano = FakePano{};
   pano.see(Vec3(1, 0, 0));
   obs.begin(block);
-  obs.add_unseen_walls(pano, R, p, ref_end);
+  obs.add_unseen_walls(pano, R, p, still, ref_end);
   CHECK(obs.walls().empty());
   CHECK(obs.size() == 0);
+}
+
+TEST_CASE("only a return within a few degrees of the push shows it free, and a faster push meets the wall sooner",
+          "[sfc]") {
+  static Obs obs;
+  obs.configure(SfcConfig{});
+  FakeBlock block;
+  const Mat3 R = Mat3::Identity();
+  const Vec3 p = Vec3::Zero(), ref_end(3, 0, 0);
+  FakePano pano;  // a live return 6 deg off the push (through a gap, or off a wall farther along)
+  pano.range_m = 5.0f;
+  pano.see(Vec3(std::cos(6 * kPi / 180), std::sin(6 * kPi / 180), 0));
+  obs.begin(block);
+  obs.add_unseen_walls(pano, R, p, Vec3::Zero(), ref_end);
+  CHECK(obs.walls().size() == 1);  // not evidence that the space straight ahead is free
+  FakePano near;  // 2 deg off: that is
+  near.range_m = 5.0f;
+  near.see(Vec3(std::cos(2 * kPi / 180), std::sin(2 * kPi / 180), 0));
+  static Obs obs2;
+  obs2.configure(SfcConfig{});
+  obs2.begin(block);
+  obs2.add_unseen_walls(near, R, p, Vec3::Zero(), ref_end);
+  CHECK(obs2.walls().empty());
+  // At 2 m/s toward unseen space the wall stands 0.8 m + 0.3 s of reaction + 1 m of braking at 2 m/s^2; the
+  // sideways part of the velocity does not count.
+  static Obs fast;
+  fast.configure(SfcConfig{});
+  fast.begin(block);
+  fast.add_unseen_walls(pano, R, p, Vec3(2, 1.5, 0), ref_end);
+  REQUIRE(fast.walls().size() == 1);
+  CHECK(fast.walls()[0].point.x() == Approx(0.8 + 2.0 * 0.3 + 1.0).margin(1e-12));
 }
 
 TEST_CASE("a virtual wall behind the vehicle or far away is dropped, and at most MaxWalls are kept", "[sfc]") {
@@ -154,17 +189,17 @@ TEST_CASE("a virtual wall behind the vehicle or far away is dropped, and at most
   FakePano pano;
   const Mat3 R = Mat3::Identity();
   obs.begin(block);
-  obs.add_unseen_walls(pano, R, Vec3::Zero(), Vec3(3, 0, 0));
+  obs.add_unseen_walls(pano, R, Vec3::Zero(), Vec3::Zero(), Vec3(3, 0, 0));
   REQUIRE(obs.walls().size() == 1);
   // The vehicle got past the wall (its estimate jumped): the wall is behind it and goes.
   obs.begin(block);
-  obs.add_unseen_walls(pano, R, Vec3(2, 0, 0), Vec3(2, 0, 0));  // no push: nothing new
+  obs.add_unseen_walls(pano, R, Vec3(2, 0, 0), Vec3::Zero(), Vec3(2, 0, 0));  // no push: nothing new
   CHECK(obs.walls().empty());
   // Pushes in many directions: no more than MaxWalls at once, the oldest replaced.
   for (int k = 0; k < 8; ++k) {
     const double a = k * kPi / 4;
     obs.begin(block);
-    obs.add_unseen_walls(pano, R, Vec3::Zero(), Vec3(3 * std::cos(a), 3 * std::sin(a), 0));
+    obs.add_unseen_walls(pano, R, Vec3::Zero(), Vec3::Zero(), Vec3(3 * std::cos(a), 3 * std::sin(a), 0));
   }
   CHECK(obs.walls().size() == kWalls);
   CHECK(obs.stats().unseen_walls_added == 1 + 8);
