@@ -69,9 +69,9 @@ bool number(const FcKeys& k, const char* key, double lo, double hi, bool integer
 
 FcKeys default_keys() {
   FcKeys k;
-  std::string error;
-  (void)parse_text(kDefaults, "default", &k, &error);
-  for (auto& [key, origin] : k.origin) origin = "default";
+  std::istringstream in(kDefaults);
+  std::string line, error;
+  while (std::getline(in, line)) (void)parse_line(line, "default", &k, &error);
   return k;
 }
 
