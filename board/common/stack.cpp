@@ -187,6 +187,13 @@ Status mpc_row(Stack& s, const FrameInfo& f) {
   in.corridor = t.corridor.get().faces;
   in.yaw_mode = s.cfg.yaw_mode;
   in.fixed_yaw_rate_rad_s = s.cfg.fixed_yaw_rate_rad_s;
+  if (f.mode != Mode::kNominal && in.yaw_mode != tasks::YawMode::kManual) {
+    // Overrunning: the plan reaches the vehicle a frame late or more, and at a fast automatic
+    // yaw rate the vehicle is then far from the yaw it is told to hold; stop turning until
+    // the executive keeps its deadline again (the pilot's own yaw stick still works).
+    in.yaw_mode = tasks::YawMode::kFixedRate;
+    in.fixed_yaw_rate_rad_s = 0.0;
+  }
   in.hold = t.health.get().action != msg::SafeAction::kNone || f.mode == Mode::kSafe;
   const Status st = s.tasks.mpc.step(in, &s.topics.plan.edit());
   s.topics.plan.publish(t.odometry.get().valid ? t.odometry.get().stamp : f.due);

@@ -132,3 +132,26 @@ TEST_CASE("the topic table names only rows of the task table (checked at compile
   }
   for (const auto& t : board::kTopicTable) CHECK(std::string(t.consumers).size() > 0);
 }
+
+TEST_CASE("an overrunning executive stops automatic yaw, and the pilot keeps the yaw stick", "[unit][fault]") {
+  static board::Stack stack;
+  board::StackConfig cfg;
+  cfg.onboard_lio = false;
+  cfg.yaw_mode = tasks::YawMode::kFixedRate;  // the fixed-fast baseline: the fastest automatic yaw
+  cfg.fixed_yaw_rate_rad_s = 8.0;
+  stack.configure(cfg);
+  stack.topics.state.edit().yaw_rate_prev_rad_s = 8.0;
+  const auto end_rate = [&](Mode mode) {
+    FrameInfo f;
+    f.mode = mode;
+    REQUIRE(board::mpc_row(stack, f) == Status::kOk);
+    REQUIRE(stack.topics.plan.get().valid);
+    return stack.topics.plan.get().yaw_rate[board::Capacity::kMpcHorizon - 1];
+  };
+  CHECK(end_rate(Mode::kNominal) > 7.0);
+  CHECK(std::fabs(end_rate(Mode::kSkipOptional)) < 0.5);
+  CHECK(std::fabs(end_rate(Mode::kReuseOutputs)) < 0.5);
+  stack.cfg.yaw_mode = tasks::YawMode::kManual;
+  stack.in.pilot.edit().yaw_rate_rad_s = 1.0;
+  CHECK(end_rate(Mode::kSkipOptional) == Approx(1.0).margin(0.2));
+}

@@ -60,6 +60,12 @@ def hil_flight(out, extra, exe_extra=()):
     return json.load(open(f"{out}/metrics.json")), json.loads(ex_out.strip().splitlines()[-1])
 
 
+def flight_summary(m):
+    keys = ("collisions", "min_clearance_m", "diverged", "ape_rmse_m", "deadline_misses", "frame_ms_p99",
+            "rig_lag_max_ms", "setpoints_rx", "setpoints_hold", "status_not_nominal")
+    return ", ".join(f"{k} {m.get(k)}" for k in keys)
+
+
 def main():
     if not multicast_loops():
         print("SKIP: this host does not loop IPv4 multicast back")
@@ -78,7 +84,7 @@ def main():
         # The transport: nothing lost or refused on a clean loopback bus.
         assert ex["sector_crc_failures"] == 0 and ex["frames_malformed"] == 0 and ex["sectors_abandoned"] == 0
         assert ex["sectors_rx"] == hil["sectors_tx"], "sectors lost on a clean loopback bus"
-        assert not hil["diverged"] and hil["collisions"] == 0
+        assert not hil["diverged"] and hil["collisions"] == 0, flight_summary(hil)
         if hil["rig_lag_max_ms"] > MAX_RIG_LAG_MS:
             print(f"NOTE: the rig fell {hil['rig_lag_max_ms']:.0f} ms behind real time (a sanitizer build?): "
                   f"the flight is not comparable with SIL and its {hil['deadline_misses']} deadline misses say "
@@ -93,7 +99,7 @@ def main():
         hil, ex = hil_flight(f"{tmp}/hil", ["--mount", MOUNT], ["--mount", MOUNT])
         print(f"HIL, LiDAR pitched 30 deg down: APE RMSE {hil['ape_rmse_m']:.4f} m, path {hil['path_length_m']:.2f} m")
         assert ex["sector_crc_failures"] == 0 and ex["frames_malformed"] == 0
-        assert not hil["diverged"] and hil["collisions"] == 0
+        assert not hil["diverged"] and hil["collisions"] == 0, flight_summary(hil)
         if hil["rig_lag_max_ms"] <= MAX_RIG_LAG_MS:
             assert hil["ape_rmse_m"] < 0.10, hil["ape_rmse_m"]
     else:
@@ -105,7 +111,7 @@ def main():
         assert hil["frames_dropped"] > 0 and hil["frames_duplicated"] > 0 and hil["frames_corrupted"] > 0
         assert ex["duplicates"] > 0, "duplicated LiDAR frames were not recognised"
         assert ex["sector_crc_failures"] + ex["sectors_abandoned"] > 0, "damaged sectors were not refused"
-        assert not hil["diverged"] and hil["collisions"] == 0
+        assert not hil["diverged"] and hil["collisions"] == 0, flight_summary(hil)
         assert hil["ape_rmse_m"] < 0.5
         assert hil["status_not_nominal"] > 0, "the 2 s pilot loss did not show as a safe action in STATUS"
         assert hil["status_pilot_stale"] > 0, "the 2 s pilot loss did not set the pilot-stale flag in STATUS"

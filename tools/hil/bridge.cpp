@@ -99,6 +99,7 @@ class Rig {
   void send_scan();
   void record_safety();
   void write_metrics(const eval::ApeStats& a, bool ape_ok) const;
+  bool write_fc_log(std::string* error) const;
 
   const BridgeConfig& cfg_;
   hal::CanBusStorage storage_;
@@ -134,6 +135,15 @@ class Rig {
   std::uint8_t transfer_id_ = 0;
   std::uint64_t sectors_tx_ = 0, lidar_frames_tx_ = 0, points_tx_ = 0;
   sim::Frame frame_;
+  // What the simulated flight controller flew on, at 100 Hz: written as fc_log.csv.
+  struct FcRow {
+    double t_s;
+    Eigen::Vector3d p_world_m, v_world_m_s, sp_p_world_m, sp_v_world_m_s, sp_a_world_m_s2;
+    double yaw_rad, sp_yaw_rad;
+    bool hold;
+  };
+  std::vector<FcRow> fc_log_;
+  double next_fc_log_s_ = 0.0;
   std::vector<mc::SectorPoint> sector_;
   std::array<std::array<std::uint8_t, 64>, mc::kMaxTransferFrames> frames_buf_{};
 };
@@ -321,7 +331,13 @@ sim::Setpoint Rig::on_step(const sim::QuadState& s) {
     current_.yaw_rad = std::remainder(sp.yaw_rad + yaw_of(T_map_.linear()), 2 * aware::kPi);
     current_.yaw_rate_rps = sp.yaw_rate_rad_s;
   }
-  return s.t_s >= kHover_s ? current_ : hold_;
+  const sim::Setpoint& out = s.t_s >= kHover_s ? current_ : hold_;
+  if (s.t_s >= next_fc_log_s_) {
+    next_fc_log_s_ = s.t_s + 0.01;
+    fc_log_.push_back({s.t_s, s.p_world_m, s.v_world_mps, out.p_world_m, out.v_world_mps, out.a_world_mps2,
+                       yaw_of(s.q_world_body.toRotationMatrix()), out.yaw_rad, have_sp_ && last_sp_.hold});
+  }
+  return out;
 }
 
 void Rig::send_imu(const sim::ImuSample& m) {
@@ -443,6 +459,25 @@ void Rig::write_metrics(const eval::ApeStats& a, bool ape_ok) const {
     << ", \"last_safe_action\": " << static_cast<int>(last_status_.safe_action) << "}\n";
 }
 
+bool Rig::write_fc_log(std::string* error) const {
+  const std::string path = cfg_.out_dir + "/fc_log.csv";
+  std::ofstream f(path);
+  f << "t_s,x_m,y_m,z_m,vx_m_s,vy_m_s,vz_m_s,yaw_rad,sp_x_m,sp_y_m,sp_z_m,sp_vx_m_s,sp_vy_m_s,sp_vz_m_s,"
+       "sp_ax_m_s2,sp_ay_m_s2,sp_az_m_s2,sp_yaw_rad,hold\n";
+  char line[512];
+  for (const FcRow& r : fc_log_) {
+    std::snprintf(line, sizeof line,
+                  "%.3f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%d\n",
+                  r.t_s, r.p_world_m.x(), r.p_world_m.y(), r.p_world_m.z(), r.v_world_m_s.x(), r.v_world_m_s.y(),
+                  r.v_world_m_s.z(), r.yaw_rad, r.sp_p_world_m.x(), r.sp_p_world_m.y(), r.sp_p_world_m.z(),
+                  r.sp_v_world_m_s.x(), r.sp_v_world_m_s.y(), r.sp_v_world_m_s.z(), r.sp_a_world_m_s2.x(),
+                  r.sp_a_world_m_s2.y(), r.sp_a_world_m_s2.z(), r.sp_yaw_rad, r.hold ? 1 : 0);
+    f << line;
+  }
+  if (!f) *error = "cannot write " + path;
+  return static_cast<bool>(f);
+}
+
 int Rig::evaluate(std::string* error) {
   // The estimates the executive reported, against the truth at the same scan ends.
   eval::Trajectory gt, est;
@@ -459,6 +494,7 @@ int Rig::evaluate(std::string* error) {
   if (!sim::write_tum(cfg_.out_dir + "/gt.tum", gt, error) || !sim::write_tum(cfg_.out_dir + "/est.tum", est, error)) {
     return 2;
   }
+  if (!write_fc_log(error)) return 2;
   write_metrics(a, ape_ok);
   if (!ape_ok) {
     *error = "no usable estimates from the executive: " + ape_error;
