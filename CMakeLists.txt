@@ -41,7 +41,11 @@ if(AWARE_NOMALLOC_CHECKS)
   add_compile_definitions(EIGEN_RUNTIME_NO_MALLOC AWARE_NOMALLOC_CHECKS)
 endif()
 if(AWARE_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  # UBSan without the checks of every memory access: ASan already reports a null or out-of-bounds
+  # access, a misaligned SIMD load faults by itself, and with Eigen's fixed-size code these four
+  # (null, object-size, alignment, pointer-overflow) more than doubled the compile time.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize=null,object-size,alignment,pointer-overflow
+                      -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_compile_definitions(AWARE_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()

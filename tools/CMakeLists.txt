@@ -2,7 +2,7 @@
 add_library(aware_alloc_counter STATIC alloc/alloc_counter.cpp)
 target_link_libraries(aware_alloc_counter PUBLIC aware_core)
 
-add_library(aware_tools_bench STATIC bench/mpc_reference.cpp)
+add_library(aware_tools_bench STATIC bench/mpc_reference.cpp bench/mpc_reference_plain.cpp bench/mpc_reference_augmented.cpp)
 
 # Post-training quantisation of the policy (GPTQ, bias correction, calibrated ranges).
 add_library(aware_quantize STATIC quantize/quantize.cpp quantize/states_io.cpp)

@@ -25,9 +25,8 @@ struct RunFigures {
   int not_converged = 0;
 };
 
-template <int N, bool Augmented>
-RunFigures run(const MpcReference& ref, bool corridor, int repeats, const tasks::mpc::QpSettings& st) {
-  static MpcReferenceSolver<N, Augmented> solver(ref.qf);  // static: large, and lives for the whole run
+RunFigures run(ReferenceSolver& solver, const MpcReference& ref, bool corridor, int repeats,
+               const tasks::mpc::QpSettings& st) {
   RunFigures f;
   f.corridor = corridor;
   std::vector<double> samples(static_cast<std::size_t>(repeats));
@@ -64,15 +63,10 @@ RunFigures run(const MpcReference& ref, bool corridor, int repeats, const tasks:
   return f;
 }
 
-template <bool Augmented>
-RunFigures dispatch(const MpcReference& ref, bool corridor, int repeats, const tasks::mpc::QpSettings& st) {
-  switch (ref.horizon) {
-    case 10: return run<10, Augmented>(ref, corridor, repeats, st);
-    case 20: return run<20, Augmented>(ref, corridor, repeats, st);
-    case 30: return run<30, Augmented>(ref, corridor, repeats, st);
-    case 40: return run<40, Augmented>(ref, corridor, repeats, st);
-    default: return RunFigures{};
-  }
+RunFigures dispatch(bool augmented, const MpcReference& ref, bool corridor, int repeats,
+                    const tasks::mpc::QpSettings& st) {
+  ReferenceSolver* solver = reference_solver(ref.horizon, augmented, ref.qf);
+  return solver != nullptr ? run(*solver, ref, corridor, repeats, st) : RunFigures{};
 }
 
 // Allocations are reported as null where they were not counted (sanitizer builds), never as 0.
@@ -162,9 +156,9 @@ int bench_mpc(const std::vector<std::string>& args) {
                  ref.horizon);
     return 2;
   }
-  const RunFigures on = dispatch<false>(ref, true, repeats, st);
-  const RunFigures off = dispatch<false>(ref, false, repeats, st);
-  const RunFigures flight = dispatch<true>(ref, true, repeats, st);
+  const RunFigures on = dispatch(false, ref, true, repeats, st);
+  const RunFigures off = dispatch(false, ref, false, repeats, st);
+  const RunFigures flight = dispatch(true, ref, true, repeats, st);
   if (json) {
     std::printf("{\"n\": %d, ", ref.horizon);
     print_json_fields(on);

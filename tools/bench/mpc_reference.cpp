@@ -1,4 +1,5 @@
 #include "tools/bench/mpc_reference.hpp"
+#include "tools/bench/mpc_reference_solvers.hpp"
 
 #include <fstream>
 #include <sstream>
@@ -73,6 +74,10 @@ bool load_mpc_reference(const std::string& path, MpcReference* out, std::string*
     return false;
   }
   return true;
+}
+
+ReferenceSolver* reference_solver(int horizon, bool augmented, const Mat<10, 10>& qf) {
+  return augmented ? detail::reference_solver_augmented(horizon, qf) : detail::reference_solver_plain(horizon, qf);
 }
 
 }  // namespace aware::tools

@@ -119,4 +119,20 @@ class MpcReferenceSolver {
   YawQp yqp_;
 };
 
+// The reference solvers behind one interface, compiled once in this library for the horizons of
+// the shared files, so that the bench and the tests do not each instantiate the IPM.
+class ReferenceSolver {
+ public:
+  virtual ~ReferenceSolver() = default;
+  virtual Vec4 solve(const Vec<10>& x0, bool corridor, const tasks::mpc::QpSettings& st, int* iters,
+                     tasks::mpc::QpStatus* status) = 0;
+};
+
+inline constexpr int kReferenceHorizons[] = {10, 20, 30, 40};
+
+// The solver for `horizon` (one of kReferenceHorizons) set up with the terminal cost qf, or nullptr
+// for another horizon. Its storage is static, one per horizon and model: a second call sets up the
+// same solver again.
+ReferenceSolver* reference_solver(int horizon, bool augmented, const Mat<10, 10>& qf);
+
 }  // namespace aware::tools

@@ -1,0 +1,7 @@
+#include "tools/bench/mpc_reference_solvers.hpp"
+
+namespace aware::tools::detail {
+ReferenceSolver* reference_solver_plain(int horizon, const Mat<10, 10>& qf) {
+  return reference_solver_for<false>(horizon, qf);
+}
+}  // namespace aware::tools::detail
