@@ -109,8 +109,14 @@ endif()
 # The PPO trainer: its pieces with known answers, and a short training run through the command
 # line that aware quantize and aware sim then use.
 aware_add_test(test_ppo LABELS policy SOURCES train/test_ppo.cpp LIBS aware_train)
+if(AWARE_SANITIZE)
+  set(train_smoke_rollout 32)  # the same checks on half the flying
+else()
+  set(train_smoke_rollout 64)
+endif()
 add_test(NAME "aware_train: a short run trains, resumes, quantizes and flies"
-         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/train/train_smoke.sh $<TARGET_FILE:aware> ${CMAKE_CURRENT_BINARY_DIR}/train_smoke)
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/train/train_smoke.sh $<TARGET_FILE:aware> ${CMAKE_CURRENT_BINARY_DIR}/train_smoke
+                 ${train_smoke_rollout})
 set_tests_properties("aware_train: a short run trains, resumes, quantizes and flies" PROPERTIES LABELS "policy;sim")
 
 # The shipped policy decodes with this build's network and flies.

@@ -4,17 +4,18 @@
 set -eu
 aware="$1"
 dir="$2"
+rollout="${3:-64}"  # 32 under the sanitizers: the same checks on half the flying
 rm -rf "$dir"
 mkdir -p "$dir"
-common="--rollout 64 --batch 32 --epochs 2 --envs 2 --episode-s 6 --scenes spine,tunnel --checkpoint-every 1 --quiet"
-"$aware" train --out "$dir/run" --steps 128 $common
+common="--rollout $rollout --batch $((rollout / 2)) --epochs 2 --envs 2 --episode-s $((rollout / 10)) --scenes spine,tunnel --checkpoint-every 1 --quiet"
+"$aware" train --out "$dir/run" --steps $((rollout * 2)) $common
 for f in policy.f32 policy.f32.json train_log.csv episodes.csv calib.states trainer.state; do
   test -s "$dir/run/$f" || { echo "missing $f"; exit 1; }
 done
-test "$(tail -n 1 "$dir/run/train_log.csv" | cut -d, -f2)" = 128
-"$aware" train --out "$dir/run" --steps 192 --resume $common
-test "$(tail -n 1 "$dir/run/train_log.csv" | cut -d, -f1,2)" = "3,192"
-grep -q '"steps": 192' "$dir/run/policy.f32.json"
+test "$(tail -n 1 "$dir/run/train_log.csv" | cut -d, -f2)" = $((rollout * 2))
+"$aware" train --out "$dir/run" --steps $((rollout * 3)) --resume $common
+test "$(tail -n 1 "$dir/run/train_log.csv" | cut -d, -f1,2)" = "3,$((rollout * 3))"
+grep -q "\"steps\": $((rollout * 3))" "$dir/run/policy.f32.json"
 # Finite rewards and losses in every row.
 awk -F, 'NR > 1 { for (i = 9; i <= NF; i++) if ($i !~ /^-?[0-9.e+-]+$/) { print "bad field " i ": " $i; exit 1 } }' "$dir/run/train_log.csv"
 "$aware" plot training "$dir/run" > /dev/null
