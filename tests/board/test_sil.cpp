@@ -254,6 +254,11 @@ static void wall_push(const char* scene) {
   CHECK(field(m, "collisions") == 0);
   const tasks::SfcConfig sfc;
   CHECK(field(m, "min_clearance_m") - sfc.vehicle_radius_m >= sfc.margin_m - 0.02);
+  // The stack was fed returns from the map, and touched none of what it saw.
+  CHECK(field(m, "seen_cells") > 1000);
+  CHECK(field(m, "collisions_seen") == 0);
+  const bool never_seen_nearest = m.find("\"min_clearance_seen_m\": null") != std::string::npos;
+  CHECK((never_seen_nearest || field(m, "min_clearance_seen_m") >= field(m, "min_clearance_m")));
   CHECK(field(m, "path_length_m") > 1.0);  // it did move (along or away from the walls)
   CHECK(field(m, "corridor_violation_max_m") < 0.1);  // the plans kept the corridor (soft slack only)
 }

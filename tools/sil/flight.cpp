@@ -1,5 +1,6 @@
 #include "tools/sil/flight.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdint>
 #include <cmath>
@@ -10,6 +11,7 @@
 #include <memory>
 #include <optional>
 #include <sstream>
+#include <unordered_set>
 
 #include "board/common/options.hpp"
 #include "core/parse.hpp"
@@ -114,6 +116,15 @@ class Flight {
   std::ofstream landscape_;  // J_obs per frame at every kLandscapeStep-th candidate heading
   double min_clearance_ = 1e9, yaw_rate_abs_ = 0.0, lambda_sum_ = 0.0, corridor_violation_max_ = 0.0;
   int collisions_ = 0, flying_frames_ = 0, samples_ = 0;
+  // What the stack has seen: the 0.1 m cells of the map points its fed returns came from. A contact
+  // counts as with a seen surface when the map point nearest the vehicle lies in such a cell (or a
+  // neighbour): the corridor can only keep the vehicle off what the sensor returned from.
+  std::unordered_set<std::int64_t> seen_cells_;
+  double min_clearance_seen_ = 1e9;
+  int collisions_seen_ = 0;
+  bool in_seen_collision_ = false;
+  void record_seen(std::size_t stride);
+  bool seen_near(const Eigen::Vector3d& p_world_m) const;
   std::vector<double> heading_gap_deg_, obs_gain_;  // per frame with a sweep
   bool in_collision_ = false, recorded_now_ = false, have_scan_ = false;
   double clearance_ = 0.0;
@@ -295,11 +306,41 @@ sim::StampedPose Flight::truth_at(double t_s) const {
   return truth_scan_.empty() ? truth_at_scan_ : sim::truth_at(truth_scan_, t_s);
 }
 
+namespace {
+constexpr double kSeenCell_m = 0.1;
+std::int64_t seen_key(const Eigen::Vector3d& p, int dx = 0, int dy = 0, int dz = 0) {
+  const auto c = [](double v, int d) { return static_cast<std::int64_t>(std::floor(v / kSeenCell_m)) + d; };
+  return ((c(p.x(), dx) & 0x1FFFFF) << 42) | ((c(p.y(), dy) & 0x1FFFFF) << 21) | (c(p.z(), dz) & 0x1FFFFF);
+}
+}  // namespace
+
+void Flight::record_seen(std::size_t stride) {
+  // The map point each fed return came from (the renderer's record): what the sensor saw, exactly,
+  // whatever the return's own position error.
+  const auto& sources = fl_.world->last_scan_sources();
+  for (std::size_t i = 0; i < sources.size(); i += stride) {
+    if (sources[i].allFinite()) seen_cells_.insert(seen_key(sources[i].cast<double>()));
+  }
+}
+
+bool Flight::seen_near(const Eigen::Vector3d& p_world_m) const {
+  for (int dx = -1; dx <= 1; ++dx)
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dz = -1; dz <= 1; ++dz)
+        if (seen_cells_.count(seen_key(p_world_m, dx, dy, dz)) != 0) return true;
+  return false;
+}
+
 void Flight::record_safety() {  // clearance of the true vehicle to the map
   const sim::QuadState& qs = fl_.world->vehicle().state();
-  clearance_ = index_->nearest(qs.p_world_m, 3.0);
+  Eigen::Vector3d nearest = qs.p_world_m;
+  clearance_ = index_->nearest(qs.p_world_m, 3.0, &nearest);
+  const bool seen = clearance_ < 3.0 && seen_near(nearest);
+  if (seen && clearance_ < kVehicleRadius_m && !in_seen_collision_) ++collisions_seen_;
+  in_seen_collision_ = seen && clearance_ < kVehicleRadius_m;
   if (frame_.t0_s >= kHover_s) {
     min_clearance_ = std::min(min_clearance_, clearance_);
+    if (seen) min_clearance_seen_ = std::min(min_clearance_seen_, clearance_);
     corridor_violation_max_ = std::max(corridor_violation_max_, stack().tasks.mpc.status().corridor_violation_m);
     yaw_rate_abs_ += std::fabs(qs.w_body_rps.z());
     ++flying_frames_;
@@ -328,6 +369,7 @@ void Flight::feed_scan() {  // this frame's scan for the next major frame (fault
     if (nan && u(nan_rng_) < 0.1f) q.x_m = std::nanf("");
     if (raw.points.push_back(q) != Status::kOk) break;
   }
+  record_seen(stride);
   const double t_end = frame_.t0_s + fl_.world->period_s();
   board_.set_time(to_ns(t_end));
   // The LiDAR's clock runs the true time offset behind the IMU's (the stack knows the mount's), and
@@ -398,6 +440,8 @@ void Flight::write_metrics(const eval::ApeStats& a, bool ape_ok) const {
     << ", \"drift_rate_pct\": " << jnum(ape_ok ? a.drift_rate_pct : NAN)
     << ", \"rte_10m_rmse_m\": " << jnum(eval::relative_translation_rmse(est_, gt_, 10.0))
     << ", \"min_clearance_m\": " << jnum(min_clearance_) << ", \"collisions\": " << collisions_
+    << ", \"min_clearance_seen_m\": " << jnum(min_clearance_seen_ < 1e8 ? min_clearance_seen_ : NAN) << ", \"collisions_seen\": " << collisions_seen_
+    << ", \"seen_cells\": " << seen_cells_.size()
     << ", \"corridor_violation_max_m\": " << jnum(corridor_violation_max_)
     << ", \"corridor_violated_solves\": " << st.tasks.mpc.status().violated_solves
     << ", \"corridor_backup_frames\": " << st.diag.backup_frames

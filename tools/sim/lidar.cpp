@@ -438,6 +438,7 @@ void LidarRenderer::splat(const View& v) {
 }
 
 std::size_t LidarRenderer::render(double t0_s, const std::vector<Pose>& poses, std::vector<LidarPoint>* out) {
+  sources_.clear();
   if (poses.size() < 2) return 0;
   stats_ = RenderStats{};
   using clock = std::chrono::steady_clock;
@@ -516,6 +517,7 @@ std::size_t LidarRenderer::render(double t0_s, const std::vector<Pose>& poses, s
   stats_.rays = n;
   const std::size_t first = out->size();
   out->resize(first + n);
+  sources_.resize(n);
   std::size_t added = 0;
   constexpr std::size_t kAheadPixel = 16, kAheadSurfel = 8;
   for (std::size_t k = 0; k < n; ++k) {
@@ -530,6 +532,7 @@ std::size_t LidarRenderer::render(double t0_s, const std::vector<Pose>& poses, s
       if (r < hit) {
         const Eigen::Vector3f ps = block_M_[b].transpose() * (r * ray_dir_[k]);
         (*out)[first + added] = {ps.x(), ps.y(), ps.z(), t};
+        sources_[added] = Eigen::Vector3f::Constant(std::nanf(""));
         ++added;
         ++stats_.dust;
         continue;
@@ -586,9 +589,11 @@ std::size_t LidarRenderer::render(double t0_s, const std::vector<Pose>& poses, s
     }
     if (range < sensor_.range_min_m || range > config_.range_max_m) continue;
     (*out)[first + added] = {ps.x(), ps.y(), ps.z(), t};
+    sources_[added] = sf.p;
     ++added;
   }
   out->resize(first + added);
+  sources_.resize(added);
   stats_.returns = added;
   stats_.rays_us = us(t_phase);
   return added;

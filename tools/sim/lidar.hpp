@@ -94,6 +94,8 @@ class LidarRenderer {
 
   const RenderStats& stats() const { return stats_; }
   const ScanPattern& pattern() const { return pattern_; }
+  // The map point each return of the last render came from, in order (NaN for a dust return).
+  const std::vector<Eigen::Vector3f>& last_sources() const { return sources_; }
 
  private:
   struct Bucket {
@@ -172,6 +174,7 @@ class LidarRenderer {
   std::uint64_t err_state_ = 1;
   bool errors_ = false;
   RenderStats stats_;
+  std::vector<Eigen::Vector3f> sources_;
 };
 
 // Typical spacing of a map's surface samples, from the median nearest-neighbour distance of a

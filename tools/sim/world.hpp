@@ -66,6 +66,8 @@ class World {
   const Quadrotor& vehicle() const { return quad_; }
   const Imu& imu() const { return imu_; }
   const RenderStats& render_stats() const { return renderer_.stats(); }
+  // The map point each return of the last scan came from (NaN for dust), in the scan's order.
+  const std::vector<Eigen::Vector3f>& last_scan_sources() const { return renderer_.last_sources(); }
   double period_s() const { return 1.0 / cfg_.sensor.rate_hz; }
 
  private:
