@@ -2,6 +2,7 @@
 // of the CSV and compares u0 with u0*. Timing as in ../shared/bench: the median of R repeats of
 // each step, then the mean and max over the steps.
 #include <algorithm>
+#include <iterator>
 #include <chrono>
 #include <cstdio>
 #include <string>
@@ -151,7 +152,7 @@ int bench_mpc(const std::vector<std::string>& args) {
     std::fprintf(stderr, "aware bench mpc: %s\n", err.c_str());
     return 2;
   }
-  if (ref.horizon != 10 && ref.horizon != 20 && ref.horizon != 30 && ref.horizon != 40) {
+  if (std::find(std::begin(kReferenceHorizons), std::end(kReferenceHorizons), ref.horizon) == std::end(kReferenceHorizons)) {
     std::fprintf(stderr, "aware bench mpc: %s: horizon N=%d not built (10, 20, 30, 40 are)\n", data.c_str(),
                  ref.horizon);
     return 2;

@@ -309,8 +309,8 @@ sim::StampedPose Flight::truth_at(double t_s) const {
 namespace {
 constexpr double kSeenCell_m = 0.1;
 std::int64_t seen_key(const Eigen::Vector3d& p, int dx = 0, int dy = 0, int dz = 0) {
-  const auto c = [](double v, int d) { return static_cast<std::int64_t>(std::floor(v / kSeenCell_m)) + d; };
-  return ((c(p.x(), dx) & 0x1FFFFF) << 42) | ((c(p.y(), dy) & 0x1FFFFF) << 21) | (c(p.z(), dz) & 0x1FFFFF);
+  const auto c = [](double v, int d) { return static_cast<int>(std::floor(v / kSeenCell_m)) + d; };
+  return sim::cell_key(c(p.x(), dx), c(p.y(), dy), c(p.z(), dz));
 }
 }  // namespace
 

@@ -17,11 +17,6 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 constexpr float kNoReturn = std::numeric_limits<float>::infinity();
 
-std::int64_t bucket_key(int ix, int iy, int iz) {
-  return (static_cast<std::int64_t>(ix) & 0x1FFFFF) | ((static_cast<std::int64_t>(iy) & 0x1FFFFF) << 21) |
-         ((static_cast<std::int64_t>(iz) & 0x1FFFFF) << 42);
-}
-
 }  // namespace
 
 Pose interpolate(const std::vector<Pose>& samples, double u) {
@@ -107,7 +102,7 @@ double estimate_spacing_m(const Points& map, double* median_nn_m) {
   std::unordered_map<std::int64_t, std::vector<std::uint32_t>> grid;
   grid.reserve(map.size() / 16 + 16);
   auto cell = [&](const Eigen::Vector3f& p, int dx, int dy, int dz) {
-    return bucket_key(static_cast<int>(std::floor(p.x() / kCell)) + dx, static_cast<int>(std::floor(p.y() / kCell)) + dy,
+    return cell_key(static_cast<int>(std::floor(p.x() / kCell)) + dx, static_cast<int>(std::floor(p.y() / kCell)) + dy,
                       static_cast<int>(std::floor(p.z() / kCell)) + dz);
   };
   for (std::uint32_t i = 0; i < map.size(); ++i) grid[cell(map[i], 0, 0, 0)].push_back(i);
@@ -141,7 +136,7 @@ Points estimate_normals(const Points& map, double radius_m) {
   std::unordered_map<std::int64_t, std::vector<std::uint32_t>> grid;
   grid.reserve(map.size() / 8 + 16);
   auto key = [&](const Eigen::Vector3f& p, int dx, int dy, int dz) {
-    return bucket_key(static_cast<int>(std::floor(p.x() / cell)) + dx, static_cast<int>(std::floor(p.y() / cell)) + dy,
+    return cell_key(static_cast<int>(std::floor(p.x() / cell)) + dx, static_cast<int>(std::floor(p.y() / cell)) + dy,
                       static_cast<int>(std::floor(p.z() / cell)) + dz);
   };
   for (std::uint32_t i = 0; i < map.size(); ++i) grid[key(map[i], 0, 0, 0)].push_back(i);
@@ -184,7 +179,7 @@ LidarRenderer::LidarRenderer(const Points& map, const Points& normals, double ma
   const float inv = static_cast<float>(1.0 / config_.bucket_m);
   for (std::size_t i = 0; i < map.size(); ++i) {
     const auto& p = map[i];
-    const std::int64_t key = bucket_key(static_cast<int>(std::floor(p.x() * inv)), static_cast<int>(std::floor(p.y() * inv)),
+    const std::int64_t key = cell_key(static_cast<int>(std::floor(p.x() * inv)), static_cast<int>(std::floor(p.y() * inv)),
                                         static_cast<int>(std::floor(p.z() * inv)));
     auto [it, inserted] = index.try_emplace(key, static_cast<std::uint32_t>(counts.size()));
     if (inserted) counts.push_back(0);

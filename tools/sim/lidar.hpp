@@ -177,6 +177,12 @@ class LidarRenderer {
   std::vector<Eigen::Vector3f> sources_;
 };
 
+// The hash key of grid cell (ix, iy, iz): 21 bits per axis (cells within +-2^20 of the origin).
+inline std::int64_t cell_key(int ix, int iy, int iz) {
+  return (static_cast<std::int64_t>(ix) & 0x1FFFFF) | ((static_cast<std::int64_t>(iy) & 0x1FFFFF) << 21) |
+         ((static_cast<std::int64_t>(iz) & 0x1FFFFF) << 42);
+}
+
 // Typical spacing of a map's surface samples, from the median nearest-neighbour distance of a
 // sample of points (scaled as on a jittered grid); used for real maps whose spacing is not known.
 double estimate_spacing_m(const Points& map, double* median_nn_m = nullptr);

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "tools/sim/lidar.hpp"
+
 namespace aware::sim {
 
 NearestIndex::NearestIndex(const Points& map, double cell_m) : cell_(cell_m) {
@@ -13,10 +15,7 @@ NearestIndex::NearestIndex(const Points& map, double cell_m) : cell_(cell_m) {
   }
 }
 
-std::int64_t NearestIndex::key(int x, int y, int z) const {
-  return (static_cast<std::int64_t>(x) & 0x1FFFFF) | ((static_cast<std::int64_t>(y) & 0x1FFFFF) << 21) |
-         ((static_cast<std::int64_t>(z) & 0x1FFFFF) << 42);
-}
+std::int64_t NearestIndex::key(int x, int y, int z) const { return cell_key(x, y, z); }
 
 double NearestIndex::nearest(const Eigen::Vector3d& p, double max_m, Eigen::Vector3d* point, double max_dz) const {
   const int cx = static_cast<int>(std::floor(p.x() / cell_)), cy = static_cast<int>(std::floor(p.y() / cell_)),
