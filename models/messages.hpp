@@ -130,6 +130,27 @@ struct SafeCorridor {
   Vec3 backup_world_m_s = Vec3::Zero();  // zero outside the margin
 };
 
+// Why the corridor stopped the pilot's push this frame (STATUS hold_reason). Unseen space is
+// split by the push's elevation: beyond 45 deg up or down the vehicle climbs or descends into it.
+enum class HoldReason : std::uint8_t {
+  kNone = 0,     // not held
+  kObstacle,     // something the stack has seen
+  kUnseenAhead,  // space no scan has shown, roughly level
+  kUnseenAbove,  // climbing into unseen space
+  kUnseenBelow,  // descending into unseen space
+};
+
+constexpr const char* to_string(HoldReason r) {
+  switch (r) {
+    case HoldReason::kNone: return "none";
+    case HoldReason::kObstacle: return "obstacle";
+    case HoldReason::kUnseenAhead: return "unseen ahead";
+    case HoldReason::kUnseenAbove: return "climbing into unseen space";
+    case HoldReason::kUnseenBelow: return "descending into unseen space";
+  }
+  return "unknown";
+}
+
 enum class PlanSource : std::uint8_t { kSolved, kShifted, kBraking };
 
 constexpr const char* to_string(PlanSource s) {

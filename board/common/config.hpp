@@ -31,6 +31,7 @@ struct Capacity {
   static constexpr std::size_t kSfcMapPoints = 16384;
   static constexpr std::size_t kUnseenAnchors = 8;
   static constexpr int kUnseenPatchHalf = 7;  // a 15 x 15 patch, 0.4 m apart: 5.6 m square
+  static constexpr std::size_t kSfcTrailPoints = 256;  // the vehicle's own trail, 0.25 m apart: 64 m
   static constexpr std::size_t kSfcPoints =
       kScanBlockPoints + kSfcMapPoints + kUnseenAnchors * (2 * kUnseenPatchHalf + 1) * (2 * kUnseenPatchHalf + 1);
 };

@@ -173,6 +173,17 @@ Status sfc_row(Stack& s, const FrameInfo& f) {
   s.diag.push_unseen = refused && unseen;
   s.diag.push_refused_frames += refused ? 1u : 0u;
   s.diag.push_unseen_frames += refused && unseen ? 1u : 0u;
+  const Vec3 push = ref_end - x.p_world_m;
+  const double sin_elevation = push.norm() > 1e-6 ? push.z() / push.norm() : 0.0;
+  constexpr double kSin45 = 0.70710678118654752;
+  using msg::HoldReason;
+  s.diag.hold_reason = !refused ? HoldReason::kNone
+                       : !unseen ? HoldReason::kObstacle
+                       : sin_elevation > kSin45 ? HoldReason::kUnseenAbove
+                       : sin_elevation < -kSin45 ? HoldReason::kUnseenBelow
+                                                 : HoldReason::kUnseenAhead;
+  s.diag.push_unseen_above_frames += s.diag.hold_reason == HoldReason::kUnseenAbove ? 1u : 0u;
+  s.diag.push_unseen_below_frames += s.diag.hold_reason == HoldReason::kUnseenBelow ? 1u : 0u;
   return st;
 }
 

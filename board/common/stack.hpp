@@ -39,7 +39,7 @@ using Lio = tasks::LioTask<Capacity::kScanPoints, Capacity::kLioMapVoxels, Capac
                            Capacity::kImuRing>;
 
 using Obstacles = tasks::SfcObstacles<Capacity::kScanBlockPoints, Capacity::kSfcMapPoints, Capacity::kUnseenAnchors,
-                                      Capacity::kUnseenPatchHalf>;
+                                      Capacity::kUnseenPatchHalf, Capacity::kSfcTrailPoints>;
 using LioMap = std::remove_cvref_t<decltype(std::declval<const Lio&>().map())>;
 using RawScanMsg = msg::RawScan<Capacity::kScanPoints>;
 using ScanMsg = msg::DeskewedScan<Capacity::kScanPoints>;
@@ -111,7 +111,9 @@ struct StackDiagnostics {
   std::uint64_t backup_frames = 0;          // frames whose corridor backed away from an obstacle
   std::uint64_t push_refused_frames = 0;    // frames whose corridor stopped the pilot's push short of an obstacle
   std::uint64_t push_unseen_frames = 0;     // ... of which the pilot pushed toward space no scan has shown
+  std::uint64_t push_unseen_above_frames = 0, push_unseen_below_frames = 0;  // ... climbing, descending into it
   bool push_refused = false, push_unseen = false;  // the last frame's (STATUS bits 6 and 7)
+  msg::HoldReason hold_reason = msg::HoldReason::kNone;  // the last frame's (STATUS hold_reason)
   const ExecStatus* exec_status = nullptr;  // wired by the board once the executive exists
 };
 

@@ -56,7 +56,7 @@ inline constexpr Signal kPilotSignals[] = {{"vel_x", 0, 16, true, 0.001},     {"
 inline constexpr Signal kStatusSignals[] = {{"exec_mode", 0, 8, false, 1},       {"safe_action", 8, 8, false, 1},
                                             {"lio_phase", 16, 8, false, 1},       {"flags", 24, 8, false, 1},
                                             {"deadline_misses", 32, 32, false, 1}, {"frames", 64, 32, false, 1},
-                                            {"inputs_rejected", 96, 32, false, 1}};
+                                            {"inputs_rejected", 96, 32, false, 1}, {"hold_reason", 128, 8, false, 1}};
 inline constexpr double kQuatScale = 1.0 / 32767.0;
 inline constexpr Signal kEstimateSignals[] = {
     {"stamp_us", 0, 48, false, 1},        {"pos_x", 48, 32, true, 0.001},       {"pos_y", 80, 32, true, 0.001},
@@ -76,7 +76,7 @@ inline constexpr MessageDef kHeartbeat{"HEARTBEAT", 0x010, 8, kHeartbeatSignals,
 inline constexpr MessageDef kSetpoint{"SETPOINT", 0x020, 32, kSetpointSignals, count(kSetpointSignals), 0.005};
 inline constexpr MessageDef kImu{"IMU", 0x030, 20, kImuSignals, count(kImuSignals), 0.005};
 inline constexpr MessageDef kPilot{"PILOT", 0x040, 12, kPilotSignals, count(kPilotSignals), 0.02};
-inline constexpr MessageDef kStatus{"STATUS", 0x050, 16, kStatusSignals, count(kStatusSignals), 0.1};
+inline constexpr MessageDef kStatus{"STATUS", 0x050, 20, kStatusSignals, count(kStatusSignals), 0.1};
 inline constexpr MessageDef kEstimate{"ESTIMATE", 0x058, 32, kEstimateSignals, count(kEstimateSignals), 0.1};
 inline constexpr MessageDef kTiming{"TIMING", 0x060, 16, kTimingSignals, count(kTimingSignals), 0.1};
 inline constexpr MessageDef kLidarBlock{"LIDAR_BLOCK", 0x100, 64, kLidarSignals, count(kLidarSignals), 0.0};

@@ -27,18 +27,50 @@ struct ObstacleStats {
   std::size_t points = 0;                 // this frame: block + map + virtual
   std::uint64_t unseen_walls_added = 0;   // virtual walls raised so far
   std::uint64_t map_points_dropped = 0;   // map points beyond the capacity, so far
+  std::uint64_t flown_frames = 0;         // frames whose push into unseen space retraced the vehicle's own trail
   bool push_unseen = false;  // this frame: the pilot pushes toward space no scan has shown (a virtual wall stands there)
 };
 
 // BlockPoints: the ScanBlock's capacity; MapPoints: at most this many map points a frame;
-// MaxWalls virtual walls of (2 PatchHalf + 1)^2 points each, PatchSpacing apart.
-template <std::size_t BlockPoints, std::size_t MapPoints, std::size_t MaxWalls, int PatchHalf>
+// MaxWalls virtual walls of (2 PatchHalf + 1)^2 points each, PatchSpacing apart; TrailPoints
+// positions of the vehicle's own trail, kTrailStep_m apart.
+template <std::size_t BlockPoints, std::size_t MapPoints, std::size_t MaxWalls, int PatchHalf,
+          std::size_t TrailPoints = 256>
 class SfcObstacles {
  public:
   static constexpr std::size_t kWallPoints = (2 * PatchHalf + 1) * (2 * PatchHalf + 1);
   static constexpr std::size_t kCapacity = BlockPoints + MapPoints + MaxWalls * kWallPoints;
   static constexpr double kPatchSpacing_m = 0.4;
   static constexpr int kSeenHalf_px = 3;
+  static constexpr double kTrailStep_m = 0.25;
+  static_assert(TrailPoints >= 2, "a trail of at least two positions");
+
+  // The vehicle's own trail (odometry frame): where its centre has been, so free of anything its
+  // body would have touched (the world is taken as static). Called once a frame with a valid estimate.
+  void note_position(const Vec3& p_world_m) {
+    if (trail_count_ > 0 && (p_world_m - trail_[(trail_head_ + TrailPoints - 1) % TrailPoints]).norm() < kTrailStep_m)
+      return;
+    trail_[trail_head_] = p_world_m;
+    trail_head_ = (trail_head_ + 1) % TrailPoints;
+    trail_count_ = std::min(trail_count_ + 1, TrailPoints);
+  }
+  void clear_trail() { trail_count_ = 0; }
+
+  // True when the vehicle has been all along p + u s for s up to reach_m (samples a quarter of
+  // the reach apart, each within SfcConfig::trail_tolerance_m of a trail position): space it flew
+  // through needs no virtual wall even where no scan has shown it (a descent after a climb with a
+  // sensor that cannot look down).
+  bool flown_towards(const Vec3& p_world_m, const Vec3& u_world, double reach_m) const {
+    if (cfg_.trail_tolerance_m <= 0.0 || trail_count_ == 0) return false;
+    const double tol2 = cfg_.trail_tolerance_m * cfg_.trail_tolerance_m;
+    for (int k = 1; k <= 4; ++k) {
+      const Vec3 q = p_world_m + u_world * (reach_m * k / 4.0);
+      bool near = false;
+      for (std::size_t i = 0; i < trail_count_ && !near; ++i) near = (trail_[i] - q).squaredNorm() <= tol2;
+      if (!near) return false;
+    }
+    return true;
+  }
 
   void configure(const SfcConfig& cfg) { cfg_ = cfg; }
 
@@ -84,7 +116,8 @@ class SfcObstacles {
       const UnseenWall& w = walls_[i];
       const Vec3 rel = w.point - p_world_m;
       if (rel.norm() > 2.0 * cfg_.unseen_obstacle_m + cfg_.local_range_m || w.normal.dot(rel) <= 0.0 ||
-          seen_towards(pano, R.transpose() * w.normal)) {
+          seen_towards(pano, R.transpose() * w.normal) ||
+          flown_towards(p_world_m, rel.normalized(), rel.norm() + cfg_.vehicle_radius_m)) {
         continue;
       }
       walls_[kept++] = w;
@@ -93,17 +126,22 @@ class SfcObstacles {
     const Vec3 dir = R.transpose() * (ref_end_world - p_world_m);
     stats_.push_unseen = false;
     if (dir.norm() > 0.3 && cfg_.unseen_obstacle_m > 0.0 && !seen_towards(pano, dir.normalized())) {
-      stats_.push_unseen = true;
       const Vec3 u_world = R * dir.normalized();
-      bool covered = false;  // a virtual wall already stands across this direction
-      for (const auto& w : walls_) covered = covered || w.normal.dot(u_world) > std::cos(0.6);
-      if (!covered) {
-        if (walls_.full()) (void)walls_.resize_down(walls_.size() - 1);
-        const double closing_m_s = std::max(0.0, v_world_m_s.dot(u_world));
-        const double stop_m = closing_m_s * cfg_.unseen_reaction_s +
-                              (cfg_.unseen_brake_m_s2 > 0.0 ? closing_m_s * closing_m_s / (2.0 * cfg_.unseen_brake_m_s2) : 0.0);
-        (void)walls_.push_back(UnseenWall{p_world_m + u_world * (cfg_.unseen_obstacle_m + stop_m), u_world});
-        ++stats_.unseen_walls_added;
+      const double closing_m_s = std::max(0.0, v_world_m_s.dot(u_world));
+      const double stop_m = closing_m_s * cfg_.unseen_reaction_s +
+                            (cfg_.unseen_brake_m_s2 > 0.0 ? closing_m_s * closing_m_s / (2.0 * cfg_.unseen_brake_m_s2) : 0.0);
+      const double wall_m = cfg_.unseen_obstacle_m + stop_m;
+      if (flown_towards(p_world_m, u_world, wall_m + cfg_.vehicle_radius_m)) {
+        ++stats_.flown_frames;
+      } else {
+        stats_.push_unseen = true;
+        bool covered = false;  // a virtual wall already stands across this direction
+        for (const auto& w : walls_) covered = covered || w.normal.dot(u_world) > std::cos(0.6);
+        if (!covered) {
+          if (walls_.full()) (void)walls_.resize_down(walls_.size() - 1);
+          (void)walls_.push_back(UnseenWall{p_world_m + u_world * wall_m, u_world});
+          ++stats_.unseen_walls_added;
+        }
       }
     }
     for (const auto& w : walls_) {
@@ -158,6 +196,8 @@ class SfcObstacles {
   std::array<float, kCapacity> x_{}, y_{}, z_{};
   std::size_t n_ = 0;
   FixedVector<UnseenWall, MaxWalls> walls_;
+  std::array<Vec3, TrailPoints> trail_{};  // a ring: trail_head_ is the next slot written
+  std::size_t trail_head_ = 0, trail_count_ = 0;
   ObstacleStats stats_{};
 };
 
@@ -172,15 +212,19 @@ inline Vec3 backup_velocity_world(const SfcConfig& cfg, const Mat3& R_world_body
 
 // The sfc task's frame: the obstacles gathered (the map only where there is a valid estimate:
 // map == nullptr otherwise), the corridor built around the seed toward the pilot's reference at
-// the horizon's end (paper's T_int), and the backup velocity.
-template <int MaxH, std::size_t MaxPoints, std::size_t B, std::size_t M, std::size_t W, int P, class Block, class Map,
-          class Pano>
-Status sfc_frame(SfcBuilder<MaxH, MaxPoints>& builder, SfcObstacles<B, M, W, P>& obstacles, const Block& block,
+// the horizon's end (paper's T_int), and the backup velocity. The vehicle's trail grows only with a
+// valid estimate too.
+template <int MaxH, std::size_t MaxPoints, std::size_t B, std::size_t M, std::size_t W, int P, std::size_t T,
+          class Block, class Map, class Pano>
+Status sfc_frame(SfcBuilder<MaxH, MaxPoints>& builder, SfcObstacles<B, M, W, P, T>& obstacles, const Block& block,
                  const Map* map, const Pano& pano, const Mat3& R_world_body, const Vec3& p_world_m,
                  const Vec3& v_world_m_s, const Vec3& ref_end_world, msg::SafeCorridor<MaxH>* out) {
-  static_assert(SfcObstacles<B, M, W, P>::kCapacity <= MaxPoints, "the builder must take every obstacle point");
+  static_assert(SfcObstacles<B, M, W, P, T>::kCapacity <= MaxPoints, "the builder must take every obstacle point");
   obstacles.begin(block);
-  if (map != nullptr) obstacles.add_map_points(*map, R_world_body, p_world_m);
+  if (map != nullptr) {
+    obstacles.note_position(p_world_m);
+    obstacles.add_map_points(*map, R_world_body, p_world_m);
+  }
   obstacles.add_unseen_walls(pano, R_world_body, p_world_m, v_world_m_s, ref_end_world);
   const Status st = builder.build(obstacles.x(), obstacles.y(), obstacles.z(), obstacles.size(), R_world_body,
                                   p_world_m, ref_end_world, &out->faces);

@@ -34,6 +34,10 @@ struct SfcConfig {
   double unseen_obstacle_m = 0.8;
   double unseen_reaction_s = 0.3;  // a replan and the jerk-limited ramp before braking starts
   double unseen_brake_m_s2 = 2.0;
+  // Space the vehicle has flown through is not unseen: a push along its own trail (every sample
+  // of the way to where the virtual wall would stand within this of a trail position) raises no
+  // virtual wall. 0 turns it off.
+  double trail_tolerance_m = 0.2;
   // The LIO map keeps a few points per 0.5 m voxel, so the surface can lie this much nearer than
   // its nearest sample (a trunk beside the path: 0.53 m to the nearest sample, 0.22 m to the
   // bark): map points are taken this much nearer to the vehicle.

@@ -275,3 +275,23 @@ AWARE_WALL_PUSH_TEST("tunnel")
 AWARE_WALL_PUSH_TEST("lava-tube")
 AWARE_WALL_PUSH_TEST("forest")
 AWARE_WALL_PUSH_TEST("karst-cave")
+
+// A level Avia sees nothing straight up: in the shaft the corridor stops the climb at the bottom,
+// and the flight says why (issue 26: progress or a hold with its reason, never a contact).
+TEST_CASE("shaft: a level sensor holds the climb at the bottom and says it would climb into unseen space",
+          "[sim][sil][sfc]") {
+  sil::SilConfig c = flight("static:500", "", 24.0);  // about 9 m of gallery, then the climb
+  c.scene = "shaft";
+  c.seed = 1;
+  c.out_dir = "/tmp/aware_test_sil_shaft";
+  std::string error;
+  REQUIRE(sil::run_sil(c, &error) == 0);
+  const std::string m = slurp(c.out_dir + "/metrics.json");
+  INFO(m);
+  CHECK(field(m, "collisions") == 0);
+  CHECK(field(m, "min_clearance_m") > 0.5);
+  CHECK(field(m, "push_unseen_above_frames") > 20);
+  CHECK(field(m, "push_unseen_below_frames") == 0);
+  CHECK(m.find("\"stop_reason\": \"unseen_above\"") != std::string::npos);
+  CHECK(field(m, "path_progress") < 0.8);
+}

@@ -65,6 +65,44 @@ TEST_CASE("every scene family lists, describes and generates deterministically",
   }
 }
 
+TEST_CASE("the shaft climbs a narrow passage and comes back, vertical or steep by seed", "[sim][scenes]") {
+  REQUIRE(extra_scene_names() == std::vector<std::string>{"shaft"});
+  CHECK(paper_length_m("shaft") == 0.0);
+  CHECK(is_scene_family("shaft"));
+  for (std::uint64_t seed : {1u, 2u, 3u, 4u}) {
+    INFO("seed " << seed);
+    Scene s;
+    std::string error;
+    SceneOptions o;
+    o.seed = seed;
+    REQUIRE(make_scene("shaft", o, &s, &error));
+    CHECK(s.path_length_m == Approx(default_length_m("shaft")).epsilon(0.1));
+    CHECK(estimate_spacing_m(s.points) == Approx(o.spacing_m).epsilon(0.25));
+    // It climbs: the highest waypoint well above the start; the flight ends where it began.
+    double top = -1e9;
+    for (const auto& p : s.path) top = std::max(top, p.z());
+    CHECK(top - s.path.front().z() > 20.0);
+    CHECK((s.path.back() - s.path.front()).norm() < 1e-9);
+    // The climb: steepest leg vertical on odd seeds, between 60 and 80 deg on even ones.
+    const Eigen::Vector3d leg = s.path[s.path.size() / 2] - s.path[s.path.size() / 2 - 5];
+    const double incl_deg = std::asin(std::fabs(leg.z()) / leg.norm()) * 180.0 / 3.14159265358979;
+    if (seed % 2 == 1) CHECK(incl_deg > 84.0);
+    else CHECK((incl_deg > 55.0 && incl_deg < 82.0));
+    // 3 to 5 m across along the climb (the nearest wall 1.2 to 2.9 m from the axis), and the path clear.
+    const NearestIndex index(s.points, 0.5);
+    for (std::size_t i = 12; i + 12 < s.path.size() / 2; i += 3) {
+      const double r = index.nearest(s.path[i], 6.0);
+      INFO("waypoint " << i << " clearance " << r);
+      CHECK((r > 1.0 && r < 2.9));
+    }
+    // Closed above: straight up from the top waypoint there is a surface within 5 m.
+    const Eigen::Vector3d& high = s.path[s.path.size() / 2];
+    bool capped = false;
+    for (double h = 0.5; h < 5.0 && !capped; h += 0.25) capped = index.nearest(high + Eigen::Vector3d(0, 0, h), 6.0) < 0.15;
+    CHECK(capped);
+  }
+}
+
 TEST_CASE("default scene lengths are the paper's", "[sim][scenes]") {
   Scene s;
   std::string error;

@@ -89,10 +89,13 @@ int cmd_scenes(const std::vector<std::string>& args) {
     }
   }
   if (s.scene.empty()) {
-    for (const auto& n : sim::scene_names()) {
-      if (describe) std::printf("%-12s %6.0f m  %s\n", n.c_str(), sim::paper_length_m(n), sim::scene_description(n));
-      else std::printf("%s\n", n.c_str());
-    }
+    for (const auto* names : {&sim::scene_names(), &sim::extra_scene_names()})
+      for (const auto& n : *names) {
+        if (describe)
+          std::printf("%-12s %6.0f m  %s%s\n", n.c_str(), sim::default_length_m(n), sim::scene_description(n),
+                      sim::paper_length_m(n) > 0.0 ? "" : " (not in the paper)");
+        else std::printf("%s\n", n.c_str());
+      }
     return 0;
   }
   if (s.out.empty()) {

@@ -78,7 +78,7 @@ Suite default_suite() {
 }
 
 bool check_scene(const std::string& name, std::string* error) {
-  if (sim::paper_length_m(name) > 0.0 || name.rfind("map:", 0) == 0) return true;
+  if (sim::is_scene_family(name) || name.rfind("map:", 0) == 0) return true;
   *error = "unknown scene '";  // appended piece by piece: GCC 12 warns (-Wrestrict) on the + chain
   *error += name;
   *error += "' (aware scenes lists them)";

@@ -25,7 +25,6 @@ int bench_sim(const std::vector<std::string>& args) {
   const models::LidarModel* sensor = &models::kAvia;
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
-    double v = 0.0;
     if (a == "--help" || a == "-h") {
       std::printf("usage: aware bench sim [--map FILE] [--frames N] [--sensor avia|mid70|mid360] [--yaw-rate R] [--json]\n"
                   "  Loads the map (default: the shared mine drift), plans its expert path, then flies N frames\n"

@@ -3,6 +3,7 @@
 #include <poll.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -125,6 +126,7 @@ class Rig {
                 status_unsafe_ = 0, status_pilot_stale_ = 0;
   std::vector<double> frame_ms_, decision_ms_;
   mc::StatusMsg last_status_;
+  std::array<std::uint64_t, 5> status_hold_{};  // STATUS frames by hold_reason (msg::HoldReason)
   double next_stick_ = 0.0, next_hb_ = 0.0, fc_last_seen_ = 0.0;
   double lag_max_s_ = 0.0;  // how far the simulation fell behind the wall clock (real time kept?)
   double fault_t_ = 0.0;
@@ -248,6 +250,7 @@ void Rig::poll_bus(double t_sim) {
         ++status_rx_;
         if (last_status_.safe_action != 0 || last_status_.exec_mode != 0) ++status_unsafe_;
         if (last_status_.flags & mc::kStatusPilotStale) ++status_pilot_stale_;
+        if (last_status_.hold_reason < status_hold_.size()) ++status_hold_[last_status_.hold_reason];
       }
     } else if (f.id == mc::kTiming.id) {
       mc::TimingMsg m;
@@ -451,6 +454,9 @@ void Rig::write_metrics(const eval::ApeStats& a, bool ape_ok) const {
     << ", \"estimates_rx\": " << estimates_rx_ << ", \"setpoints_rx\": " << setpoints_rx_
     << ", \"setpoints_hold\": " << setpoints_hold_ << ", \"status_not_nominal\": " << status_unsafe_
     << ", \"status_pilot_stale\": " << status_pilot_stale_ << ", \"status_rx\": " << status_rx_
+    << ", \"status_hold_obstacle\": " << status_hold_[1] << ", \"status_hold_unseen\": "
+    << status_hold_[2] + status_hold_[3] + status_hold_[4] << ", \"status_hold_unseen_above\": " << status_hold_[3]
+    << ", \"status_hold_unseen_below\": " << status_hold_[4]
     << ", \"malformed_rx\": " << malformed_ + bs.rx_malformed << ", \"sectors_tx\": " << sectors_tx_
     << ", \"lidar_frames_tx\": " << lidar_frames_tx_ << ", \"lidar_points_tx\": " << points_tx_
     << ", \"frames_dropped\": " << bus_->dropped << ", \"frames_duplicated\": " << bus_->duplicated

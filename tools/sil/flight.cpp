@@ -447,6 +447,9 @@ void Flight::write_metrics(const eval::ApeStats& a, bool ape_ok) const {
     << ", \"corridor_backup_frames\": " << st.diag.backup_frames
     << ", \"push_refused_frames\": " << st.diag.push_refused_frames
     << ", \"push_unseen_frames\": " << st.diag.push_unseen_frames
+    << ", \"push_unseen_above_frames\": " << st.diag.push_unseen_above_frames
+    << ", \"push_unseen_below_frames\": " << st.diag.push_unseen_below_frames
+    << ", \"trail_free_frames\": " << st.tasks.obstacles.stats().flown_frames
     << ", \"frames\": " << frame_ms_.size() << ", \"deadline_misses\": " << es.deadline_misses
     << ", \"frame_ms_p99\": " << jnum(pct(frame_ms_, 0.99)) << ", \"frame_ms_max\": " << jnum(pct(frame_ms_, 1.0))
     << ", \"yaw_rate_abs_mean\": " << jnum(flying_frames_ ? yaw_rate_abs_ / flying_frames_ : 0.0)
@@ -521,7 +524,10 @@ const char* Flight::stop_reason(double progress) const {
   if (pilot_stale_frames_ >= 10) return "pilot_timeout";
   if (held_frames_ * 10 >= flying_frames_) {  // held: by what the stack has seen, or by space it has not
     const auto& d = stack().diag;
-    return d.push_unseen_frames > 0 && 2 * d.push_unseen_frames >= d.push_refused_frames ? "unseen_space" : "corridor_held";
+    if (d.push_unseen_frames == 0 || 2 * d.push_unseen_frames < d.push_refused_frames) return "corridor_held";
+    if (2 * d.push_unseen_above_frames >= d.push_unseen_frames) return "unseen_above";  // climbing into unseen space
+    if (2 * d.push_unseen_below_frames >= d.push_unseen_frames) return "unseen_below";
+    return "unseen_space";
   }
   return "slow";
 }
@@ -659,9 +665,9 @@ bool parse_sil_args(const std::vector<std::string>& args, SilConfig* cfg, std::s
     } else if (a == "--realism") {
       if (!sim::load_realism(v, &cfg->realism, error)) return false;
     } else if (a == "--mount") {
-      char why[320];
-      if (!board::parse_mount(v.c_str(), &cfg->mount, why, sizeof why)) {
-        *error = why;
+      char mount_why[320];
+      if (!board::parse_mount(v.c_str(), &cfg->mount, mount_why, sizeof mount_why)) {
+        *error = mount_why;
         return false;
       }
     } else if (a == "--policy") {

@@ -14,18 +14,22 @@ using V3 = Eigen::Vector3d;
 struct Family {
   const char* name;
   const char* description;
-  double paper_length_m;
+  double length_m;  // default expert path length: the paper's (Table "scenarios") where it has one
+  bool in_paper;
 };
 
 const Family kFamilies[] = {
-    {"spine", "structured: linear corridor with repetitive vertical columns", 952.0},
-    {"subway", "structured: large indoor hall, repetitive pillars and ribs", 344.0},
-    {"building", "structured: two levels of rooms and partition walls, an atrium between them", 690.0},
-    {"tunnel-long", "degraded: featureless horseshoe tunnel, kilometres long, rare features", 2314.0},
-    {"tunnel", "degraded: shorter road tunnel, linear structure (cable trays, lights)", 378.0},
-    {"lava-tube", "unstructured: irregular curving tube, constrictions and boulders", 292.0},
-    {"forest", "unstructured: trunks, canopy and shrubs over uneven ground", 1153.0},
-    {"karst-cave", "unstructured: branching passages, chambers, uneven floor", 607.0},
+    {"spine", "structured: linear corridor with repetitive vertical columns", 952.0, true},
+    {"subway", "structured: large indoor hall, repetitive pillars and ribs", 344.0, true},
+    {"building", "structured: two levels of rooms and partition walls, an atrium between them", 690.0, true},
+    {"tunnel-long", "degraded: featureless horseshoe tunnel, kilometres long, rare features", 2314.0, true},
+    {"tunnel", "degraded: shorter road tunnel, linear structure (cable trays, lights)", 378.0, true},
+    {"lava-tube", "unstructured: irregular curving tube, constrictions and boulders", 292.0, true},
+    {"forest", "unstructured: trunks, canopy and shrubs over uneven ground", 1153.0, true},
+    {"karst-cave", "unstructured: branching passages, chambers, uneven floor", 607.0, true},
+    // Not in the paper: the narrow vertical passages its level sensor cannot look along.
+    {"shaft", "vertical: a steep or vertical shaft 3-5 m across, rough walls, side pockets; climb and descend", 70.0,
+     false},
 };
 
 // Smooth seeded value noise in [-1, 1] (cosine-interpolated lattice values).
@@ -488,15 +492,138 @@ void make_forest(Scene* s, Builder* b, double L, std::uint64_t seed) {
   warp_all(Warp(L, 1.0 / 120.0, 80.0, 0.0, 1.0, seed), s);
 }
 
+// A shaft climbing from the end of a short horizontal gallery: vertical on odd seeds, 60 to 80 deg
+// steep on even ones, 3 to 5 m across with rough walls and blind side pockets, closed at the top.
+// The path flies in along the gallery, climbs the shaft's axis, comes back down and out.
+void make_shaft(Scene* s, Builder* b, double L, std::uint64_t seed, std::uint64_t user_seed) {
+  std::mt19937_64 rng(seed * 37 + 11);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const Noise rough(seed * 3 + 31), meander(seed * 5 + 32), meander2(seed * 7 + 33);
+  const double incl = (user_seed % 2 == 1 ? 90.0 : 60.0 + 20.0 * u(rng)) * kPi / 180.0;
+  const double r0 = 1.5 + 1.0 * u(rng);
+  const double gallery_m = 8.0, zc = 1.2, rg = 2.0, fly_z = 1.2;
+  const double climb_m = std::max(5.0, L / 2.0 - gallery_m);
+  const double s_top = fly_z / std::sin(incl) + climb_m + 3.0;  // the cap 3 m above the path's top
+  const V3 d(std::cos(incl), 0.0, std::sin(incl));
+  const V3 e_y = V3::UnitY(), e_p = d.cross(e_y);  // across the axis: sideways, and in the x-z plane
+  auto axis = [&](double sa) {
+    return V3(sa * d + 0.35 * meander.at(sa / 9.0) * e_y + 0.35 * meander2.at(sa / 9.0) * e_p);
+  };
+  auto radius = [&](double sa, double th) {
+    return r0 * (1.0 + 0.10 * rough.at(sa / 5.0, th * 1.3) + 0.05 * rough.at(sa / 1.5 + 50.0, th * 3.0));
+  };
+  // Which side of the shaft's wall p lies on (the ring frame as add_tube builds it for the axis d).
+  const V3 ring_n = V3::UnitZ().cross(d).norm() > 1e-6 ? V3(V3::UnitZ().cross(d).normalized()) : V3(V3::UnitY());
+  const V3 ring_up = d.cross(ring_n);
+  auto inside_shaft = [&](const V3& p, double scale) {
+    const double sa = p.dot(d);
+    if (sa < -r0 || sa > s_top) return false;
+    const V3 q = p - axis(sa);
+    const V3 across = q - q.dot(d) * d;
+    const double th = std::atan2(across.dot(ring_up), across.dot(ring_n));
+    return across.norm() < radius(sa, th < 0.0 ? th + 2 * kPi : th) * scale;
+  };
+  const double g0 = -gallery_m - 4.0, g1 = r0 + 1.0;
+  auto inside_gallery = [&](const V3& p) {
+    return p.x() > g0 && p.x() < g1 && p.z() > 0.02 && std::hypot(p.y(), p.z() - zc) < rg * 0.98;
+  };
+  struct Pocket {
+    V3 origin, dir;
+    double depth, radius;
+  };
+  std::vector<Pocket> pockets;
+  for (double sa = 5.0 + 3.0 * u(rng); sa < s_top - 4.0; sa += 4.0 + 5.0 * u(rng)) {
+    const double th = 2 * kPi * u(rng);
+    pockets.push_back({axis(sa), (std::cos(th) * ring_n + std::sin(th) * ring_up).normalized(), 1.0 + 1.0 * u(rng),
+                       0.6 + 0.4 * u(rng)});
+  }
+  auto inside_pocket = [&](const V3& p) {
+    for (const auto& pk : pockets) {
+      const double along = (p - pk.origin).dot(pk.dir);
+      if (along > 0.0 && along < r0 * 1.3 + pk.depth && (p - pk.origin - along * pk.dir).norm() < pk.radius * 0.95)
+        return true;
+    }
+    return false;
+  };
+  // The gallery: a flat-floored tube along x ending just past the shaft, closed at both ends.
+  Tube gallery;
+  for (double x = g0; x <= g1; x += b->step()) gallery.centre.emplace_back(x, 0.0, zc);
+  gallery.radius = [rg](std::size_t, double) { return rg; };
+  gallery.floor_z = [](std::size_t, const V3&) { return 0.0; };
+  gallery.keep = [&](const V3& p) { return !inside_shaft(p, 1.0); };
+  add_tube(b, gallery);
+  for (double x : {g0, g1})
+    b->rect({x, -rg, 0}, {0, 2 * rg, 0}, {0, 0, zc + rg}, [&](const V3& p) { return !inside_shaft(p, 1.0); });
+  // The shaft's wall, with the gallery's mouth and the pockets' mouths cut out.
+  Tube shaft;
+  const double step = b->step();
+  for (double sa = 0.0; sa <= s_top; sa += step) shaft.centre.push_back(axis(sa));
+  shaft.radius = [&, step](std::size_t i, double th) { return radius(static_cast<double>(i) * step, th); };
+  shaft.keep = [&](const V3& p) { return p.z() > 0.0 && !inside_gallery(p) && !inside_pocket(p); };
+  add_tube(b, shaft);
+  // Its floor (the gallery's floor level) and its cap, each a disc a little wider than the wall.
+  for (double x = -r0 * 2.0; x <= r0 * 2.0 + 3.0; x += step)
+    for (double y = -r0 * 1.4; y <= r0 * 1.4; y += step) {
+      const V3 p(x, y, 0.0);
+      if (inside_shaft(p + V3(0, 0, 0.05), 1.1) && !inside_gallery(p + V3(0, 0, 0.05))) b->jittered(p, V3::UnitX(), V3::UnitY());
+    }
+  const V3 top = axis(s_top);
+  for (double a = -r0 * 1.4; a <= r0 * 1.4; a += step)
+    for (double c = -r0 * 1.4; c <= r0 * 1.4; c += step)
+      if (std::hypot(a, c) < r0 * 1.4) b->jittered(top + a * ring_n + c * ring_up, ring_n, ring_up);
+  // Each pocket: a short blind tube out of the wall (kept outside the shaft) and its end.
+  for (const auto& pk : pockets) {
+    Tube t;
+    for (double a = 0.0; a <= r0 * 1.3 + pk.depth; a += step) t.centre.push_back(pk.origin + a * pk.dir);
+    const double pr = pk.radius;
+    t.radius = [pr](std::size_t, double) { return pr; };
+    t.keep = [&](const V3& p) { return !inside_shaft(p, 1.0) && p.z() > 0.0; };
+    add_tube(b, t);
+    b->ellipsoid(pk.origin + (r0 * 1.3 + pk.depth) * pk.dir, V3(pr, pr, pr) * 0.9);
+  }
+  // The path: in along the gallery, up the axis, down again, out.
+  const double s_base = fly_z / std::sin(incl);
+  Path p = straight_path(-gallery_m, -1.0, [](double) { return 0.0; }, [fly_z](double) { return fly_z; });
+  const V3 base = axis(s_base);
+  const int n_in = std::max(1, static_cast<int>(std::ceil((base - p.back()).norm())));
+  const V3 from = p.back();
+  for (int i = 1; i <= n_in; ++i) p.push_back(from + (base - from) * (static_cast<double>(i) / n_in));
+  const int n_up = static_cast<int>(std::ceil(climb_m));
+  for (int i = 1; i <= n_up; ++i) p.push_back(axis(s_base + climb_m * i / n_up));
+  const Path up(p.rbegin() + 1, p.rend());
+  p.insert(p.end(), up.begin(), up.end());
+  s->path = p;
+}
+
 }  // namespace
 
 const std::vector<std::string>& scene_names() {
   static const std::vector<std::string> names = [] {
     std::vector<std::string> v;
-    for (const auto& f : kFamilies) v.emplace_back(f.name);
+    for (const auto& f : kFamilies)
+      if (f.in_paper) v.emplace_back(f.name);
     return v;
   }();
   return names;
+}
+
+const std::vector<std::string>& extra_scene_names() {
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> v;
+    for (const auto& f : kFamilies)
+      if (!f.in_paper) v.emplace_back(f.name);
+    return v;
+  }();
+  return names;
+}
+
+bool is_scene_family(const std::string& name) { return default_length_m(name) > 0.0; }
+
+double default_length_m(const std::string& name) {
+  for (const auto& f : kFamilies) {
+    if (name == f.name) return f.length_m;
+  }
+  return 0.0;
 }
 
 const char* scene_description(const std::string& name) {
@@ -508,7 +635,7 @@ const char* scene_description(const std::string& name) {
 
 double paper_length_m(const std::string& name) {
   for (const auto& f : kFamilies) {
-    if (name == f.name) return f.paper_length_m;
+    if (name == f.name) return f.in_paper ? f.length_m : 0.0;
   }
   return 0.0;
 }
@@ -520,8 +647,8 @@ double path_length(const Path& path) {
 }
 
 bool make_scene(const std::string& name, const SceneOptions& options, Scene* out, std::string* error) {
-  const double paper = paper_length_m(name);
-  if (paper <= 0.0) {
+  const double family_length = default_length_m(name);
+  if (family_length <= 0.0) {
     if (error) *error = "unknown scene '" + name + "' (aware scenes lists them)";
     return false;
   }
@@ -529,7 +656,7 @@ bool make_scene(const std::string& name, const SceneOptions& options, Scene* out
     if (error) *error = "scene spacing must be in [0.02, 0.5] m";
     return false;
   }
-  const double L = options.length_m > 0.0 ? std::max(options.length_m, 20.0) : paper;
+  const double L = options.length_m > 0.0 ? std::max(options.length_m, 20.0) : family_length;
   if (L > 20000.0) {
     if (error) *error = "scene length above 20 km";
     return false;
@@ -548,6 +675,7 @@ bool make_scene(const std::string& name, const SceneOptions& options, Scene* out
   else if (name == "tunnel") make_tunnel(out, &b, L, seed, false);
   else if (name == "lava-tube") make_lava_tube(out, &b, L, seed);
   else if (name == "forest") make_forest(out, &b, L, seed);
+  else if (name == "shaft") make_shaft(out, &b, L, seed, options.seed);
   else make_karst(out, &b, L, seed);
   out->path_length_m = path_length(out->path);
   return true;

@@ -1,4 +1,4 @@
-// Procedural scenes for the paper's eight scenario families (paper Table "scenarios"), generated
+// Procedural scenes: the paper's eight scenario families (paper Table "scenarios") and a shaft, generated
 // deterministically from a seed: dense surface samples (about 7 cm apart, jittered) plus an expert
 // path through the free space, all in a z-up world frame.
 #pragma once
@@ -33,9 +33,16 @@ struct SceneOptions {
 
 // The eight names, in the paper's order: spine subway building tunnel-long tunnel lava-tube forest karst-cave.
 const std::vector<std::string>& scene_names();
+// Families that are not in the paper's table (shaft); the suites fly them only when named.
+const std::vector<std::string>& extra_scene_names();
+// A family of either list.
+bool is_scene_family(const std::string& name);
+// Its default expert path length, metres (the paper's for the eight); 0 for an unknown name.
+double default_length_m(const std::string& name);
 // One line per family: what it is and the geometric challenge the paper names.
 const char* scene_description(const std::string& name);
-// The paper's path length for the family (Table "scenarios"), metres; 0 for an unknown name.
+// The paper's path length for the family (Table "scenarios"), metres; 0 for an unknown name or a
+// family not in the paper.
 double paper_length_m(const std::string& name);
 
 // Builds scene `name`; false with a one-line *error for an unknown name or bad options.

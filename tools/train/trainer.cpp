@@ -469,7 +469,7 @@ int run_training(const TrainConfig& cfg_in, std::string* error) {
         return 2;
       }
       path_files[i] = pf;
-    } else if (std::find(sim::scene_names().begin(), sim::scene_names().end(), s) == sim::scene_names().end()) {
+    } else if (!sim::is_scene_family(s)) {
       *error = "unknown scene '" + s + "' (aware scenes lists them)";
       return 2;
     }

@@ -221,3 +221,54 @@ TEST_CASE("the backup velocity is the builder's vector times the gain, capped, a
   CHECK(backup_velocity_world(cfg, R, Vec3(0, -2.0, 0)).isZero(0.0));
 }
 
+
+TEST_CASE("space the vehicle flew through needs no virtual wall, and only along its own trail", "[sfc]") {
+  static Obs obs;
+  obs.configure(SfcConfig{});
+  FakeBlock block;
+  FakePano pano;  // nothing seen anywhere: a sensor that cannot look down
+  const Mat3 R = Mat3::Identity();
+  // The vehicle climbed from z = 0 to z = 3 straight up, then the pilot wants to go back down.
+  for (int k = 0; k <= 30; ++k) obs.note_position(Vec3(0, 0, 0.1 * k));
+  const Vec3 p(0, 0, 3);
+  obs.begin(block);
+  obs.add_unseen_walls(pano, R, p, Vec3::Zero(), p + Vec3(0, 0, -3));
+  CHECK(obs.walls().empty());
+  CHECK_FALSE(obs.stats().push_unseen);
+  CHECK(obs.stats().flown_frames == 1);
+  // Down and 0.5 m to the side is not where it was: a wall.
+  obs.begin(block);
+  obs.add_unseen_walls(pano, R, p, Vec3::Zero(), p + Vec3(0.5, 0, -1.0));
+  CHECK(obs.walls().size() == 1);
+  CHECK(obs.stats().push_unseen);
+  // Descending faster: the wall would stand farther down, the trail still covers it (3 m of trail).
+  static Obs fast;
+  fast.configure(SfcConfig{});
+  for (int k = 0; k <= 30; ++k) fast.note_position(Vec3(0, 0, 0.1 * k));
+  fast.begin(block);
+  fast.add_unseen_walls(pano, R, p, Vec3(0, 0, -1.5), p + Vec3(0, 0, -3));
+  CHECK(fast.walls().empty());
+  // From 1 m below the trail's bottom the push down goes beyond it: a wall.
+  fast.begin(block);
+  fast.add_unseen_walls(pano, R, Vec3(0, 0, 0.3), Vec3::Zero(), Vec3(0, 0, -2.7));
+  CHECK(fast.walls().size() == 1);
+  // A wall raised on the way up is dropped once the vehicle has flown through where it stands.
+  static Obs up;
+  up.configure(SfcConfig{});
+  up.begin(block);
+  up.add_unseen_walls(pano, R, Vec3::Zero(), Vec3::Zero(), Vec3(0, 0, 3));
+  REQUIRE(up.walls().size() == 1);
+  for (int k = 0; k <= 20; ++k) up.note_position(Vec3(0, 0, 0.1 * k));  // a trail up to 2 m (the wall at 0.8 m)
+  up.begin(block);
+  up.add_unseen_walls(pano, R, Vec3::Zero(), Vec3::Zero(), Vec3::Zero());
+  CHECK(up.walls().empty());
+  // Turned off: the same descent meets a wall.
+  static Obs off;
+  SfcConfig cfg;
+  cfg.trail_tolerance_m = 0.0;
+  off.configure(cfg);
+  for (int k = 0; k <= 30; ++k) off.note_position(Vec3(0, 0, 0.1 * k));
+  off.begin(block);
+  off.add_unseen_walls(pano, R, p, Vec3::Zero(), p + Vec3(0, 0, -3));
+  CHECK(off.walls().size() == 1);
+}
