@@ -32,8 +32,11 @@ struct Capacity {
   static constexpr std::size_t kUnseenAnchors = 8;
   static constexpr int kUnseenPatchHalf = 7;  // a 15 x 15 patch, 0.4 m apart: 5.6 m square
   static constexpr std::size_t kSfcTrailPoints = 256;  // the vehicle's own trail, 0.25 m apart: 64 m
+  // Near-field memory: 0.1 m cells hit within 3 m of the vehicle (two 3 m walls of a 2 m passage,
+  // floor and ceiling take about 6,000).
+  static constexpr std::size_t kSfcNearCells = 8192;
   static constexpr std::size_t kSfcPoints =
-      kScanBlockPoints + kSfcMapPoints + kUnseenAnchors * (2 * kUnseenPatchHalf + 1) * (2 * kUnseenPatchHalf + 1);
+      kScanBlockPoints + kSfcNearCells + kSfcMapPoints + kUnseenAnchors * (2 * kUnseenPatchHalf + 1) * (2 * kUnseenPatchHalf + 1);
 };
 
 // The executive: a major frame per 100 ms LiDAR scan, 5 ms minor frames, a timer frame when no

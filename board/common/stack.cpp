@@ -162,6 +162,10 @@ Status sfc_row(Stack& s, const FrameInfo& f) {
   const double horizon_s = Capacity::kMpcHorizon * s.cfg.mpc.vehicle.dt_s;
   const Vec3 ref_end = x.p_world_m + s.in.pilot.get().vel_world_m_s * horizon_s;
   const LioMap* map = odom.valid ? t.lio_map.get().of : nullptr;
+  if (s.tasks.sfc_scans.take_new(t.scan) && odom.valid) {  // this frame's scan, at the pose lio just estimated
+    const ScanMsg& scan = t.scan.get();
+    s.tasks.obstacles.remember_scan(scan.points.data(), scan.points.size(), odom.R_world_body, odom.p_world_m);
+  }
   const Status st = tasks::sfc_frame(s.tasks.sfc, s.tasks.obstacles, *t.scan_block.get(), map, *t.panorama.get(),
                                      x.R_world_body, x.p_world_m, x.v_world_m_s, ref_end,
                                      &s.topics.corridor.edit());

@@ -39,7 +39,7 @@ using Lio = tasks::LioTask<Capacity::kScanPoints, Capacity::kLioMapVoxels, Capac
                            Capacity::kImuRing>;
 
 using Obstacles = tasks::SfcObstacles<Capacity::kScanBlockPoints, Capacity::kSfcMapPoints, Capacity::kUnseenAnchors,
-                                      Capacity::kUnseenPatchHalf, Capacity::kSfcTrailPoints>;
+                                      Capacity::kUnseenPatchHalf, Capacity::kSfcNearCells, Capacity::kSfcTrailPoints>;
 using LioMap = std::remove_cvref_t<decltype(std::declval<const Lio&>().map())>;
 using RawScanMsg = msg::RawScan<Capacity::kScanPoints>;
 using ScanMsg = msg::DeskewedScan<Capacity::kScanPoints>;
@@ -103,6 +103,7 @@ struct StackTasks {
   tasks::ActionSource action_source{};  // training only: actions from the trainer (tools/train)
   Sfc sfc{};
   Obstacles obstacles{};
+  Reader sfc_scans;  // scan: into the near-field memory
   Mpc mpc{};
 };
 
@@ -135,7 +136,7 @@ inline constexpr std::array<TopicSpec, 18> kTopicTable{{
     {"raw_scan", "board", "lio"},
     {"pilot", "board", "policy,sfc,mpc"},
     {"stamps", "board", "health"},
-    {"scan", "lio", "panorama,health"},
+    {"scan", "lio", "panorama,sfc,health"},
     {"odometry", "lio", "sfc,mpc,board"},
     {"state", "lio", "policy,sfc,mpc"},
     {"lio_map", "lio", "sfc"},

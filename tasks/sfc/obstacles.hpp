@@ -1,5 +1,6 @@
 // The corridor's obstacles, gathered every frame in the body frame (SoA): the ScanBlock (recent,
-// dense), the LIO map's points around the vehicle (walls seen earlier that left the ScanBlock) and
+// dense), the near-field memory (every 0.1 m cell scans have hit around the vehicle, however long
+// ago), the LIO map's points around the vehicle (walls seen earlier that left the ScanBlock) and
 // virtual walls where the pilot pushes into space no scan has shown. The ScanBlock, the map and the
 // panorama are template parameters: the sfc task reads them through the board's topics and never
 // includes their folders.
@@ -13,6 +14,7 @@
 
 #include "core/fixed_vector.hpp"
 #include "core/math.hpp"
+#include "tasks/sfc/near_field.hpp"
 #include "tasks/sfc/sfc.hpp"
 
 namespace aware::tasks {
@@ -32,14 +34,14 @@ struct ObstacleStats {
 };
 
 // BlockPoints: the ScanBlock's capacity; MapPoints: at most this many map points a frame;
-// MaxWalls virtual walls of (2 PatchHalf + 1)^2 points each, PatchSpacing apart; TrailPoints
-// positions of the vehicle's own trail, kTrailStep_m apart.
+// MaxWalls virtual walls of (2 PatchHalf + 1)^2 points each, PatchSpacing apart; NearCells cells
+// of near-field memory; TrailPoints positions of the vehicle's own trail, kTrailStep_m apart.
 template <std::size_t BlockPoints, std::size_t MapPoints, std::size_t MaxWalls, int PatchHalf,
-          std::size_t TrailPoints = 256>
+          std::size_t NearCells = 16, std::size_t TrailPoints = 256>
 class SfcObstacles {
  public:
   static constexpr std::size_t kWallPoints = (2 * PatchHalf + 1) * (2 * PatchHalf + 1);
-  static constexpr std::size_t kCapacity = BlockPoints + MapPoints + MaxWalls * kWallPoints;
+  static constexpr std::size_t kCapacity = BlockPoints + NearCells + MapPoints + MaxWalls * kWallPoints;
   static constexpr double kPatchSpacing_m = 0.4;
   static constexpr int kSeenHalf_px = 3;
   static constexpr double kTrailStep_m = 0.25;
@@ -72,7 +74,28 @@ class SfcObstacles {
     return true;
   }
 
-  void configure(const SfcConfig& cfg) { cfg_ = cfg; }
+  void configure(const SfcConfig& cfg) {
+    cfg_ = cfg;
+    near_.configure(cfg.near_field);
+  }
+
+  // A new scan (body frame, at the estimate's pose) into the near-field memory.
+  void remember_scan(const msg::PointXYZ* pts, std::size_t n, const Mat3& R_world_body, const Vec3& p_world_m) {
+    near_.update(pts, n, R_world_body, p_world_m);
+  }
+  const NearFieldMemory<NearCells>& near_field() const { return near_; }
+
+  // The near-field memory's cells within reach of the corridor (as add_map_points' cube).
+  void add_near_field(const Mat3& R_world_body, const Vec3& p_world_m) {
+    const Mat3 Rt = R_world_body.transpose();
+    const double half = cfg_.local_range_m + cfg_.vehicle_radius_m + cfg_.margin_m;
+    near_.for_each_obstacle([&](const Vec3& q) {
+      const Vec3 d = q - p_world_m;
+      if (d.cwiseAbs().maxCoeff() > half) return;
+      const Vec3 b = Rt * d;
+      push(static_cast<float>(b.x()), static_cast<float>(b.y()), static_cast<float>(b.z()));
+    });
+  }
 
   // Starts a frame with the ScanBlock's points (its to_body() writes the SoA arrays).
   template <class Block>
@@ -124,26 +147,7 @@ class SfcObstacles {
     }
     (void)walls_.resize_down(kept);
     const Vec3 dir = R.transpose() * (ref_end_world - p_world_m);
-    stats_.push_unseen = false;
-    if (dir.norm() > 0.3 && cfg_.unseen_obstacle_m > 0.0 && !seen_towards(pano, dir.normalized())) {
-      const Vec3 u_world = R * dir.normalized();
-      const double closing_m_s = std::max(0.0, v_world_m_s.dot(u_world));
-      const double stop_m = closing_m_s * cfg_.unseen_reaction_s +
-                            (cfg_.unseen_brake_m_s2 > 0.0 ? closing_m_s * closing_m_s / (2.0 * cfg_.unseen_brake_m_s2) : 0.0);
-      const double wall_m = cfg_.unseen_obstacle_m + stop_m;
-      if (flown_towards(p_world_m, u_world, wall_m + cfg_.vehicle_radius_m)) {
-        ++stats_.flown_frames;
-      } else {
-        stats_.push_unseen = true;
-        bool covered = false;  // a virtual wall already stands across this direction
-        for (const auto& w : walls_) covered = covered || w.normal.dot(u_world) > std::cos(0.6);
-        if (!covered) {
-          if (walls_.full()) (void)walls_.resize_down(walls_.size() - 1);
-          (void)walls_.push_back(UnseenWall{p_world_m + u_world * wall_m, u_world});
-          ++stats_.unseen_walls_added;
-        }
-      }
-    }
+    stats_.push_unseen = dir.norm() > 0.3 && raise_wall(pano, R, p_world_m, v_world_m_s, R * dir.normalized());
     for (const auto& w : walls_) {
       const Vec3 a = std::fabs(w.normal.z()) < 0.9 ? Vec3::UnitZ() : Vec3::UnitX();
       const Vec3 e1 = w.normal.cross(a).normalized(), e2 = w.normal.cross(e1);
@@ -154,6 +158,29 @@ class SfcObstacles {
         }
     }
     stats_.points = n_;
+  }
+
+  // A virtual wall across u_world unless that direction is seen or retraces the trail, or a wall
+  // already stands across it; true when the direction is unseen (walled).
+  template <class Pano>
+  bool raise_wall(const Pano& pano, const Mat3& R, const Vec3& p_world_m, const Vec3& v_world_m_s, const Vec3& u_world) {
+    if (cfg_.unseen_obstacle_m <= 0.0 || seen_towards(pano, R.transpose() * u_world)) return false;
+    const double closing_m_s = std::max(0.0, v_world_m_s.dot(u_world));
+    const double stop_m = closing_m_s * cfg_.unseen_reaction_s +
+                          (cfg_.unseen_brake_m_s2 > 0.0 ? closing_m_s * closing_m_s / (2.0 * cfg_.unseen_brake_m_s2) : 0.0);
+    const double wall_m = cfg_.unseen_obstacle_m + stop_m;
+    if (flown_towards(p_world_m, u_world, wall_m + cfg_.vehicle_radius_m)) {
+      ++stats_.flown_frames;
+      return false;
+    }
+    bool covered = false;
+    for (const auto& w : walls_) covered = covered || w.normal.dot(u_world) > std::cos(0.6);
+    if (!covered) {
+      if (walls_.full()) (void)walls_.resize_down(walls_.size() - 1);
+      (void)walls_.push_back(UnseenWall{p_world_m + u_world * wall_m, u_world});
+      ++stats_.unseen_walls_added;
+    }
+    return true;
   }
 
   // Observed if a pixel within kSeenHalf_px of u_body has a return. An empty pixel is no evidence
@@ -196,6 +223,7 @@ class SfcObstacles {
   std::array<float, kCapacity> x_{}, y_{}, z_{};
   std::size_t n_ = 0;
   FixedVector<UnseenWall, MaxWalls> walls_;
+  NearFieldMemory<NearCells> near_;
   std::array<Vec3, TrailPoints> trail_{};  // a ring: trail_head_ is the next slot written
   std::size_t trail_head_ = 0, trail_count_ = 0;
   ObstacleStats stats_{};
@@ -214,22 +242,27 @@ inline Vec3 backup_velocity_world(const SfcConfig& cfg, const Mat3& R_world_body
 // map == nullptr otherwise), the corridor built around the seed toward the pilot's reference at
 // the horizon's end (paper's T_int), and the backup velocity. The vehicle's trail grows only with a
 // valid estimate too.
-template <int MaxH, std::size_t MaxPoints, std::size_t B, std::size_t M, std::size_t W, int P, std::size_t T,
-          class Block, class Map, class Pano>
-Status sfc_frame(SfcBuilder<MaxH, MaxPoints>& builder, SfcObstacles<B, M, W, P, T>& obstacles, const Block& block,
+template <int MaxH, std::size_t MaxPoints, std::size_t B, std::size_t M, std::size_t W, int P, std::size_t NC,
+          std::size_t T, class Block, class Map, class Pano>
+Status sfc_frame(SfcBuilder<MaxH, MaxPoints>& builder, SfcObstacles<B, M, W, P, NC, T>& obstacles, const Block& block,
                  const Map* map, const Pano& pano, const Mat3& R_world_body, const Vec3& p_world_m,
                  const Vec3& v_world_m_s, const Vec3& ref_end_world, msg::SafeCorridor<MaxH>* out) {
-  static_assert(SfcObstacles<B, M, W, P, T>::kCapacity <= MaxPoints, "the builder must take every obstacle point");
+  static_assert(SfcObstacles<B, M, W, P, NC, T>::kCapacity <= MaxPoints, "the builder must take every obstacle point");
   obstacles.begin(block);
   if (map != nullptr) {
     obstacles.note_position(p_world_m);
+    obstacles.add_near_field(R_world_body, p_world_m);
     obstacles.add_map_points(*map, R_world_body, p_world_m);
   }
   obstacles.add_unseen_walls(pano, R_world_body, p_world_m, v_world_m_s, ref_end_world);
   const Status st = builder.build(obstacles.x(), obstacles.y(), obstacles.z(), obstacles.size(), R_world_body,
                                   p_world_m, ref_end_world, &out->faces);
-  // The builder's backup vector is zero outside the margin and on rejected (non-finite) input.
-  out->backup_world_m_s = backup_velocity_world(builder.config(), R_world_body, builder.stats().backup_body_m);
+  // The builder's backup vector is zero outside the margin and on rejected (non-finite) input. It
+  // never backs the vehicle toward space no scan has shown (away from one wall, onto another unseen).
+  const Vec3& backup_body = builder.stats().backup_body_m;
+  const bool backup_unseen = backup_body.norm() > 1e-6 && !obstacles.seen_towards(pano, backup_body.normalized());
+  out->backup_world_m_s =
+      backup_unseen ? Vec3::Zero() : backup_velocity_world(builder.config(), R_world_body, backup_body);
   return st == Status::kOverflow ? Status::kDegraded : st;  // shrunk but still safe
 }
 

@@ -15,6 +15,7 @@
 #include "core/math.hpp"
 #include "core/status.hpp"
 #include "models/messages.hpp"
+#include "tasks/sfc/near_field.hpp"
 
 namespace aware::tasks {
 
@@ -28,16 +29,17 @@ struct SfcConfig {
   double max_seed_length_m = 6.0;  // a reference that leaves the map is clipped to this
   // Obstacles (tasks/sfc/obstacles.hpp). Unseen space is not free: when the panorama has no return
   // within a few degrees of the pilot's intended direction, a virtual wall stands this far along it
-  // (0.25 m beyond radius + margin: a wall may stand unseen inside a LiDAR's minimum range, 1 m for
-  // the Avia; at 0.05 m beyond, the MPC needed up to 0.3 m of slack to stop in time), plus the
+  // (0.05 m beyond radius + margin: a wall may stand unseen inside a LiDAR's minimum range, 1 m for
+  // the Avia, and a vehicle that starts 0.45 m from one must not be let 0.25 m toward it), plus the
   // stopping distance from the speed toward it (reaction, then braking).
-  double unseen_obstacle_m = 0.8;
+  double unseen_obstacle_m = 0.6;
   double unseen_reaction_s = 0.3;  // a replan and the jerk-limited ramp before braking starts
   double unseen_brake_m_s2 = 2.0;
   // Space the vehicle has flown through is not unseen: a push along its own trail (every sample
   // of the way to where the virtual wall would stand within this of a trail position) raises no
   // virtual wall. 0 turns it off.
   double trail_tolerance_m = 0.2;
+  NearFieldConfig near_field{};  // the near-field memory (tasks/sfc/near_field.hpp)
   // The LIO map keeps a few points per 0.5 m voxel, so the surface can lie this much nearer than
   // its nearest sample (a trunk beside the path: 0.53 m to the nearest sample, 0.22 m to the
   // bark): map points are taken this much nearer to the vehicle.

@@ -71,6 +71,7 @@ class Flight {
   void write_metrics(const eval::ApeStats& a, bool ape_ok) const;
   void write_progress(std::ostream& m) const;
   const char* stop_reason(double progress) const;
+  double flown_m() const { return finished_at_s_ >= 0.0 ? expert_->path_length_m() : expert_->progress_m(); }
   void write_timing() const;
   bool in_fault(const char* name, double t, double len) const {
     return cfg_.fault == name && t >= fault_t_ && t < fault_t_ + len;
@@ -509,7 +510,7 @@ void Flight::write_progress(std::ostream& m) const {
     return;
   }
   const double planned = plan_.progress_m;
-  const double flown = finished_at_s_ >= 0.0 ? expert_->path_length_m() : expert_->progress_m();
+  const double flown = flown_m();
   const double progress = planned > 0.0 ? std::clamp(flown / planned, 0.0, 1.0) : 0.0;
   m << ", \"path_planned_m\": " << jnum(planned) << ", \"path_flown_m\": " << jnum(flown)
     << ", \"path_progress\": " << jnum(progress) << ", \"path_completed\": " << (finished_at_s_ >= 0.0 ? "true" : "false")
@@ -563,6 +564,17 @@ int Flight::finish(std::string* error) {
   }
   write_metrics(a, ape_ok);
   write_timing();
+  if (cfg_.pilot != "wall-push" && plan_.progress_m > 0.0) {  // a hold by unseen space: say why and what helps
+    const std::string why = stop_reason(std::clamp(flown_m() / plan_.progress_m, 0.0, 1.0));
+    if (why == "unseen_above" || why == "unseen_below" || why == "unseen_space")
+      std::fprintf(stderr,
+                   "aware sim: held after %.1f of %.1f m: %s (no LiDAR return within 3 deg of that direction; a "
+                   "mount that looks there, e.g. --mount lidar_rpy_deg=0,-45,0 to look up, lets it on)\n",
+                   flown_m(), plan_.progress_m,
+                   why == "unseen_above"   ? "climbing into unseen space"
+                   : why == "unseen_below" ? "descending into unseen space"
+                                           : "pushing into unseen space");
+  }
   return ape_ok ? 0 : 1;
 }
 

@@ -539,7 +539,10 @@ std::size_t LidarRenderer::render(double t0_s, const std::vector<Pose>& poses, s
     const Eigen::Matrix3f& M = block_M_[b];
     const Eigen::Vector3f& db = ray_dir_[k];
     // Intersect the ray from the sensor's position at the ray's own time with the plane of the
-    // nearest surface sample in that pixel; grazing rays fall back to the sample itself.
+    // nearest surface sample in that pixel. The plane stands for the surface only near its
+    // sample: where the hit slides farther along the ray than two sample spacings (or 5 % of the
+    // range, for thinned far buckets) the ray grazes an edge or a curve, and the sample itself is
+    // the return (on the surface, a little off the ray), not a point in the air beyond it.
     const Eigen::Vector3f& o = block_o_[b];
     const Surfel& sf = surfels_[pixel_point(zbuf_[pix])];
     const Eigen::Vector3f q = v.R_buf_world * (sf.p - v.centre);
@@ -548,7 +551,8 @@ std::size_t LidarRenderer::render(double t0_s, const std::vector<Pose>& poses, s
     Eigen::Vector3f ps;
     const float along = db.dot(q - o);
     const float tp = std::fabs(denom) > 0.03f ? nq.dot(q - o) / denom : -1.0f;
-    if (tp > 0.8f * along && tp < 1.25f * along) {
+    const float slide_m = std::max(2.0f * static_cast<float>(spacing_m_), 0.05f * along);
+    if (tp > 0.0f && std::fabs(tp - along) <= slide_m) {
       ps = M.transpose() * (tp * db);
     } else {
       ps = M.transpose() * (q - o);  // grazing: the sample itself (on the surface, a little off the ray)

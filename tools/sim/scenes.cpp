@@ -525,7 +525,7 @@ void make_shaft(Scene* s, Builder* b, double L, std::uint64_t seed, std::uint64_
   };
   const double g0 = -gallery_m - 4.0, g1 = r0 + 1.0;
   auto inside_gallery = [&](const V3& p) {
-    return p.x() > g0 && p.x() < g1 && p.z() > 0.02 && std::hypot(p.y(), p.z() - zc) < rg * 0.98;
+    return p.x() > g0 && p.x() < g1 && p.z() > 0.02 && std::hypot(p.y(), p.z() - zc) < rg * 0.86;
   };
   struct Pocket {
     V3 origin, dir;
@@ -546,9 +546,12 @@ void make_shaft(Scene* s, Builder* b, double L, std::uint64_t seed, std::uint64_
     return false;
   };
   // The gallery: a flat-floored tube along x ending just past the shaft, closed at both ends.
-  Tube gallery;
+  Tube gallery;  // rough rock like the shaft (a smooth tube would leave the LIO nothing along its axis)
   for (double x = g0; x <= g1; x += b->step()) gallery.centre.emplace_back(x, 0.0, zc);
-  gallery.radius = [rg](std::size_t, double) { return rg; };
+  gallery.radius = [rg, &rough, g0, st = b->step()](std::size_t i, double th) {
+    const double x = g0 + static_cast<double>(i) * st;
+    return rg * (1.0 + 0.08 * rough.at(x / 2.0 + 200.0, th * 1.3) + 0.04 * rough.at(x / 0.7 + 300.0, th * 3.0));
+  };
   gallery.floor_z = [](std::size_t, const V3&) { return 0.0; };
   gallery.keep = [&](const V3& p) { return !inside_shaft(p, 1.0); };
   add_tube(b, gallery);

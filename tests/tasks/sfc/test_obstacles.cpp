@@ -92,7 +92,7 @@ TEST_CASE("map points come in pulled toward the vehicle by the gap, and beyond t
 TEST_CASE("pushing into unseen space raises one virtual wall, dropped once that direction is seen", "[sfc]") {
   static Obs obs;
   SfcConfig cfg;
-  obs.configure(cfg);  // unseen_obstacle_m = 0.8: 0.25 m beyond radius + margin (0.55 m)
+  obs.configure(cfg);  // unseen_obstacle_m = 0.6: 0.05 m beyond radius + margin (0.55 m)
   FakeBlock block;
   FakePano pano;
   const Mat3 R = Mat3::Identity();
@@ -103,7 +103,7 @@ TEST_CASE("pushing into unseen space raises one virtual wall, dropped once that 
   REQUIRE(obs.walls().size() == 1);
   CHECK(obs.stats().unseen_walls_added == 1);
   CHECK(obs.stats().push_unseen);
-  CHECK((obs.walls()[0].point - Vec3(0.8, 0, 1)).norm() < 1e-12);
+  CHECK((obs.walls()[0].point - Vec3(0.6, 0, 1)).norm() < 1e-12);
   CHECK(obs.size() == Obs::kWallPoints);  // a 15 x 15 patch across the direction
   double xmin = 1e9, xmax = -1e9, ymax = 0;
   for (std::size_t i = 0; i < obs.size(); ++i) {
@@ -111,23 +111,23 @@ TEST_CASE("pushing into unseen space raises one virtual wall, dropped once that 
     xmax = std::max<double>(xmax, obs.x()[i]);
     ymax = std::max<double>(ymax, std::fabs(obs.y()[i]));
   }
-  CHECK(xmin == Approx(0.8).margin(1e-5));
-  CHECK(xmax == Approx(0.8).margin(1e-5));
+  CHECK(xmin == Approx(0.6).margin(1e-5));
+  CHECK(xmax == Approx(0.6).margin(1e-5));
   CHECK(ymax == Approx(0.4 * kHalf).margin(1e-5));
   // The same push again: the wall is kept (in the world frame), not duplicated.
   obs.begin(block);
-  obs.add_unseen_walls(pano, R, p + Vec3(0.3, 0, 0), still, ref_end + Vec3(0.3, 0, 0));
+  obs.add_unseen_walls(pano, R, p + Vec3(0.02, 0, 0), still, ref_end + Vec3(0.02, 0, 0));
   CHECK(obs.walls().size() == 1);
   CHECK(obs.stats().unseen_walls_added == 1);
-  CHECK(obs.x()[0] == Approx(0.5).margin(1e-5));  // 0.3 m nearer now
-  // The corridor built on it lets the vehicle go at most 0.25 m into the unseen space.
+  CHECK(obs.x()[0] == Approx(0.58).margin(1e-5));  // 0.02 m nearer now
+  // The corridor built on it lets the vehicle go at most 0.05 m into the unseen space.
   static Builder builder;
   builder.configure(cfg);
   msg::SafeCorridor<kH> out;
   REQUIRE(sfc_frame(builder, obs, block, static_cast<const FakeMap*>(nullptr), pano, R, p, still, ref_end, &out) ==
           Status::kOk);
-  CHECK(worst_inside(out.faces, p + Vec3(0.24, 0, 0)) <= 0.0);
-  CHECK(worst_inside(out.faces, p + Vec3(0.26, 0, 0)) > 0.0);
+  CHECK(worst_inside(out.faces, p + Vec3(0.04, 0, 0)) <= 0.0);
+  CHECK(worst_inside(out.faces, p + Vec3(0.06, 0, 0)) > 0.0);
   CHECK(builder.stats().seed_shortened);     // the push is refused ...
   CHECK(obs.stats().push_unseen);           // ... because that space is unseen
   CHECK(out.backup_world_m_s.isZero(0.0));  // 0.8 m from the wall: outside the margin
@@ -136,7 +136,7 @@ TEST_CASE("pushing into unseen space raises one virtual wall, dropped once that 
   obs.begin(block);
   obs.add_unseen_walls(pano, R, p, still, ref_end);
   CHECK(obs.walls().size() == 1);
-  // A remembered return beyond where the wall stands (0.8 + 0.55 m) shows the space before it free.
+  // A remembered return beyond where the wall stands (0.6 + 0.55 m) shows the space before it free.
   pano.range_m = 3.0f;
   obs.begin(block);
   obs.add_unseen_walls(pano, R, p, still, ref_end);
@@ -172,14 +172,14 @@ TEST_CASE("only a return within a few degrees of the push shows it free, and a f
   obs2.begin(block);
   obs2.add_unseen_walls(near, R, p, Vec3::Zero(), ref_end);
   CHECK(obs2.walls().empty());
-  // At 2 m/s toward unseen space the wall stands 0.8 m + 0.3 s of reaction + 1 m of braking at 2 m/s^2; the
+  // At 2 m/s toward unseen space the wall stands 0.6 m + 0.3 s of reaction + 1 m of braking at 2 m/s^2; the
   // sideways part of the velocity does not count.
   static Obs fast;
   fast.configure(SfcConfig{});
   fast.begin(block);
   fast.add_unseen_walls(pano, R, p, Vec3(2, 1.5, 0), ref_end);
   REQUIRE(fast.walls().size() == 1);
-  CHECK(fast.walls()[0].point.x() == Approx(0.8 + 2.0 * 0.3 + 1.0).margin(1e-12));
+  CHECK(fast.walls()[0].point.x() == Approx(0.6 + 2.0 * 0.3 + 1.0).margin(1e-12));
 }
 
 TEST_CASE("a virtual wall behind the vehicle or far away is dropped, and at most MaxWalls are kept", "[sfc]") {
@@ -271,4 +271,82 @@ TEST_CASE("space the vehicle flew through needs no virtual wall, and only along 
   off.begin(block);
   off.add_unseen_walls(pano, R, p, Vec3::Zero(), p + Vec3(0, 0, -3));
   CHECK(off.walls().size() == 1);
+}
+
+TEST_CASE("the near-field memory keeps a wall the sensor no longer sees, forgets it far away, and ignores stray returns",
+          "[sfc]") {
+  static NearFieldMemory<1024> mem;
+  mem.configure(NearFieldConfig{});  // 0.1 m cells, kept within 3.5 m, two returns make an obstacle
+  const Mat3 R = Mat3::Identity();
+  // A wall 2 m ahead seen twice, and one stray return 1.5 m to the left.
+  std::vector<msg::PointXYZ> scan;
+  for (int i = -5; i <= 5; ++i) scan.push_back({2.05f, 0.1f * i + 0.05f, 0.05f});
+  mem.update(scan.data(), scan.size(), R, Vec3::Zero());
+  std::vector<msg::PointXYZ> stray = {{0.05f, 1.55f, 0.05f}};
+  mem.update(stray.data(), stray.size(), R, Vec3::Zero());
+  CHECK(mem.size() == 12);
+  int obstacles = 0;
+  mem.for_each_obstacle([&](const Vec3&) { ++obstacles; });
+  CHECK(obstacles == 0);  // each cell hit once so far
+  mem.update(scan.data(), scan.size(), R, Vec3::Zero());
+  obstacles = 0;
+  double xmin = 1e9;
+  mem.for_each_obstacle([&](const Vec3& q) {
+    ++obstacles;
+    xmin = std::min(xmin, q.x());
+  });
+  CHECK(obstacles == 11);  // the wall, not the stray return
+  CHECK(xmin == Approx(2.05).margin(1e-9));  // cell centres
+  // The vehicle moves 1.7 m toward the wall: the sensor (1 m minimum range) sees nothing, the wall stays.
+  mem.update(nullptr, 0, R, Vec3(1.7, 0, 0));
+  static Obs obs;
+  SfcConfig cfg;
+  obs.configure(cfg);
+  for (int k = 0; k < 2; ++k) obs.remember_scan(scan.data(), scan.size(), R, Vec3::Zero());
+  obs.remember_scan(nullptr, 0, R, Vec3(1.7, 0, 0));
+  FakeBlock block;
+  obs.begin(block);
+  obs.add_near_field(R, Vec3(1.7, 0, 0));
+  CHECK(obs.size() == 11);
+  CHECK(obs.x()[0] == Approx(0.35).margin(1e-5));  // 0.35 m ahead, in the body frame
+  // Farther than 3.5 m it is forgotten (the stray cell too), and a point beyond 3 m is never taken in.
+  mem.update(nullptr, 0, R, Vec3(-4.0, 0, 0));
+  CHECK(mem.size() == 0);
+  std::vector<msg::PointXYZ> far = {{3.5f, 0.0f, 0.0f}};
+  mem.update(far.data(), far.size(), R, Vec3::Zero());
+  CHECK(mem.size() == 0);
+  // Full: further cells are counted, not stored.
+  static NearFieldMemory<16> small;
+  small.configure(NearFieldConfig{});
+  small.update(scan.data(), scan.size(), R, Vec3::Zero());
+  std::vector<msg::PointXYZ> more;
+  for (int i = 0; i < 10; ++i) more.push_back({1.05f, 0.1f * i + 0.05f, 0.05f});
+  small.update(more.data(), more.size(), R, Vec3::Zero());
+  CHECK(small.size() == 16);
+  CHECK(small.stats().full_dropped == 5);
+}
+
+TEST_CASE("the backup never moves the vehicle toward unseen space", "[sfc]") {
+  static Obs obs;
+  SfcConfig cfg;
+  obs.configure(cfg);
+  static Builder builder;
+  builder.configure(cfg);
+  FakeBlock block;
+  block.pts = {Vec3(0.3, 0, 0)};  // a wall 0.3 m ahead: inside the 0.55 m margin
+  const Mat3 R = Mat3::Identity();
+  const Vec3 p = Vec3::Zero();
+  msg::SafeCorridor<kH> out;
+  FakePano behind_seen;  // a return straight behind: backing away is toward seen space
+  behind_seen.range_m = 5.0f;
+  behind_seen.see(Vec3(-1, 0, 0));
+  const Status st_behind_seen =
+      sfc_frame(builder, obs, block, static_cast<const FakeMap*>(nullptr), behind_seen, R, p, Vec3::Zero(), p, &out);
+  CHECK((st_behind_seen == Status::kOk || st_behind_seen == Status::kDegraded));  // degraded: the vehicle is inside the margin
+  CHECK(out.backup_world_m_s.x() < -0.1);
+  FakePano nothing;  // behind unseen: no backing into it
+  const Status st_nothing =
+      sfc_frame(builder, obs, block, static_cast<const FakeMap*>(nullptr), nothing, R, p, Vec3::Zero(), p, &out);
+  CHECK((st_nothing == Status::kOk || st_nothing == Status::kDegraded));  // degraded: the vehicle is inside the margin
+  CHECK(out.backup_world_m_s.isZero(0.0));
 }
