@@ -260,10 +260,7 @@ static void wall_push(const char* scene) {
   const bool never_seen_nearest = m.find("\"min_clearance_seen_m\": null") != std::string::npos;
   CHECK((never_seen_nearest || field(m, "min_clearance_seen_m") >= field(m, "min_clearance_m")));
   CHECK(field(m, "path_length_m") > 1.0);  // it did move (along or away from the walls)
-  // The plans keep the corridor but for soft slack; slack beyond 0.1 m comes from the virtual walls
-  // before unseen space (0.6 m ahead: the vehicle backing or pushing into them), never from a seen
-  // surface, as the clearance checks above show.
-  CHECK(field(m, "corridor_violation_max_m") < 0.3);
+  CHECK(field(m, "corridor_violation_max_m") < 0.1);  // the plans kept the corridor (soft slack only)
 }
 
 #define AWARE_WALL_PUSH_TEST(scene) \

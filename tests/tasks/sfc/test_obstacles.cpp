@@ -195,11 +195,13 @@ TEST_CASE("a virtual wall behind the vehicle or far away is dropped, and at most
   obs.begin(block);
   obs.add_unseen_walls(pano, R, Vec3(2, 0, 0), Vec3::Zero(), Vec3(2, 0, 0));  // no push: nothing new
   CHECK(obs.walls().empty());
-  // Pushes in many directions: no more than MaxWalls at once, the oldest replaced.
+  // Pushes in many directions (on a 55 deg cone around +x: each more than 0.6 rad from the next, none
+  // opposite another): no more than MaxWalls at once, the oldest replaced.
   for (int k = 0; k < 8; ++k) {
-    const double a = k * kPi / 4;
+    const double a = k * kPi / 4, c = 55.0 * kPi / 180.0;
     obs.begin(block);
-    obs.add_unseen_walls(pano, R, Vec3::Zero(), Vec3::Zero(), Vec3(3 * std::cos(a), 3 * std::sin(a), 0));
+    obs.add_unseen_walls(pano, R, Vec3::Zero(), Vec3::Zero(),
+                         3.0 * Vec3(std::cos(c), std::sin(c) * std::cos(a), std::sin(c) * std::sin(a)));
   }
   CHECK(obs.walls().size() == kWalls);
   CHECK(obs.stats().unseen_walls_added == 1 + 8);
@@ -349,4 +351,22 @@ TEST_CASE("the backup never moves the vehicle toward unseen space", "[sfc]") {
       sfc_frame(builder, obs, block, static_cast<const FakeMap*>(nullptr), nothing, R, p, Vec3::Zero(), p, &out);
   CHECK((st_nothing == Status::kOk || st_nothing == Status::kDegraded));  // degraded: the vehicle is inside the margin
   CHECK(out.backup_world_m_s.isZero(0.0));
+}
+
+TEST_CASE("a push the other way drops the virtual wall behind it, so opposite walls never box the vehicle in", "[sfc]") {
+  static Obs obs;
+  obs.configure(SfcConfig{});
+  FakeBlock block;
+  FakePano pano;  // nothing seen
+  const Mat3 R = Mat3::Identity();
+  obs.begin(block);
+  obs.add_unseen_walls(pano, R, Vec3::Zero(), Vec3::Zero(), Vec3(3, 0, 0));  // push +x
+  obs.begin(block);
+  obs.add_unseen_walls(pano, R, Vec3::Zero(), Vec3::Zero(), Vec3(0, 3, 0));  // then +y: both stand
+  REQUIRE(obs.walls().size() == 2);
+  obs.begin(block);
+  obs.add_unseen_walls(pano, R, Vec3::Zero(), Vec3::Zero(), Vec3(-3, 0, 0));  // then -x: the +x wall goes
+  REQUIRE(obs.walls().size() == 2);
+  for (const auto& w : obs.walls()) CHECK(w.normal.x() < 0.5);
+  CHECK(obs.stats().unseen_walls_added == 3);
 }
