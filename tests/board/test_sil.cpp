@@ -259,7 +259,8 @@ static void wall_push(const char* scene) {
   CHECK(field(m, "collisions_seen") == 0);
   const bool never_seen_nearest = m.find("\"min_clearance_seen_m\": null") != std::string::npos;
   CHECK((never_seen_nearest || field(m, "min_clearance_seen_m") >= field(m, "min_clearance_m")));
-  CHECK(field(m, "path_length_m") > 1.0);  // it did move (along or away from the walls)
+  // It did move (along or away from the walls; sanitizer builds fly half as long).
+  CHECK(field(m, "path_length_m") > 1.0 * kScale);
   CHECK(field(m, "corridor_violation_max_m") < 0.1);  // the plans kept the corridor (soft slack only)
 }
 
