@@ -135,16 +135,17 @@ struct SafeCorridor {
 enum class HoldReason : std::uint8_t {
   kNone = 0,     // not held
   kObstacle,     // something the stack has seen
-  kUnseenAhead,  // space no scan has shown, roughly level
+  kUnseenAhead,  // pushing into space no scan has shown, roughly level
   kUnseenAbove,  // climbing into unseen space
   kUnseenBelow,  // descending into unseen space
 };
+inline constexpr std::size_t kHoldReasons = 5;
 
 constexpr const char* to_string(HoldReason r) {
   switch (r) {
     case HoldReason::kNone: return "none";
     case HoldReason::kObstacle: return "obstacle";
-    case HoldReason::kUnseenAhead: return "unseen ahead";
+    case HoldReason::kUnseenAhead: return "pushing into unseen space";
     case HoldReason::kUnseenAbove: return "climbing into unseen space";
     case HoldReason::kUnseenBelow: return "descending into unseen space";
   }

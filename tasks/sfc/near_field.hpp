@@ -26,7 +26,6 @@ struct NearFieldConfig {
 };
 
 struct NearFieldStats {
-  std::size_t cells = 0;           // remembered now
   std::uint64_t full_dropped = 0;  // returns not remembered because the memory was full, so far
 };
 
@@ -51,8 +50,10 @@ class NearFieldMemory {
       const Vec3 d(k.ix + 0.5 - c.x(), k.iy + 0.5 - c.y(), k.iz + 0.5 - c.z());
       if (d.squaredNorm() <= keep2) cells_[kept++] = k;
     }
-    (void)cells_.resize_down(kept);
-    rebuild_table();
+    if (kept != cells_.size()) {  // the table indexes cells_: rebuilt only when cells moved
+      (void)cells_.resize_down(kept);
+      rebuild_table();
+    }
     const auto r2 = static_cast<float>(cfg_.insert_radius_m * cfg_.insert_radius_m);
     const Mat3f R = R_world_body.cast<float>();
     const Vec3f p = p_world_m.cast<float>();
@@ -64,7 +65,6 @@ class NearFieldMemory {
       add(static_cast<std::int32_t>(std::floor(w.x())), static_cast<std::int32_t>(std::floor(w.y())),
           static_cast<std::int32_t>(std::floor(w.z())));
     }
-    stats_.cells = cells_.size();
   }
 
   // Calls f(centre_world) for every cell with at least min_hits returns.
@@ -76,10 +76,6 @@ class NearFieldMemory {
     }
   }
 
-  void clear() {
-    (void)cells_.resize_down(0);
-    rebuild_table();
-  }
   std::size_t size() const { return cells_.size(); }
   const NearFieldStats& stats() const { return stats_; }
 

@@ -56,7 +56,6 @@ class SfcObstacles {
     trail_head_ = (trail_head_ + 1) % TrailPoints;
     trail_count_ = std::min(trail_count_ + 1, TrailPoints);
   }
-  void clear_trail() { trail_count_ = 0; }
 
   // True when the vehicle has been all along p + u s for s up to reach_m (samples a quarter of
   // the reach apart, each within SfcConfig::trail_tolerance_m of a trail position): space it flew
@@ -79,11 +78,10 @@ class SfcObstacles {
     near_.configure(cfg.near_field);
   }
 
-  // A new scan (body frame, at the estimate's pose) into the near-field memory.
+  // This frame's scan (body frame, at the estimate's pose) into the near-field memory.
   void remember_scan(const msg::PointXYZ* pts, std::size_t n, const Mat3& R_world_body, const Vec3& p_world_m) {
     near_.update(pts, n, R_world_body, p_world_m);
   }
-  const NearFieldMemory<NearCells>& near_field() const { return near_; }
 
   // The near-field memory's cells within reach of the corridor (as add_map_points' cube).
   void add_near_field(const Mat3& R_world_body, const Vec3& p_world_m) {

@@ -20,6 +20,7 @@
 #include "core/math.hpp"
 #include "hal/can/open_bus.hpp"
 #include "models/can/typed.hpp"
+#include "models/messages.hpp"
 #include "tools/eval/trajectory_eval.hpp"
 #include "tools/sim/pilot.hpp"
 #include "tools/sim/world.hpp"
@@ -126,7 +127,7 @@ class Rig {
                 status_unsafe_ = 0, status_pilot_stale_ = 0;
   std::vector<double> frame_ms_, decision_ms_;
   mc::StatusMsg last_status_;
-  std::array<std::uint64_t, 5> status_hold_{};  // STATUS frames by hold_reason (msg::HoldReason)
+  std::array<std::uint64_t, aware::msg::kHoldReasons> status_hold_{};  // STATUS frames by hold_reason (msg::HoldReason)
   double next_stick_ = 0.0, next_hb_ = 0.0, fc_last_seen_ = 0.0;
   double lag_max_s_ = 0.0;  // how far the simulation fell behind the wall clock (real time kept?)
   double fault_t_ = 0.0;

@@ -566,15 +566,17 @@ int Flight::finish(std::string* error) {
   write_timing();
   if (cfg_.pilot != "wall-push" && plan_.progress_m > 0.0) {  // a hold by unseen space: say why and what helps
     const std::string why = stop_reason(std::clamp(flown_m() / plan_.progress_m, 0.0, 1.0));
-    if (why == "unseen_above" || why == "unseen_below" || why == "unseen_space")
+    if (why == "unseen_above" || why == "unseen_below" || why == "unseen_space") {
+      using msg::HoldReason;
+      const HoldReason r = why == "unseen_above"   ? HoldReason::kUnseenAbove
+                           : why == "unseen_below" ? HoldReason::kUnseenBelow
+                                                   : HoldReason::kUnseenAhead;
       std::fprintf(stderr, "aware sim: held after %.1f of %.1f m: %s (no LiDAR return within 3 deg of that direction; %s)\n",
-                   flown_m(), plan_.progress_m,
-                   why == "unseen_above"   ? "climbing into unseen space"
-                   : why == "unseen_below" ? "descending into unseen space"
-                                           : "pushing into unseen space",
-                   why == "unseen_above"   ? "a mount that looks up, e.g. --mount lidar_rpy_deg=0,-45,0, lets it on"
-                   : why == "unseen_below" ? "a mount that looks down, e.g. --mount lidar_rpy_deg=0,45,0, lets it on"
-                                           : "a method that yaws toward it, or a wider field of view, lets it on");
+                   flown_m(), plan_.progress_m, msg::to_string(r),
+                   r == HoldReason::kUnseenAbove   ? "a mount that looks up, e.g. --mount lidar_rpy_deg=0,-45,0, lets it on"
+                   : r == HoldReason::kUnseenBelow ? "a mount that looks down, e.g. --mount lidar_rpy_deg=0,45,0, lets it on"
+                                                   : "a method that yaws toward it, or a wider field of view, lets it on");
+    }
   }
   return ape_ok ? 0 : 1;
 }
