@@ -83,7 +83,9 @@ struct PilotCommand {
 };
 
 // The LIO's estimate at a scan's end (lio -> sfc, mpc, board). valid is false while the filter
-// initialises or after it diverged; the pose is then the last one it had.
+// initialises or after it stopped on a divergence; the pose is then the last one it had.
+// reset_counter counts in-flight re-initialisations (as MAVLink ODOMETRY's): what was kept in the
+// odometry frame before one (maps, memories, a trail) no longer matches it.
 struct Odometry {
   TimeNs stamp;
   Mat3 R_world_body = Mat3::Identity();
@@ -91,6 +93,8 @@ struct Odometry {
   Vec3 v_world_m_s = Vec3::Zero();
   Mat6 pose_covariance = Mat6::Identity();  // [rotation, position]
   bool valid = false;
+  bool recovering = false;  // re-initialised, its map not rebuilt yet: hold
+  std::uint32_t reset_counter = 0;
 };
 
 // The MPC's initial state: the odometry's pose and velocity, and what is being flown (the
@@ -213,6 +217,7 @@ enum HealthFlag : std::uint32_t {
   kExecSafeMode = 1u << 3,
   kExecDegraded = 1u << 4,
   kScanLostLong = 1u << 5,
+  kOdometryRecovering = 1u << 6,  // the odometry re-initialised after a divergence and rebuilds its map
 };
 
 // Last arrival time of each input stream (board -> health); a stream never seen is stale from start.
@@ -223,6 +228,7 @@ struct InputStamps {
   bool imu_seen = false;
   bool scan_seen = false;
   bool pilot_seen = false;
+  bool odometry_recovering = false;  // Odometry::recovering
 };
 
 // The safe action and why (health -> mpc, board).

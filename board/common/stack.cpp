@@ -84,6 +84,7 @@ Status health_row(Stack& s, const FrameInfo& f) {
   msg::InputStamps in = s.in.stamps;
   in.scan = s.topics.scan.stamp();  // scans count when the odometry turned them into a deskewed scan
   in.scan_seen = s.topics.scan.published();
+  in.odometry_recovering = s.topics.odometry.get().recovering;
   auto& h = s.topics.health;
   const Status st = tasks::health_step(s.cfg.health, in, mode, s.start, f.start, &h.edit());
   h.publish(f.start);
@@ -94,6 +95,11 @@ Status panorama_row(Stack& s, const FrameInfo&) {
   if (!s.tasks.panorama_scans.take_new(s.topics.scan)) return Status::kOk;  // timer frame: the panorama holds
   const ScanMsg& scan = s.topics.scan.get();
   auto& b = s.tasks.block;
+  if (const std::uint32_t r = s.topics.odometry.get().reset_counter; r != s.tasks.panorama_resets) {
+    b.clear();  // the odometry re-initialised: what the block and the memory hold is in the old frame
+    s.tasks.pano.forget_memory();
+    s.tasks.panorama_resets = r;
+  }
   const Status sb = b.update(scan.R_curr_prev, scan.t_curr_prev, scan.points.data(), scan.points.size());
   s.tasks.pano.move_memory(scan.R_curr_prev, scan.t_curr_prev);
   const Status pa = s.tasks.pano.build(b.x(), b.y(), b.z(), b.size(), b.R_body_block(), b.t_body_block());
@@ -162,6 +168,10 @@ Status sfc_row(Stack& s, const FrameInfo& f) {
   const double horizon_s = Capacity::kMpcHorizon * s.cfg.mpc.vehicle.dt_s;
   const Vec3 ref_end = x.p_world_m + s.in.pilot.get().vel_world_m_s * horizon_s;
   const LioMap* map = odom.valid ? t.lio_map.get().of : nullptr;
+  if (odom.reset_counter != s.tasks.sfc_resets) {  // the odometry re-initialised: its old frame's memories go
+    s.tasks.obstacles.forget();
+    s.tasks.sfc_resets = odom.reset_counter;
+  }
   if (s.tasks.sfc_scans.take_new(t.scan) && odom.valid) {  // this frame's scan, at the pose lio just estimated
     const ScanMsg& scan = t.scan.get();
     s.tasks.obstacles.remember_scan(scan.points.data(), scan.points.size(), odom.R_world_body, odom.p_world_m);

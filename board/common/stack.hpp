@@ -98,6 +98,7 @@ struct StackTasks {
   Block block{};
   Pano pano{};
   Reader panorama_scans;  // scan
+  std::uint32_t panorama_resets = 0, sfc_resets = 0;  // the odometry's reset_counter each has followed
   Sweep sweep{};
   tasks::PolicyTask policy{};
   tasks::ActionSource action_source{};  // training only: actions from the trainer (tools/train)

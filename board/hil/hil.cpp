@@ -248,6 +248,7 @@ void HilBoard::send_frame_reports() {
   sm.frames = static_cast<std::uint32_t>(es.major_frames);
   sm.inputs_rejected = static_cast<std::uint32_t>(inputs_rejected_);
   sm.hold_reason = static_cast<std::uint8_t>(st.diag.hold_reason);
+  sm.lio_resets = static_cast<std::uint8_t>(st.tasks.lio.status().resets & 0xffu);
   if (mc::encode(sm, d)) send(bus_, mc::kStatus, d);
   mc::TimingMsg t;
   std::int64_t major_ns = 0;

@@ -68,6 +68,10 @@ class SilBoard {
   MajorFrameMs poll_major_ms();
 
   const Stack& stack() const { return *stack_; }
+  // Fault injection (aware sim --fault lio-kick): pushes the odometry's state away.
+  void kick_odometry(const Vec3& dp_world_m, const Vec3& dv_world_m_s, double dyaw_rad) {
+    stack_->tasks.lio.kick(dp_world_m, dv_world_m_s, dyaw_rad);
+  }
   const StackExecutive& exec() const { return *exec_; }
 
  private:

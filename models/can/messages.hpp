@@ -56,7 +56,8 @@ inline constexpr Signal kPilotSignals[] = {{"vel_x", 0, 16, true, 0.001},     {"
 inline constexpr Signal kStatusSignals[] = {{"exec_mode", 0, 8, false, 1},       {"safe_action", 8, 8, false, 1},
                                             {"lio_phase", 16, 8, false, 1},       {"flags", 24, 8, false, 1},
                                             {"deadline_misses", 32, 32, false, 1}, {"frames", 64, 32, false, 1},
-                                            {"inputs_rejected", 96, 32, false, 1}, {"hold_reason", 128, 8, false, 1}};
+                                            {"inputs_rejected", 96, 32, false, 1}, {"hold_reason", 128, 8, false, 1},
+                                            {"lio_resets", 136, 8, false, 1}};
 inline constexpr double kQuatScale = 1.0 / 32767.0;
 inline constexpr Signal kEstimateSignals[] = {
     {"stamp_us", 0, 48, false, 1},        {"pos_x", 48, 32, true, 0.001},       {"pos_y", 80, 32, true, 0.001},

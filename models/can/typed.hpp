@@ -33,6 +33,7 @@ struct StatusMsg {
   std::uint8_t exec_mode = 0, safe_action = 0, lio_phase = 0, flags = 0;
   std::uint32_t deadline_misses = 0, frames = 0, inputs_rejected = 0;
   std::uint8_t hold_reason = 0;  // msg::HoldReason: why the corridor stopped the pilot's push
+  std::uint8_t lio_resets = 0;   // the odometry's in-flight re-initialisations, modulo 256
 };
 inline constexpr std::uint8_t kStatusOdometryValid = 1, kStatusPolicyLoaded = 2, kStatusPilotStale = 4,
                               kStatusImuStale = 8, kStatusLidarStale = 16, kStatusCorridorViolated = 32,
@@ -118,16 +119,17 @@ inline Status decode(const std::uint8_t* d, std::size_t n, PilotMsg* m) {
 
 inline bool encode(const StatusMsg& m, std::uint8_t* d) {
   const double v[] = {double(m.exec_mode), double(m.safe_action), double(m.lio_phase), double(m.flags),
-                      double(m.deadline_misses), double(m.frames), double(m.inputs_rejected), double(m.hold_reason)};
+                      double(m.deadline_misses), double(m.frames), double(m.inputs_rejected), double(m.hold_reason),
+                      double(m.lio_resets)};
   return encode(kStatus, v, d);
 }
 inline Status decode(const std::uint8_t* d, std::size_t n, StatusMsg* m) {
-  double v[8];
+  double v[9];
   const Status st = decode(kStatus, d, n, v);
   if (st != Status::kOk) return st;
   *m = {static_cast<std::uint8_t>(v[0]), static_cast<std::uint8_t>(v[1]), static_cast<std::uint8_t>(v[2]),
         static_cast<std::uint8_t>(v[3]), static_cast<std::uint32_t>(v[4]), static_cast<std::uint32_t>(v[5]),
-        static_cast<std::uint32_t>(v[6]), static_cast<std::uint8_t>(v[7])};
+        static_cast<std::uint32_t>(v[6]), static_cast<std::uint8_t>(v[7]), static_cast<std::uint8_t>(v[8])};
   return Status::kOk;
 }
 

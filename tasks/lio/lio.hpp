@@ -51,8 +51,34 @@ struct LioConfig {
   // featureless tunnel 10 to 36 with 2,000 to 4,600 planes; the tunnel with lights every 10 m has
   // 92 (10th percentile), subway 245. 0 disables.
   double degenerate_info_min = 40.0;
-  double max_speed_m_s = 30.0;        // beyond (or a non-finite state): diverged
+  // Divergence, from what the filter sees, and the in-flight re-initialisation that follows it.
+  // Registration is lost when fewer than lost_match_frac of a scan's registration points find a
+  // plane in a non-empty map (or too few for an update) for lost_scans scans in a row: the state
+  // and the map disagree (after 3 such scans the iterations can lock onto a wrong alignment). They
+  // also happen without a divergence, in a fast spin into space the map has not covered yet: a
+  // reset then costs a second of hold (README, Odometry resets). A non-finite state, a speed,
+  // bias or gravity no airframe or IMU has, or a position covariance that blew up, diverged at once.
+  double lost_match_frac = 0.2;
+  int lost_scans = 3;
+  double max_speed_m_s = 30.0;
   double max_position_sigma_m = 10.0;
+  // Bias bounds far beyond an IMU's offsets: at 8 rad/s of yaw the filter's biases also carry
+  // scale-factor and misalignment errors (0.2 rad/s and 2.4 m/s^2 seen under nominal realism).
+  double max_gyro_bias_rad_s = 0.5;
+  double max_accel_bias_m_s2 = 5.0;
+  double max_gravity_error_m_s2 = 0.5;  // |g| against the static initialisation's
+  // After a divergence the filter re-initialises and flies on (off: it stops, as before, and the
+  // health task lands after HealthConfig::scan_land_after): the pose is kept (re-anchored, so the
+  // output does not jump), velocity, attitude and biases get the sigmas below (an implausible
+  // value is zeroed first), the map is cleared and restarted from this scan. The phase is
+  // kRecovering, and the stack holds position, until recovery_scans updates in a row matched; if
+  // that takes more than recovery_timeout_scans, or the position sigma blew up (the scans have not
+  // constrained the position for long: a new anchor would not either), the filter stops.
+  bool reset_on_divergence = true;
+  int recovery_scans = 10;
+  int recovery_timeout_scans = 50;
+  double reset_velocity_sigma_m_s = 0.5;
+  double reset_attitude_sigma_rad = 0.035;  // 2 deg, roll and pitch
   bool deskew = true;
   // The sensors' mount (models/mount.hpp, set by the board): scan points move into the body frame
   // with the LiDAR's extrinsic, IMU samples are rotated into it, scan stamps are shifted by the
@@ -79,7 +105,34 @@ struct LioConfig {
   }
 };
 
-enum class LioPhase : std::uint8_t { kInitialising, kRunning, kDiverged };
+// kDiverged: stopped for good (LioConfig::reset_on_divergence off); kRecovering: re-initialised
+// in flight after a divergence, rebuilding its map (STATUS lio_phase 3).
+enum class LioPhase : std::uint8_t { kInitialising, kRunning, kDiverged, kRecovering };
+
+// What the last divergence was (LioStatus::last_divergence).
+enum class LioDivergence : std::uint8_t {
+  kNone,
+  kLostRegistration,  // lost_scans scans in a row matched too few of their points
+  kNotFinite,         // a non-finite state or covariance (the last good state is kept)
+  kSpeed,             // faster than max_speed_m_s
+  kBias,              // a gyro or accelerometer bias beyond its bound
+  kGravity,           // |g| moved from the initialisation's
+  kCovariance,        // position sigma beyond max_position_sigma_m (the filter stops)
+  kRecoveryTimeout,   // re-initialised, but no map within recovery_timeout_scans (the filter stops)
+};
+constexpr const char* to_string(LioDivergence d) {
+  switch (d) {
+    case LioDivergence::kNone: return "none";
+    case LioDivergence::kLostRegistration: return "lost_registration";
+    case LioDivergence::kNotFinite: return "not_finite";
+    case LioDivergence::kSpeed: return "speed";
+    case LioDivergence::kBias: return "bias";
+    case LioDivergence::kGravity: return "gravity";
+    case LioDivergence::kCovariance: return "covariance";
+    case LioDivergence::kRecoveryTimeout: return "recovery_timeout";
+  }
+  return "unknown";
+}
 
 struct LioStatus {
   LioPhase phase = LioPhase::kInitialising;
@@ -91,6 +144,11 @@ struct LioStatus {
   int degenerate_directions = 0;                   // position directions the last update left to the IMU
   std::uint64_t degenerate_scans = 0;              // scans with at least one
   std::uint64_t scans = 0, degraded_scans = 0, divergences = 0, empty_scans = 0, imu_gaps = 0;
+  std::uint64_t resets = 0;                          // in-flight re-initialisations (ODOMETRY/STATUS reset counter)
+  LioDivergence last_divergence = LioDivergence::kNone;
+  double last_reset_s = -1.0;                        // IMU time of the last re-initialisation
+  double matched_frac = 0.0;                         // this scan's registration points with a plane
+  int lost_streak = 0;                               // scans in a row with registration lost
   std::uint64_t imu_rejected = 0, points_rejected = 0, stale_imu = 0;
   std::size_t map_voxels = 0, map_points = 0;
   std::uint64_t map_evictions = 0;
@@ -120,12 +178,15 @@ struct LioOutput {
   Mat3 R_curr_prev = Mat3::Identity();      // previous body frame in the current one
   Vec3 t_curr_prev = Vec3::Zero();
   bool valid = false;
+  bool recovering = false;         // LioPhase::kRecovering
+  std::uint32_t reset_counter = 0;  // LioStatus::resets
 };
 
 // The messages of one output: the estimate, and the deskewed scan with its pose increment.
 template <std::size_t MaxScan>
 msg::Odometry odometry_of(const LioOutput<MaxScan>& o) {
-  return msg::Odometry{o.stamp, o.state.R_world_body, o.state.p_world_m, o.state.v_world_m_s, o.pose_covariance, o.valid};
+  return msg::Odometry{o.stamp,   o.state.R_world_body, o.state.p_world_m, o.state.v_world_m_s, o.pose_covariance,
+                       o.valid,   o.recovering,         o.reset_counter};
 }
 template <std::size_t MaxScan, std::size_t MaxOut>
 void deskewed_scan_of(const LioOutput<MaxScan>& o, msg::DeskewedScan<MaxOut>* out) {
@@ -145,6 +206,14 @@ class LioTask {
   explicit LioTask(const LioConfig& cfg = {}) { configure(cfg); }
   void configure(const LioConfig& cfg);
   void reset();
+  // Fault injection (`aware sim --fault lio-kick`): moves the state by dp / dv and turns it by dyaw
+  // about the world z axis, as a divergence would, without telling the filter; what follows is up
+  // to its divergence detection.
+  void kick(const Vec3& dp_world_m, const Vec3& dv_world_m_s, double dyaw_rad = 0.0) {
+    x_.p_world_m += dp_world_m;
+    x_.v_world_m_s += dv_world_m_s;
+    x_.R_world_body = Eigen::AngleAxisd(dyaw_rad, Vec3::UnitZ()).toRotationMatrix() * x_.R_world_body;
+  }
 
   // IMU samples in time order (checked by ingest; rejected ones are counted and dropped).
   Status add_imu(const ImuSample& s);
@@ -167,6 +236,11 @@ class LioTask {
     Vec3 p, v, a_world, w_body;
   };
   void initialise_from_imu();
+  // The divergence this scan shows, if any (state, biases, covariance, registration streak).
+  LioDivergence check_divergence() const;
+  // Re-initialisation in flight: keeps the pose, resets velocity / attitude / bias confidence,
+  // clears the map (this scan restarts it), phase kRecovering.
+  void reinitialise_in_flight(LioDivergence why, double t_s);
   void propagate_to(double t_s);
   void predict(const Vec3& gyro, const Vec3& accel, double dt);
   // The iterated update; NC = 7 carries the extrinsic and time-offset states, NC = 0 does not.
@@ -211,6 +285,9 @@ class LioTask {
   Vec3 acc_sum_ = Vec3::Zero(), acc_sq_ = Vec3::Zero(), gyro_sum_ = Vec3::Zero();
   int init_n_ = 0;
   double init_start_s_ = -1.0;
+  double gravity0_m_s2_ = 9.81;  // |g| at the static initialisation
+  int recovery_left_ = 0;        // matched updates still needed before kRecovering ends
+  int recovery_scans_ = 0;       // scans since the re-initialisation
   bool map_empty_ = true;
   // Deskew nodes for the current scan.
   std::array<Node, MaxImu + 2> nodes_{};

@@ -117,6 +117,9 @@ void LioTask<S, V, K, I>::reset() {
   gyro_sum_.setZero();
   init_n_ = 0;
   init_start_s_ = -1.0;
+  gravity0_m_s2_ = 9.81;
+  recovery_left_ = 0;
+  recovery_scans_ = 0;
   map_empty_ = true;
   R_prev_.setIdentity();
   p_prev_.setZero();
@@ -131,6 +134,7 @@ void LioTask<S, V, K, I>::initialise_from_imu() {
   x_.R_world_body = Quat::FromTwoVectors(a.normalized(), Vec3::UnitZ()).toRotationMatrix();
   x_.gyro_bias = gyro_sum_ / init_n_;
   x_.gravity_m_s2 = Vec3(0.0, 0.0, -a.norm());
+  gravity0_m_s2_ = a.norm();
   P_.setZero();
   P_.diagonal() << Vec3(1e-4, 1e-4, 1e-6), Vec3::Constant(1e-6), Vec3::Constant(1e-4), Vec3::Constant(1e-5),
       Vec3::Constant(1e-2), Vec3::Constant(1e-4);
@@ -478,6 +482,55 @@ void LioTask<S, V, K, I>::insert_into_map() {
 }
 
 template <std::size_t S, std::size_t V, int K, std::size_t I>
+LioDivergence LioTask<S, V, K, I>::check_divergence() const {
+  if (!x_.p_world_m.allFinite() || !x_.R_world_body.allFinite() || !x_.v_world_m_s.allFinite() ||
+      !x_.gyro_bias.allFinite() || !x_.accel_bias.allFinite() || !x_.gravity_m_s2.allFinite() || !P_.allFinite()) {
+    return LioDivergence::kNotFinite;
+  }
+  if (x_.v_world_m_s.norm() > cfg_.max_speed_m_s) return LioDivergence::kSpeed;
+  if (x_.gyro_bias.norm() > cfg_.max_gyro_bias_rad_s || x_.accel_bias.norm() > cfg_.max_accel_bias_m_s2) {
+    return LioDivergence::kBias;
+  }
+  if (std::fabs(x_.gravity_m_s2.norm() - gravity0_m_s2_) > cfg_.max_gravity_error_m_s2) return LioDivergence::kGravity;
+  if (std::sqrt(std::max(0.0, P_.template block<3, 3>(3, 3).trace())) > cfg_.max_position_sigma_m) {
+    return LioDivergence::kCovariance;
+  }
+  if (status_.phase == LioPhase::kRecovering && recovery_scans_ > cfg_.recovery_timeout_scans) {
+    return LioDivergence::kRecoveryTimeout;
+  }
+  if (cfg_.lost_scans > 0 && status_.lost_streak >= cfg_.lost_scans) return LioDivergence::kLostRegistration;
+  return LioDivergence::kNone;
+}
+
+template <std::size_t S, std::size_t V, int K, std::size_t I>
+void LioTask<S, V, K, I>::reinitialise_in_flight(LioDivergence why, double t_s) {
+  ++status_.resets;
+  status_.last_reset_s = t_s;
+  status_.phase = LioPhase::kRecovering;
+  status_.lost_streak = 0;
+  recovery_left_ = cfg_.recovery_scans;
+  recovery_scans_ = 0;
+  // The pose stays (the new map is anchored there); what cannot be right is made neutral.
+  if (why == LioDivergence::kSpeed) x_.v_world_m_s.setZero();
+  if (x_.gyro_bias.norm() > cfg_.max_gyro_bias_rad_s) x_.gyro_bias.setZero();
+  if (x_.accel_bias.norm() > cfg_.max_accel_bias_m_s2) x_.accel_bias.setZero();
+  const double g = x_.gravity_m_s2.norm();
+  x_.gravity_m_s2 = g > 1.0 && std::fabs(g - gravity0_m_s2_) <= cfg_.max_gravity_error_m_s2
+                        ? x_.gravity_m_s2
+                        : Vec3(0.0, 0.0, -gravity0_m_s2_);
+  // Covariance as at the static initialisation but for velocity and tilt: the vehicle is moving
+  // and its attitude has seen a bad update. Yaw and position define the new map's frame.
+  const double va = cfg_.reset_velocity_sigma_m_s * cfg_.reset_velocity_sigma_m_s;
+  const double ra = cfg_.reset_attitude_sigma_rad * cfg_.reset_attitude_sigma_rad;
+  P_.setZero();
+  P_.diagonal() << Vec3(ra, ra, 1e-6), Vec3::Constant(1e-6), Vec3::Constant(va), Vec3::Constant(1e-5),
+      Vec3::Constant(1e-2), Vec3::Constant(1e-4);
+  Pac_.setZero();
+  map_.clear();
+  map_empty_ = true;
+}
+
+template <std::size_t S, std::size_t V, int K, std::size_t I>
 Status LioTask<S, V, K, I>::process_scan(TimeNs scan_start, DurationNs duration, const TimedPoint* points, std::size_t n,
                                          Output* out) {
   out->valid = false;
@@ -522,6 +575,7 @@ Status LioTask<S, V, K, I>::process_scan(TimeNs scan_start, DurationNs duration,
   for (std::size_t c = 0; c < cells; ++c) reg_[c] = fsum_[c] / static_cast<float>(fcount_[c]);
   status_.registration_points = static_cast<int>(reg_n_);
   Status st = Status::kOk;
+  status_.correspondences = 0;
   if (reg_n_ == 0) {
     ++status_.empty_scans;
     st = Status::kEmpty;
@@ -541,19 +595,37 @@ Status LioTask<S, V, K, I>::process_scan(TimeNs scan_start, DurationNs duration,
     }
     if (st != Status::kOk) ++status_.degraded_scans;
   }
-  // Divergence: a non-finite or implausible state, or a position covariance that blew up.
-  const double pos_sigma = std::sqrt(std::max(0.0, P_.template block<3, 3>(3, 3).trace()));
-  if (!x_.p_world_m.allFinite() || !x_.R_world_body.allFinite() || !P_.allFinite() ||
-      x_.v_world_m_s.norm() > cfg_.max_speed_m_s || pos_sigma > cfg_.max_position_sigma_m) {
-    status_.phase = LioPhase::kDiverged;
+  // Registration lost: the scan had points enough but few found a plane in the map.
+  const bool tried = !map_empty_ && reg_n_ >= static_cast<std::size_t>(cfg_.min_correspondences);
+  status_.matched_frac = tried ? static_cast<double>(status_.correspondences) / static_cast<double>(reg_n_) : 0.0;
+  const bool lost = tried && (st != Status::kOk || status_.matched_frac < cfg_.lost_match_frac);
+  status_.lost_streak = lost ? status_.lost_streak + 1 : 0;
+  const LioDivergence why = check_divergence();
+  if (why != LioDivergence::kNone) {
     ++status_.divergences;
-    x_ = before;  // report the last good state
-    P_ = P_before;
-    out->state = x_;
-    out->stamp = scan_start + duration + DurationNs::from_s(status_.lidar_time_offset_s);
-    return status_.last = Status::kNumericalFailure;
+    status_.last_divergence = why;
+    if (why == LioDivergence::kNotFinite) {  // nothing of this scan can be kept: its points went through that state
+      x_ = before;
+      P_ = P_before;
+      out->deskewed.clear();
+      reg_n_ = 0;
+    }
+    if (!cfg_.reset_on_divergence || why == LioDivergence::kCovariance || why == LioDivergence::kRecoveryTimeout) {
+      status_.phase = LioPhase::kDiverged;
+      x_ = before;  // report the last good state
+      P_ = P_before;
+      out->state = x_;
+      out->stamp = scan_start + duration + DurationNs::from_s(status_.lidar_time_offset_s);
+      return status_.last = Status::kNumericalFailure;
+    }
+    reinitialise_in_flight(why, t1);
+    st = Status::kDegraded;
+  } else if (status_.phase == LioPhase::kRecovering) {
+    ++recovery_scans_;
+    recovery_left_ = st == Status::kOk && !lost ? recovery_left_ - 1 : cfg_.recovery_scans;
+    if (recovery_left_ <= 0) status_.phase = LioPhase::kRunning;
   }
-  if (st == Status::kOk && reg_n_ > 0) {
+  if ((st == Status::kOk || map_empty_) && reg_n_ > 0) {  // an empty (or just cleared) map starts from this scan
     insert_into_map();
     map_empty_ = false;
   }
@@ -564,7 +636,7 @@ Status LioTask<S, V, K, I>::process_scan(TimeNs scan_start, DurationNs duration,
   // the update moved by a small correction: re-express them in the updated body frame.
   const Mat3 dR = x_.R_world_body.transpose() * R1;
   const Vec3 dt = x_.R_world_body.transpose() * (p1 - x_.p_world_m);
-  if (!dR.isIdentity(1e-9) || dt.norm() > 1e-9) {
+  if (!out->deskewed.empty() && (!dR.isIdentity(1e-9) || dt.norm() > 1e-9)) {
     const Mat3f dRf = dR.cast<float>();
     const Vec3f dtf = dt.cast<float>();
     for (auto& q : out->deskewed) {
@@ -574,6 +646,8 @@ Status LioTask<S, V, K, I>::process_scan(TimeNs scan_start, DurationNs duration,
   }
   out->stamp = scan_start + duration + DurationNs::from_s(status_.lidar_time_offset_s);
   out->state = x_;
+  out->recovering = status_.phase == LioPhase::kRecovering;
+  out->reset_counter = static_cast<std::uint32_t>(status_.resets);
   Mat6 C;
   C << P_.template block<3, 3>(0, 0), P_.template block<3, 3>(0, 3), P_.template block<3, 3>(3, 0),
       P_.template block<3, 3>(3, 3);

@@ -220,6 +220,11 @@ class Panorama {
   // The body's motion since the previous build (p_curr = R p_prev + t): moves the memory. Call it
   // before each build when memory is on; without it the memory stays where it was.
   void move_memory(const Mat3& R_curr_prev, const Vec3& t_curr_prev);
+  // The odometry re-initialised: forget the memory and its coverage (every pixel left empty is unknown).
+  void forget_memory() {
+    mem_n_ = 0;
+    seen_.fill(0);
+  }
   // Never covered within the memory and empty: neither a surface nor open space (beyond range).
   bool unknown(int r, int c) const { return unknown_[idx(r, c)] != 0; }
   bool remembered(int r, int c) const { return remembered_[idx(r, c)] != 0; }

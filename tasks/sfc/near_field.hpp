@@ -78,6 +78,10 @@ class NearFieldMemory {
 
   std::size_t size() const { return cells_.size(); }
   const NearFieldStats& stats() const { return stats_; }
+  void clear() {
+    cells_.clear();
+    table_.fill(0);
+  }
 
  private:
   struct Cell {

@@ -57,6 +57,15 @@ class SfcObstacles {
     trail_count_ = std::min(trail_count_ + 1, TrailPoints);
   }
 
+  // The odometry re-initialised (its frame no longer matches what was kept in it): forget the
+  // near-field memory, the trail and the virtual walls.
+  void forget() {
+    near_.clear();
+    trail_count_ = 0;
+    trail_head_ = 0;
+    walls_.clear();
+  }
+
   // True when the vehicle has been all along p + u s for s up to reach_m (samples a quarter of
   // the reach apart, each within SfcConfig::trail_tolerance_m of a trail position): space it flew
   // through needs no virtual wall even where no scan has shown it (a descent after a climb with a

@@ -163,6 +163,30 @@ TEST_CASE("every fault is survived with a status and finite outputs", "[sim][sil
   }
 }
 
+TEST_CASE("an odometry pushed metres away re-initialises in flight, holds, and flies on without contact",
+          "[sim][sil][fault]") {
+  // In the building the push (3 m, 0.7 m/s, 29 deg of yaw) leaves no wall near its plane: the
+  // registration is lost and the filter must notice (in the tunnel the iterations pull it back).
+  sil::SilConfig c = flight("static:500", "lio-kick", 20.0 * kScale);
+  c.scene = "building";
+  std::string error;
+  REQUIRE(sim::load_realism("nominal", &c.realism, &error));
+  REQUIRE(sil::run_sil(c, &error) == 0);
+  const std::string m = slurp(c.out_dir + "/metrics.json");
+  INFO(m);
+  CHECK(field(m, "lio_resets") >= 1);
+  CHECK(m.find("\"lio_last_divergence\": \"lost_registration\"") != std::string::npos);
+  const double kicked_s = 1.5 + c.duration_s / 2;  // the fault's time (after the 1.5 s hover)
+  CHECK(field(m, "lio_first_reset_s") > kicked_s);
+  CHECK(field(m, "lio_first_reset_s") < kicked_s + 1.0);
+  CHECK(field(m, "lio_recovered_s") < field(m, "lio_first_reset_s") + 3.0);
+  CHECK(field(m, "ape_after_recovery_m") < 0.3);
+  CHECK(field(m, "collisions") == 0);
+  CHECK(field(m, "min_clearance_m") > 0.25);
+  CHECK(field(m, "path_progress") > 0.8);  // a second of hold, then on along the path
+  CHECK(m.find("\"diverged\": false") != std::string::npos);
+}
+
 TEST_CASE("bad flags, scenes, files and methods are refused with one line", "[sim][sil][fault]") {
   sil::SilConfig c;
   std::string error;

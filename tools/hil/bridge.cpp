@@ -457,7 +457,7 @@ void Rig::write_metrics(const eval::ApeStats& a, bool ape_ok) const {
     << ", \"status_pilot_stale\": " << status_pilot_stale_ << ", \"status_rx\": " << status_rx_
     << ", \"status_hold_obstacle\": " << status_hold_[1] << ", \"status_hold_unseen\": "
     << status_hold_[2] + status_hold_[3] + status_hold_[4] << ", \"status_hold_unseen_above\": " << status_hold_[3]
-    << ", \"status_hold_unseen_below\": " << status_hold_[4]
+    << ", \"status_hold_unseen_below\": " << status_hold_[4] << ", \"lio_resets\": " << static_cast<int>(last_status_.lio_resets)
     << ", \"malformed_rx\": " << malformed_ + bs.rx_malformed << ", \"sectors_tx\": " << sectors_tx_
     << ", \"lidar_frames_tx\": " << lidar_frames_tx_ << ", \"lidar_points_tx\": " << points_tx_
     << ", \"frames_dropped\": " << bus_->dropped << ", \"frames_duplicated\": " << bus_->duplicated

@@ -44,7 +44,7 @@ std::string jnum(double v) {  // JSON has no NaN or Inf
 
 bool known_fault(const std::string& f) {
   return f.empty() || f == "lidar-dropout" || f == "imu-gap" || f == "nan-points" || f == "clock-jump" ||
-         f == "overrun" || f == "pilot-loss";
+         f == "overrun" || f == "pilot-loss" || f == "lio-kick";
 }
 
 double pct(std::vector<double> v, double q) {
@@ -77,6 +77,16 @@ class Flight {
     return cfg_.fault == name && t >= fault_t_ && t < fault_t_ + len;
   }
   const board::Stack& stack() const { return board_.stack(); }
+  // APE of the flight after the odometry recovered from its first reset, aligned on that part alone
+  // (the new anchor's frame); NaN without a recovery or with too little flight after it.
+  double ape_after_recovery() const {
+    if (recovered_s_ < 0.0 || recovered_index_ + 3 > gt_.size()) return NAN;
+    const eval::Trajectory g(gt_.begin() + static_cast<std::ptrdiff_t>(recovered_index_), gt_.end());
+    const eval::Trajectory e(est_.begin() + static_cast<std::ptrdiff_t>(recovered_index_), est_.end());
+    eval::ApeStats a;
+    std::string why;
+    return eval::ape(e, g, true, &a, &why) ? a.rmse_m : NAN;
+  }
 
   const SilConfig& cfg_;
   double duration_cap_s_ = 0.0;  // the flight's length after the hover (whole path: up to this)
@@ -109,7 +119,11 @@ class Flight {
   double t_error_s_ = 0.0;  // when T_map and v_error_world were taken
   sim::Setpoint hold_, current_;
   double next_tick_ = 0.0, next_stick_ = 0.0;
-  bool stalled_ = false, jumped_ = false;
+  bool stalled_ = false, jumped_ = false, kicked_ = false;
+  // In-flight re-initialisations of the odometry: when the first one began and ended (the phase
+  // back to running), and from which estimate on the flight is in the new anchor's frame.
+  double first_reset_s_ = -1.0, recovered_s_ = -1.0;
+  std::size_t recovered_index_ = 0;
   std::vector<double> frame_ms_, decision_ms_, wall_frame_ms_;  // frame_ms_, decision_ms_ on the board's clock
   board::SilBoard::MajorFrameMs major_ms_this_frame_;
   eval::Trajectory gt_, est_;
@@ -218,7 +232,9 @@ int Flight::setup(std::string* error) {
   for (int k = 0; k < board::Sweep::kCandidates; k += kLandscapeStep) landscape_ << ",j_body_deg_" << 360 * k / board::Sweep::kCandidates;
   landscape_ << '\n';
   trace_ << "t_s,yaw_rad,yaw_rate_rad_s,lambda_p,lambda_v,lambda_a,lambda_yaw_rate,lambda_obs,j_obs_current,"
-            "best_heading_rad,j_obs_best,unknown_current,unknown_pano,guided,target_heading_rad\n";
+            "best_heading_rad,j_obs_best,unknown_current,unknown_pano,guided,target_heading_rad,lio_matched_frac,"
+            "lio_residual_m,lio_info_min,lio_degenerate_dirs,lio_speed_m_s,lio_pos_sigma_m,lio_gyro_bias_rad_s,"
+            "lio_accel_bias_m_s2,lio_phase,lio_resets\n";
   return 0;
 }
 
@@ -290,7 +306,18 @@ void Flight::record_estimate() {
          << ',' << jnum(r.j_current) << ',' << std::remainder(yaw_true + r.best_yaw_body_rad, 2 * kPi) << ','
          << jnum(r.best_j) << ',' << r.unknown_current << ','
          << static_cast<double>(stack().tasks.pano.stats().unknown_pixels) / board::Pano::kPixels << ','
-         << (r.guided ? 1 : 0) << ',' << std::remainder(yaw_true + r.target_yaw_body_rad, 2 * kPi) << '\n';
+         << (r.guided ? 1 : 0) << ',' << std::remainder(yaw_true + r.target_yaw_body_rad, 2 * kPi);
+  {  // what the LIO saw in this scan: registration, degeneracy, and how plausible its state is
+    const tasks::LioStatus& ls = stack().tasks.lio.status();
+    const tasks::LioState& x = stack().tasks.lio.state();
+    const auto& P = stack().tasks.lio.covariance();
+    trace_ << ',' << (ls.registration_points > 0 ? static_cast<double>(ls.correspondences) / ls.registration_points : 0.0)
+           << ',' << ls.mean_residual_m << ',' << ls.position_info_eigenvalues.minCoeff() << ','
+           << ls.degenerate_directions << ',' << x.v_world_m_s.norm() << ','
+           << std::sqrt(std::max(0.0, P.block<3, 3>(3, 3).trace())) << ',' << x.gyro_bias.norm() << ','
+           << x.accel_bias.norm() << ',' << static_cast<int>(ls.phase) << ',' << ls.resets;
+  }
+  trace_ << '\n';
   landscape_ << truth_at_scan_.t_s << ',' << yaw_true << ',' << std::remainder(yaw_true + r.best_yaw_body_rad, 2 * kPi);
   for (int k = 0; k < board::Sweep::kCandidates; k += kLandscapeStep) landscape_ << ',' << jnum(stack().tasks.sweep.j(k));
   landscape_ << '\n';
@@ -350,6 +377,12 @@ void Flight::record_safety() {  // clearance of the true vehicle to the map
     if (stick_speed_m_s_ > 0.25 && qs.v_world_mps.norm() < 0.3 * stick_speed_m_s_) ++held_frames_;
     if ((stack().topics.health.get().flags & msg::kPilotStale) != 0u) ++pilot_stale_frames_;
     if (stack().tasks.lio.status().phase == tasks::LioPhase::kDiverged) ever_diverged_ = true;
+    const tasks::LioStatus& ls = stack().tasks.lio.status();
+    if (ls.resets > 0 && first_reset_s_ < 0.0) first_reset_s_ = frame_.t0_s;
+    if (ls.resets > 0 && ls.phase == tasks::LioPhase::kRunning && recovered_s_ < 0.0) {
+      recovered_s_ = frame_.t0_s;
+      recovered_index_ = gt_.size();
+    }
   }
   if (clearance_ < kVehicleRadius_m && !in_collision_) ++collisions_;
   in_collision_ = clearance_ < kVehicleRadius_m;
@@ -417,6 +450,10 @@ bool Flight::step(int f) {
                      });
   record_estimate();
   record_safety();
+  if (cfg_.fault == "lio-kick" && !kicked_ && frame_.t0_s >= fault_t_) {  // metres away, as a divergence would
+    board_.kick_odometry(Eigen::Vector3d(2.0, 2.0, 1.0), Eigen::Vector3d(0.5, -0.5, 0.0), 0.5);
+    kicked_ = true;
+  }
   feed_scan();
   if (cfg_.hooks != nullptr && !call_hooks()) return false;
   // A whole-path flight ends 2 s after the pilot reached the end (the vehicle has stopped).
@@ -461,7 +498,12 @@ void Flight::write_metrics(const eval::ApeStats& a, bool ape_ok) const {
                               : static_cast<double>(std::count_if(obs_gain_.begin(), obs_gain_.end(),
                                                                   [](double g) { return g >= 2.0; })) /
                                     static_cast<double>(obs_gain_.size()))
-    << ", \"diverged\": " << (diverged ? "true" : "false") << ", \"sensor\": \"" << cfg_.sensor.name
+    << ", \"diverged\": " << (diverged ? "true" : "false") << ", \"lio_resets\": " << st.tasks.lio.status().resets
+    << ", \"lio_divergences\": " << st.tasks.lio.status().divergences << ", \"lio_last_divergence\": \""
+    << tasks::to_string(st.tasks.lio.status().last_divergence) << "\", \"lio_first_reset_s\": "
+    << jnum(first_reset_s_ >= 0.0 ? first_reset_s_ : NAN) << ", \"lio_recovered_s\": "
+    << jnum(recovered_s_ >= 0.0 ? recovered_s_ : NAN) << ", \"ape_after_recovery_m\": " << jnum(ape_after_recovery())
+    << ", \"sensor\": \"" << cfg_.sensor.name
     << "\", \"pilot\": \"" << cfg_.pilot << "\", \"fault\": \"" << cfg_.fault << "\", \"safe_mode_entries\": "
     << es.safe_mode_entries << ", \"lio_degraded_scans\": " << st.tasks.lio.status().degraded_scans
     << ", \"points_rejected\": " << st.tasks.lio.status().points_rejected
@@ -520,7 +562,7 @@ void Flight::write_progress(std::ostream& m) const {
 
 const char* Flight::stop_reason(double progress) const {
   if (progress >= kFairProgress) return "none";
-  if (ever_diverged_) return "divergence";
+  if (ever_diverged_ || stack().tasks.lio.status().resets > 0) return "divergence";
   if (collisions_ > 0) return "collision";
   if (pilot_stale_frames_ >= 10) return "pilot_timeout";
   if (held_frames_ * 10 >= flying_frames_) {  // held: by what the stack has seen, or by space it has not
@@ -615,7 +657,8 @@ const char* sil_usage() {
          "  pilot_timeout, corridor_held, slow).\n"
          "  --obs-guide RATIO (default 0): where a heading beyond the +-30 deg fit window scores at most\n"
          "  RATIO x J_obs(current), the MPC's yaw term pulls toward it; 0: the paper's local fit only.\n"
-         "  --fault: lidar-dropout, imu-gap, nan-points, clock-jump, overrun, pilot-loss (at mid-flight).\n"
+         "  --fault: lidar-dropout, imu-gap, nan-points, clock-jump, overrun, pilot-loss, lio-kick (the\n"
+         "  odometry's state pushed 3 m, 0.7 m/s and 29 deg of yaw away) at mid-flight.\n"
          "  Scenes: aware scenes. The flight starts with 1.5 s of hover for the LIO's static initialisation.\n";
 }
 
@@ -673,7 +716,7 @@ bool parse_sil_args(const std::vector<std::string>& args, SilConfig* cfg, std::s
       cfg->pilot = v;
     } else if (a == "--fault") {
       if (!known_fault(v)) {
-        *error = "unknown fault '" + v + "' (lidar-dropout, imu-gap, nan-points, clock-jump, overrun, pilot-loss)";
+        *error = "unknown fault '" + v + "' (lidar-dropout, imu-gap, nan-points, clock-jump, overrun, pilot-loss, lio-kick)";
         return false;
       }
       cfg->fault = v;

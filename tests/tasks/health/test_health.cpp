@@ -69,3 +69,17 @@ TEST_CASE("streams never seen are stale once their timeout after start has passe
   CHECK(out.action == SafeAction::kLand);
   CHECK(health_step({}, none, Mode::kNominal, TimeNs{0}, TimeNs{0}, nullptr) == Status::kInvalidArgument);
 }
+
+TEST_CASE("an odometry that re-initialises after a divergence holds position until it has its map again",
+          "[unit][fault]") {
+  const TimeNs now{10'000'000'000};
+  HealthTopic out;
+  InputStamps in = all_fresh(now);
+  in.odometry_recovering = true;
+  CHECK(health_step({}, in, Mode::kNominal, TimeNs{0}, now, &out) == Status::kDegraded);
+  CHECK(out.action == SafeAction::kHoldPosition);
+  CHECK((out.flags & kOdometryRecovering) != 0);
+  in.odometry_recovering = false;
+  CHECK(health_step({}, in, Mode::kNominal, TimeNs{0}, now, &out) == Status::kOk);
+  CHECK(out.action == SafeAction::kNone);
+}

@@ -321,3 +321,68 @@ TEST_CASE("the voxel map's k nearest equal a brute-force search over the query's
   }
   CHECK(compared == 6000);
 }
+
+TEST_CASE("a state pushed away from the map is detected as lost registration and re-initialised in flight",
+          "[lio][fault]") {
+  Bench b;
+  b.imu_until(1200000000);
+  for (int k = 0; k < 10; ++k) REQUIRE(b.scan(b.room) == Status::kOk);
+  CHECK(b.lio->status().matched_frac > 0.8);
+  // Farther than a plane is searched (a smaller push the iterations pull back onto the walls).
+  b.lio->kick(Vec3(6.0, 6.0, 3.0), Vec3::Zero());
+  const Vec3 kicked = b.lio->state().p_world_m;
+  const int lost = tasks::LioConfig{}.lost_scans;
+  for (int k = 1; k < lost; ++k) {
+    (void)b.scan(b.room);
+    INFO("scan " << k << " after the kick, matched " << b.lio->status().matched_frac);
+    CHECK(b.lio->status().lost_streak == k);
+    CHECK(b.lio->status().resets == 0);
+  }
+  (void)b.scan(b.room);
+  CHECK(b.lio->status().resets == 1);
+  CHECK(b.lio->status().last_divergence == tasks::LioDivergence::kLostRegistration);
+  CHECK(b.lio->status().phase == tasks::LioPhase::kRecovering);
+  CHECK(b.out.valid);
+  CHECK(b.out.recovering);
+  CHECK(b.out.reset_counter == 1);
+  // Re-anchored where the state was: the output does not jump, and the new map holds it there.
+  CHECK((b.out.state.p_world_m - kicked).norm() < 0.05);
+  const int recovery = tasks::LioConfig{}.recovery_scans;
+  for (int k = 0; k < recovery; ++k) {
+    REQUIRE(b.scan(b.room) == Status::kOk);
+    CHECK(b.lio->status().matched_frac > 0.8);
+  }
+  CHECK(b.lio->status().phase == tasks::LioPhase::kRunning);
+  CHECK_FALSE(b.out.recovering);
+  CHECK((b.out.state.p_world_m - kicked).norm() < 0.05);
+  CHECK(b.out.state.v_world_m_s.norm() < 0.05);
+  CHECK(b.lio->status().resets == 1);
+}
+
+TEST_CASE("an implausible speed re-initialises with the velocity zeroed; without resets the filter stops",
+          "[lio][fault]") {
+  for (const bool resets : {true, false}) {
+    INFO("reset_on_divergence " << resets);
+    tasks::LioConfig c;
+    c.reset_on_divergence = resets;
+    Bench b;
+    b.lio->configure(c);
+    b.imu_until(1200000000);
+    for (int k = 0; k < 5; ++k) REQUIRE(b.scan(b.room) == Status::kOk);
+    b.lio->kick(Vec3::Zero(), Vec3(0.0, 0.0, 40.0));
+    (void)b.scan(b.room);
+    CHECK(b.lio->status().divergences == 1);
+    CHECK(b.lio->status().last_divergence == tasks::LioDivergence::kSpeed);
+    CHECK(b.finite());
+    if (resets) {
+      CHECK(b.lio->status().phase == tasks::LioPhase::kRecovering);
+      CHECK(b.out.state.v_world_m_s.norm() < 1e-9);
+      for (int k = 0; k < 12; ++k) (void)b.scan(b.room);
+      CHECK(b.lio->status().phase == tasks::LioPhase::kRunning);
+      CHECK(b.out.state.v_world_m_s.norm() < 0.05);
+    } else {
+      CHECK(b.lio->status().phase == tasks::LioPhase::kDiverged);
+      CHECK(b.scan(b.room) == Status::kNumericalFailure);
+    }
+  }
+}
