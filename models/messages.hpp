@@ -97,6 +97,24 @@ struct Odometry {
   std::uint32_t reset_counter = 0;
 };
 
+// The odometry at IMU rate (lio -> board, every minor frame): the filter's state carried through
+// the IMU samples since the last scan, with its covariance grown over that time. quality (as
+// MAVLink ODOMETRY's): 0 no estimate, 25 re-initialised and rebuilding its map, 50 some position
+// direction left to the IMU (degenerate), 100 constrained in every direction.
+struct ImuOdometry {
+  TimeNs stamp;                    // the newest IMU sample it includes
+  TimeNs scan_stamp;               // the scan end of the last update
+  Mat3 R_world_body = Mat3::Identity();
+  Vec3 p_world_m = Vec3::Zero();
+  Vec3 v_world_m_s = Vec3::Zero();
+  Vec3 w_body_rad_s = Vec3::Zero();  // bias-corrected angular rate
+  Mat6 pose_covariance = Mat6::Identity();  // [rotation, position]
+  Mat3 velocity_covariance = Mat3::Identity();
+  std::uint8_t quality = 0;
+  std::uint32_t reset_counter = 0;
+  bool valid = false;
+};
+
 // The MPC's initial state: the odometry's pose and velocity, and what is being flown (the
 // setpoint stream's acceleration and last inputs, for the increment cost).
 struct VehicleState {

@@ -48,9 +48,12 @@ void Stack::configure(const StackConfig& c) {
 
 Status ingest_row(Stack& s, const FrameInfo&) {
   const bool lio = s.cfg.onboard_lio;
+  bool fed = false;
   tasks::ingest_imu(s.in.imu, s.tasks.ingest, [&](const msg::ImuSample& m, bool gap) {
     if (lio) (void)s.tasks.lio.add_checked_imu(m, gap);
+    fed = true;
   });
+  if (lio && fed) s.topics.imu_odometry.publish(s.tasks.lio.imu_odometry(), s.tasks.lio.imu_odometry().stamp);
   return Status::kOk;
 }
 

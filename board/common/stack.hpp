@@ -75,7 +75,8 @@ struct StackInputs {
 // Between the tasks (kTopicTable names every producer and consumer).
 struct StackTopics {
   Topic<ScanMsg> scan;                                // lio (or the board without onboard LIO) -> panorama
-  Topic<msg::Odometry> odometry;                      // lio -> sfc, mpc, board
+  Topic<msg::Odometry> odometry;                      // lio -> sfc, mpc, panorama, health, board
+  Topic<msg::ImuOdometry> imu_odometry;               // ingest (the LIO's state through each IMU sample) -> board
   Topic<msg::VehicleState> state;                     // lio -> policy, sfc, mpc
   Topic<View<LioMap>> lio_map;                        // lio -> sfc
   Topic<View<Block>> scan_block;                      // panorama -> sfc
@@ -131,14 +132,15 @@ struct Stack {
 };
 
 // Every topic, its producer and its consumers by row name (a test checks them against kTaskTable).
-inline constexpr std::array<TopicSpec, 18> kTopicTable{{
+inline constexpr std::array<TopicSpec, 19> kTopicTable{{
     {"imu", "board", "ingest"},
     {"imu_checked", "ingest", "lio"},  // accepted samples, into the LIO's own IMU buffer (add_checked_imu)
     {"raw_scan", "board", "lio"},
     {"pilot", "board", "policy,sfc,mpc"},
     {"stamps", "board", "health"},
     {"scan", "lio", "panorama,sfc,health"},
-    {"odometry", "lio", "sfc,mpc,board"},
+    {"odometry", "lio", "panorama,sfc,mpc,health,board"},
+    {"imu_odometry", "ingest", "board"},  // every minor frame with new IMU samples (ODOMETRY on CAN)
     {"state", "lio", "policy,sfc,mpc"},
     {"lio_map", "lio", "sfc"},
     {"scan_block", "panorama", "sfc"},

@@ -105,6 +105,7 @@ class HilBoard {
   void on_pilot(const hal::CanFrame& f, TimeNs now);
   void on_sector(const hal::CanFrame& f);
   void send_setpoint();
+  void send_odometry();  // ODOMETRY, once per new IMU sample the stack has taken in
   void send_frame_reports();
   void sleep_to_next_minor();
 
@@ -117,7 +118,8 @@ class HilBoard {
   int lio_index_ = -1;
   TimeNs t_start_, next_minor_, last_rig_, next_heartbeat_;
   bool rig_seen_ = false;
-  std::uint8_t sp_seq_ = 0, hb_seq_ = 0, est_seq_ = 0;
+  std::uint8_t sp_seq_ = 0, hb_seq_ = 0, est_seq_ = 0, odo_seq_ = 0;
+  Reader odometry_sent_;  // imu_odometry
   std::uint16_t timing_seq_ = 0;
   std::uint64_t majors_seen_ = 0, inputs_rejected_ = 0;
   TimeNs last_est_stamp_{-1};
@@ -212,6 +214,40 @@ void HilBoard::send_setpoint() {
   }
 }
 
+void HilBoard::send_odometry() {
+  const auto& topic = s_.stack.topics.imu_odometry;
+  if (!odometry_sent_.take_new(topic)) return;
+  const msg::ImuOdometry& o = topic.get();
+  if (!o.valid) return;
+  mc::OdometryMsg m;
+  m.stamp_us = static_cast<std::uint64_t>((o.stamp.ns - g_rig.offset_ns) / 1000);  // back on the rig's clock
+  const Eigen::Quaterniond q(o.R_world_body);
+  const double sgn = q.w() < 0 ? -1.0 : 1.0;
+  m.q_xyzw[0] = sgn * q.x();
+  m.q_xyzw[1] = sgn * q.y();
+  m.q_xyzw[2] = sgn * q.z();
+  m.q_xyzw[3] = sgn * q.w();
+  for (int i = 0; i < 3; ++i) {
+    m.p[i] = o.p_world_m[i];
+    m.v[i] = o.v_world_m_s[i];
+    m.w[i] = o.w_body_rad_s[i];
+    m.rot_sigma[i] = std::sqrt(std::max(0.0, o.pose_covariance(i, i)));
+    m.pos_sigma[i] = std::sqrt(std::max(0.0, o.pose_covariance(3 + i, 3 + i)));
+    m.vel_sigma[i] = std::sqrt(std::max(0.0, o.velocity_covariance(i, i)));
+  }
+  const std::int64_t latency_us = (clock_.now() - o.stamp).ns / 1000;
+  m.latency_us = static_cast<std::uint16_t>(std::clamp<std::int64_t>(latency_us, 0, 65535));
+  m.quality = o.quality;
+  m.reset_counter = static_cast<std::uint8_t>(o.reset_counter & 0xffu);
+  m.seq = odo_seq_++;
+  std::uint8_t d[64];
+  if (mc::encode(m, d)) {
+    send(bus_, mc::kOdometry, d);
+    ++rep_->odometry_tx;
+    rep_->note_odometry_latency(latency_us);
+  }
+}
+
 void HilBoard::send_frame_reports() {
   std::uint8_t d[64];
   const Stack& st = s_.stack;
@@ -270,6 +306,7 @@ void HilBoard::send_outputs() {
     if (next_minor_ < now) next_minor_ = now + kExecConfig.minor_period;
     send_setpoint();
   }
+  send_odometry();
   if (exec_.status().major_frames != majors_seen_) {
     majors_seen_ = exec_.status().major_frames;
     send_frame_reports();

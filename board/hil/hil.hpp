@@ -7,6 +7,9 @@
 // health task's: a lost pilot, IMU or LiDAR stream leads to its safe action, reported in STATUS.
 #pragma once
 
+#include <algorithm>
+#include <array>
+
 #include <cstdint>
 
 #include "core/status.hpp"
@@ -34,6 +37,23 @@ struct HilReport {
   std::uint64_t points_dropped = 0;  // beyond the scan capacity
   std::uint64_t wakeups = 0;         // periodic mode: how late the loop woke after each sleep
   std::int64_t wakeup_late_max_ns = 0, wakeup_late_sum_ns = 0;
+  // ODOMETRY frames sent, and their latency from the IMU stamp (50 us bins up to 50 ms, then the last bin).
+  std::uint64_t odometry_tx = 0;
+  std::int64_t odometry_latency_max_us = 0;
+  std::array<std::uint32_t, 1000> odometry_latency_hist{};
+  void note_odometry_latency(std::int64_t us) {
+    odometry_latency_max_us = std::max(odometry_latency_max_us, us);
+    ++odometry_latency_hist[static_cast<std::size_t>(std::clamp<std::int64_t>(us / 50, 0, 999))];
+  }
+  // The upper edge of the bin holding the 99th percentile (us); 0 without frames.
+  double odometry_latency_p99_us() const {
+    std::uint64_t seen = 0;
+    for (std::size_t b = 0; b < odometry_latency_hist.size(); ++b) {
+      seen += odometry_latency_hist[b];
+      if (odometry_tx > 0 && seen * 100 >= odometry_tx * 99) return 50.0 * static_cast<double>(b + 1);
+    }
+    return odometry_tx > 0 ? static_cast<double>(odometry_latency_max_us) : 0.0;
+  }
 };
 
 // 0 on a clean end, 2 on bad configuration (*why says why), 1 on an I/O failure.

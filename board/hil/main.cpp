@@ -74,11 +74,13 @@ int main(int argc, char** argv) {
   }
   std::printf("{\"major_frames\": %llu, \"deadline_misses\": %llu, \"scans\": %llu, \"imu_rx\": %llu, \"pilot_rx\": %llu, "
               "\"sectors_rx\": %llu, \"setpoints_tx\": %llu, \"frames_malformed\": %llu, \"sector_crc_failures\": %llu, "
-              "\"sectors_abandoned\": %llu, \"duplicates\": %llu, \"points_dropped\": %llu}\n",
+              "\"sectors_abandoned\": %llu, \"duplicates\": %llu, \"points_dropped\": %llu, \"odometry_tx\": %llu, "
+              "\"odometry_latency_p99_us\": %.0f, \"odometry_latency_max_us\": %lld}\n",
               (unsigned long long)r.major_frames, (unsigned long long)r.deadline_misses, (unsigned long long)r.scans,
               (unsigned long long)r.imu_rx, (unsigned long long)r.pilot_rx, (unsigned long long)r.sectors_rx,
               (unsigned long long)r.setpoints_tx, (unsigned long long)r.frames_malformed,
               (unsigned long long)r.sector_crc_failures, (unsigned long long)r.sectors_abandoned,
-              (unsigned long long)r.duplicates, (unsigned long long)r.points_dropped);
+              (unsigned long long)r.duplicates, (unsigned long long)r.points_dropped, (unsigned long long)r.odometry_tx,
+              r.odometry_latency_p99_us(), (long long)r.odometry_latency_max_us);
   return 0;
 }

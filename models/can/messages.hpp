@@ -63,6 +63,18 @@ inline constexpr Signal kEstimateSignals[] = {
     {"stamp_us", 0, 48, false, 1},        {"pos_x", 48, 32, true, 0.001},       {"pos_y", 80, 32, true, 0.001},
     {"pos_z", 112, 32, true, 0.001},      {"quat_x", 144, 16, true, kQuatScale}, {"quat_y", 160, 16, true, kQuatScale},
     {"quat_z", 176, 16, true, kQuatScale}, {"quat_w", 192, 16, true, kQuatScale}, {"seq", 208, 8, false, 1}};
+// ODOMETRY: the odometry at IMU rate (in the spirit of MAVLink ODOMETRY; diagonal sigmas only, to
+// fit one 64-byte FD frame). Sigmas saturate at 6.5535 (m, rad, m/s).
+inline constexpr Signal kOdometrySignals[] = {
+    {"stamp_us", 0, 48, false, 1},         {"pos_x", 48, 32, true, 0.001},          {"pos_y", 80, 32, true, 0.001},
+    {"pos_z", 112, 32, true, 0.001},       {"quat_x", 144, 16, true, kQuatScale},   {"quat_y", 160, 16, true, kQuatScale},
+    {"quat_z", 176, 16, true, kQuatScale}, {"quat_w", 192, 16, true, kQuatScale},   {"vel_x", 208, 16, true, 0.001},
+    {"vel_y", 224, 16, true, 0.001},       {"vel_z", 240, 16, true, 0.001},         {"rate_x", 256, 16, true, 0.001},
+    {"rate_y", 272, 16, true, 0.001},      {"rate_z", 288, 16, true, 0.001},        {"pos_sigma_x", 304, 16, false, 1e-4},
+    {"pos_sigma_y", 320, 16, false, 1e-4}, {"pos_sigma_z", 336, 16, false, 1e-4},   {"rot_sigma_x", 352, 16, false, 1e-4},
+    {"rot_sigma_y", 368, 16, false, 1e-4}, {"rot_sigma_z", 384, 16, false, 1e-4},   {"vel_sigma_x", 400, 16, false, 1e-4},
+    {"vel_sigma_y", 416, 16, false, 1e-4}, {"vel_sigma_z", 432, 16, false, 1e-4},   {"latency_us", 448, 16, false, 1},
+    {"quality", 464, 8, false, 1},         {"reset_counter", 472, 8, false, 1},     {"seq", 480, 8, false, 1}};
 inline constexpr Signal kTimingSignals[] = {{"frame_us", 0, 32, false, 1},  {"decision_us", 32, 32, false, 1},
                                             {"lio_us", 64, 32, false, 1},   {"overruns", 96, 16, false, 1},
                                             {"seq", 112, 16, false, 1}};
@@ -79,10 +91,11 @@ inline constexpr MessageDef kImu{"IMU", 0x030, 20, kImuSignals, count(kImuSignal
 inline constexpr MessageDef kPilot{"PILOT", 0x040, 12, kPilotSignals, count(kPilotSignals), 0.02};
 inline constexpr MessageDef kStatus{"STATUS", 0x050, 20, kStatusSignals, count(kStatusSignals), 0.1};
 inline constexpr MessageDef kEstimate{"ESTIMATE", 0x058, 32, kEstimateSignals, count(kEstimateSignals), 0.1};
+inline constexpr MessageDef kOdometry{"ODOMETRY", 0x028, 64, kOdometrySignals, count(kOdometrySignals), 0.005};
 inline constexpr MessageDef kTiming{"TIMING", 0x060, 16, kTimingSignals, count(kTimingSignals), 0.1};
 inline constexpr MessageDef kLidarBlock{"LIDAR_BLOCK", 0x100, 64, kLidarSignals, count(kLidarSignals), 0.0};
-inline constexpr std::array<const MessageDef*, 8> kMessages{&kHeartbeat, &kSetpoint, &kImu,    &kPilot,
-                                                            &kStatus,    &kEstimate, &kTiming, &kLidarBlock};
+inline constexpr std::array<const MessageDef*, 9> kMessages{&kHeartbeat, &kSetpoint, &kOdometry, &kImu,       &kPilot,
+                                                            &kStatus,    &kEstimate, &kTiming,   &kLidarBlock};
 
 // Raw signal access (Intel / little-endian bit numbering as in the DBC).
 inline void put_raw(std::uint8_t* d, const Signal& s, std::uint64_t raw) {

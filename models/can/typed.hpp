@@ -44,6 +44,15 @@ struct EstimateMsg {
   double q_xyzw[4]{0, 0, 0, 1};
   std::uint8_t seq = 0;
 };
+struct OdometryMsg {
+  std::uint64_t stamp_us = 0;  // the newest IMU sample in it (the rig's clock)
+  double p[3]{};
+  double q_xyzw[4]{0, 0, 0, 1};
+  double v[3]{}, w[3]{};       // world-frame velocity, body-frame angular rate
+  double pos_sigma[3]{}, rot_sigma[3]{}, vel_sigma[3]{};
+  std::uint16_t latency_us = 0;  // from that sample's stamp to the frame's send
+  std::uint8_t quality = 0, reset_counter = 0, seq = 0;
+};
 struct TimingMsg {
   std::uint32_t frame_us = 0, decision_us = 0, lio_us = 0;
   std::uint16_t overruns = 0, seq = 0;
@@ -146,6 +155,45 @@ inline Status decode(const std::uint8_t* d, std::size_t n, EstimateMsg* m) {
   for (int i = 0; i < 3; ++i) m->p[i] = v[1 + i];
   for (int i = 0; i < 4; ++i) m->q_xyzw[i] = v[4 + i];
   m->seq = static_cast<std::uint8_t>(v[8]);
+  return Status::kOk;
+}
+
+inline bool encode(const OdometryMsg& m, std::uint8_t* d) {
+  double v[27];
+  v[0] = double(m.stamp_us);
+  for (int i = 0; i < 3; ++i) {
+    v[1 + i] = m.p[i];
+    v[8 + i] = m.v[i];
+    v[11 + i] = m.w[i];
+    v[14 + i] = m.pos_sigma[i];
+    v[17 + i] = m.rot_sigma[i];
+    v[20 + i] = m.vel_sigma[i];
+  }
+  for (int i = 0; i < 4; ++i) v[4 + i] = m.q_xyzw[i];
+  v[23] = m.latency_us;
+  v[24] = m.quality;
+  v[25] = m.reset_counter;
+  v[26] = m.seq;
+  return encode(kOdometry, v, d);
+}
+inline Status decode(const std::uint8_t* d, std::size_t n, OdometryMsg* m) {
+  double v[27];
+  const Status st = decode(kOdometry, d, n, v);
+  if (st != Status::kOk) return st;
+  m->stamp_us = static_cast<std::uint64_t>(v[0]);
+  for (int i = 0; i < 3; ++i) {
+    m->p[i] = v[1 + i];
+    m->v[i] = v[8 + i];
+    m->w[i] = v[11 + i];
+    m->pos_sigma[i] = v[14 + i];
+    m->rot_sigma[i] = v[17 + i];
+    m->vel_sigma[i] = v[20 + i];
+  }
+  for (int i = 0; i < 4; ++i) m->q_xyzw[i] = v[4 + i];
+  m->latency_us = static_cast<std::uint16_t>(v[23]);
+  m->quality = static_cast<std::uint8_t>(v[24]);
+  m->reset_counter = static_cast<std::uint8_t>(v[25]);
+  m->seq = static_cast<std::uint8_t>(v[26]);
   return Status::kOk;
 }
 

@@ -55,18 +55,19 @@ struct LioConfig {
   // Registration is lost when fewer than lost_match_frac of a scan's registration points find a
   // plane in a non-empty map (or too few for an update) for lost_scans scans in a row: the state
   // and the map disagree (after 3 such scans the iterations can lock onto a wrong alignment). They
-  // also happen without a divergence, in a fast spin into space the map has not covered yet: a
-  // reset then costs a second of hold (README, Odometry resets). A non-finite state, a speed,
+  // also happen without a divergence, in a fast spin into space a young map has not covered yet,
+  // so a map counts only after lost_min_map_scans scans went into it. A non-finite state, a speed,
   // bias or gravity no airframe or IMU has, or a position covariance that blew up, diverged at once.
   double lost_match_frac = 0.2;
   int lost_scans = 3;
+  int lost_min_map_scans = 30;
   double max_speed_m_s = 30.0;
   double max_position_sigma_m = 10.0;
   // Bias bounds far beyond an IMU's offsets: at 8 rad/s of yaw the filter's biases also carry
   // scale-factor and misalignment errors (0.2 rad/s and 2.4 m/s^2 seen under nominal realism).
   double max_gyro_bias_rad_s = 0.5;
   double max_accel_bias_m_s2 = 5.0;
-  double max_gravity_error_m_s2 = 0.5;  // |g| against the static initialisation's
+  double max_gravity_error_m_s2 = 1.0;  // |g| against the static initialisation's
   // After a divergence the filter re-initialises and flies on (off: it stops, as before, and the
   // health task lands after HealthConfig::scan_land_after): the pose is kept (re-anchored, so the
   // output does not jump), velocity, attitude and biases get the sigmas below (an implausible
@@ -225,6 +226,10 @@ class LioTask {
   Status process_scan(TimeNs scan_start, DurationNs duration, const TimedPoint* points, std::size_t n, Output* out);
 
   const LioStatus& status() const { return status_; }
+  // The odometry at IMU rate: the state of the last scan carried through every sample buffered
+  // since (the same midpoint rule, without the filter's covariance products; that covariance grows
+  // by the velocity's and the accelerometer noise's share over the time since).
+  const msg::ImuOdometry& imu_odometry() const { return odo_; }
   const LioState& state() const { return x_; }
   const Mat<18, 18>& covariance() const { return P_; }
   const VoxelMap<MapVoxels, PerVoxel>& map() const { return map_; }
@@ -236,6 +241,8 @@ class LioTask {
     Vec3 p, v, a_world, w_body;
   };
   void initialise_from_imu();
+  void restart_imu_odometry();  // from x_ at t_state_s_, through the buffered samples
+  void advance_imu_odometry();  // the samples buffered since the last call
   // The divergence this scan shows, if any (state, biases, covariance, registration streak).
   LioDivergence check_divergence() const;
   // Re-initialisation in flight: keeps the pose, resets velocity / attitude / bias confidence,
@@ -288,6 +295,7 @@ class LioTask {
   double gravity0_m_s2_ = 9.81;  // |g| at the static initialisation
   int recovery_left_ = 0;        // matched updates still needed before kRecovering ends
   int recovery_scans_ = 0;       // scans since the re-initialisation
+  int map_scans_ = 0;            // scans inserted since the map was (re)started
   bool map_empty_ = true;
   // Deskew nodes for the current scan.
   std::array<Node, MaxImu + 2> nodes_{};
@@ -320,6 +328,13 @@ class LioTask {
   std::array<std::uint8_t, MaxScan> plane_ok_{};
   Mat3 R_prev_ = Mat3::Identity();
   Vec3 p_prev_ = Vec3::Zero();
+  // The IMU-rate odometry: its state, the last sample it used, and how many buffered samples it
+  // has integrated.
+  msg::ImuOdometry odo_{};
+  ImuSample odo_last_{};
+  double odo_t_s_ = 0.0;
+  Mat6 odo_Ppv_ = Mat6::Identity();  // [position, velocity] covariance
+  std::size_t odo_applied_ = 0;
 };
 
 }  // namespace aware::tasks

@@ -81,6 +81,17 @@ def main():
         print(f"HIL: APE RMSE {hil['ape_rmse_m']:.4f} m, path {hil['path_length_m']:.2f} m, frame p99 "
               f"{hil['frame_ms_p99']} ms, decision p99 {hil['decision_ms_p99']} ms, {hil['lidar_frames_tx']} LiDAR frames")
         print(f"executive: {json.dumps(ex)}")
+        print(f"ODOMETRY: {hil['odometry_rx']} frames ({ex['odometry_tx']} sent), velocity RMSE "
+              f"{hil['odometry_vel_rmse_m_s']} m/s (body frame, against the truth at each IMU stamp), latency from the "
+              f"IMU stamp p50 {hil['odometry_latency_us_p50']} us, p99 {hil['odometry_latency_us_p99']} us")
+        # ODOMETRY: one frame per minor frame that took in an IMU sample (a major frame's computation holds the
+        # minor frames back, so fewer than 200 per second), each one matched to the truth at its IMU stamp. Its
+        # latency is printed, not checked: it waits for the next minor frame and behind the major frame (the
+        # issue's 1 ms needs the IMU path to preempt the major frame; not built yet).
+        assert hil["odometry_rx"] == ex["odometry_tx"], "ODOMETRY frames lost on a clean loopback bus"
+        assert hil["odometry_rx"] > 0.5 * 200 * DURATION, hil["odometry_rx"]
+        assert hil["odometry_matched"] > 0.95 * hil["odometry_rx"], (hil["odometry_matched"], hil["odometry_rx"])
+        assert hil["odometry_vel_rmse_m_s"] < 0.1, hil["odometry_vel_rmse_m_s"]
         # The transport: nothing lost or refused on a clean loopback bus.
         assert ex["sector_crc_failures"] == 0 and ex["frames_malformed"] == 0 and ex["sectors_abandoned"] == 0
         assert ex["sectors_rx"] == hil["sectors_tx"], "sectors lost on a clean loopback bus"

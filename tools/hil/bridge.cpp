@@ -118,6 +118,14 @@ class Rig {
   bool have_sp_ = false;
   mc::SetpointMsg last_sp_;
   std::map<std::uint64_t, Eigen::Isometry3d> est_by_stamp_;  // executive estimates (L frame)
+  // The true body-frame velocity at each IMU stamp sent (the last 2 s), against which ODOMETRY's is
+  // compared (in the body frame: independent of the estimate's drift in position and yaw).
+  std::map<std::uint64_t, Eigen::Vector3d> v_body_by_imu_us_;
+  std::uint64_t odometry_rx_ = 0, odometry_matched_ = 0, odometry_resets_seen_ = 0;
+  std::uint8_t last_odometry_reset_ = 0;
+  double odometry_v_err_sq_ = 0.0;
+  std::vector<double> odometry_latency_us_;
+  void on_odometry(const hal::CanFrame& f);
   // The truth at every scan end. The executive maps our stamps through its clock sync and back, so
   // a stamp may come back a little off: the nearest scan end within 5 ms is the one.
   std::map<std::uint64_t, sim::StampedPose> truth_by_stamp_;
@@ -246,6 +254,8 @@ void Rig::poll_bus(double t_sim) {
       on_setpoint(f);
     } else if (f.id == mc::kEstimate.id) {
       on_estimate(f);
+    } else if (f.id == mc::kOdometry.id) {
+      on_odometry(f);
     } else if (f.id == mc::kStatus.id) {
       if (mc::decode(f.data.data(), f.len, &last_status_) == Status::kOk) {
         ++status_rx_;
@@ -354,6 +364,35 @@ void Rig::send_imu(const sim::ImuSample& m) {
   x.seq = imu_seq_++;
   std::uint8_t d[64];
   if (mc::encode(x, d)) bus_->send(mc::kImu, d);
+  const sim::QuadState& s = fl_.world->vehicle().state();
+  v_body_by_imu_us_[x.stamp_us] = s.q_world_body.conjugate() * s.v_world_mps;
+  while (!v_body_by_imu_us_.empty() && v_body_by_imu_us_.begin()->first + 2000000 < x.stamp_us) {
+    v_body_by_imu_us_.erase(v_body_by_imu_us_.begin());
+  }
+}
+
+void Rig::on_odometry(const hal::CanFrame& f) {
+  mc::OdometryMsg m;
+  if (mc::decode(f.data.data(), f.len, &m) != Status::kOk) {
+    ++malformed_;
+    return;
+  }
+  ++odometry_rx_;
+  odometry_latency_us_.push_back(m.latency_us);
+  if (odometry_rx_ > 1 && m.reset_counter != last_odometry_reset_) ++odometry_resets_seen_;
+  last_odometry_reset_ = m.reset_counter;
+  // The stamp comes back through the executive's clock sync: the nearest IMU stamp within 2.5 ms.
+  auto it = v_body_by_imu_us_.lower_bound(m.stamp_us >= 2500 ? m.stamp_us - 2500 : 0);
+  if (it == v_body_by_imu_us_.end() || it->first > m.stamp_us + 2500) return;
+  if (auto nx = std::next(it); nx != v_body_by_imu_us_.end() && nx->first <= m.stamp_us + 2500 &&
+                               (nx->first > m.stamp_us ? nx->first - m.stamp_us : m.stamp_us - nx->first) <
+                                   (it->first > m.stamp_us ? it->first - m.stamp_us : m.stamp_us - it->first)) {
+    it = nx;
+  }
+  const Eigen::Quaterniond q(m.q_xyzw[3], m.q_xyzw[0], m.q_xyzw[1], m.q_xyzw[2]);
+  const Eigen::Vector3d v_body = q.normalized().conjugate() * Eigen::Vector3d(m.v[0], m.v[1], m.v[2]);
+  odometry_v_err_sq_ += (v_body - it->second).squaredNorm();
+  ++odometry_matched_;
 }
 
 void Rig::send_scan() {  // decimated to the bus budget, in 5 ms sectors
@@ -452,6 +491,12 @@ void Rig::write_metrics(const eval::ApeStats& a, bool ape_ok) const {
     << ", \"frame_ms_max\": " << jnum(pct(frame_ms_, 1.0)) << ", \"decision_ms_p99\": " << jnum(pct(decision_ms_, 0.99))
     << ", \"yaw_rate_abs_mean\": " << jnum(flying_frames_ ? yaw_rate_abs_ / flying_frames_ : 0.0)
     << ", \"diverged\": " << (!ape_ok || last_status_.lio_phase == 2 ? "true" : "false")
+    << ", \"odometry_rx\": " << odometry_rx_ << ", \"odometry_matched\": " << odometry_matched_
+    << ", \"odometry_vel_rmse_m_s\": "
+    << jnum(odometry_matched_ > 0 ? std::sqrt(odometry_v_err_sq_ / static_cast<double>(odometry_matched_)) : NAN)
+    << ", \"odometry_latency_us_p50\": " << jnum(pct(odometry_latency_us_, 0.5))
+    << ", \"odometry_latency_us_p99\": " << jnum(pct(odometry_latency_us_, 0.99))
+    << ", \"odometry_resets_seen\": " << odometry_resets_seen_
     << ", \"estimates_rx\": " << estimates_rx_ << ", \"setpoints_rx\": " << setpoints_rx_
     << ", \"setpoints_hold\": " << setpoints_hold_ << ", \"status_not_nominal\": " << status_unsafe_
     << ", \"status_pilot_stale\": " << status_pilot_stale_ << ", \"status_rx\": " << status_rx_

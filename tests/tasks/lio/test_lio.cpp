@@ -326,7 +326,7 @@ TEST_CASE("a state pushed away from the map is detected as lost registration and
           "[lio][fault]") {
   Bench b;
   b.imu_until(1200000000);
-  for (int k = 0; k < 10; ++k) REQUIRE(b.scan(b.room) == Status::kOk);
+  for (int k = 0; k <= tasks::LioConfig{}.lost_min_map_scans; ++k) REQUIRE(b.scan(b.room) == Status::kOk);
   CHECK(b.lio->status().matched_frac > 0.8);
   // Farther than a plane is searched (a smaller push the iterations pull back onto the walls).
   b.lio->kick(Vec3(6.0, 6.0, 3.0), Vec3::Zero());
@@ -357,6 +357,11 @@ TEST_CASE("a state pushed away from the map is detected as lost registration and
   CHECK((b.out.state.p_world_m - kicked).norm() < 0.05);
   CHECK(b.out.state.v_world_m_s.norm() < 0.05);
   CHECK(b.lio->status().resets == 1);
+  // A young map does not count: the same push right after the reset is not detected as lost.
+  b.lio->kick(Vec3(6.0, 6.0, 3.0), Vec3::Zero());
+  for (int k = 0; k < lost + 2; ++k) (void)b.scan(b.room);
+  CHECK(b.lio->status().resets == 1);
+  CHECK(b.lio->status().lost_streak == 0);
 }
 
 TEST_CASE("an implausible speed re-initialises with the velocity zeroed; without resets the filter stops",
@@ -385,4 +390,32 @@ TEST_CASE("an implausible speed re-initialises with the velocity zeroed; without
       CHECK(b.scan(b.room) == Status::kNumericalFailure);
     }
   }
+}
+
+TEST_CASE("the odometry at IMU rate carries the last scan's state through every sample since", "[lio][unit]") {
+  Bench b;
+  b.imu_until(1200000000);
+  for (int k = 0; k < 5; ++k) REQUIRE(b.scan(b.room) == Status::kOk);
+  const msg::ImuOdometry at_scan = b.lio->imu_odometry();
+  CHECK(at_scan.valid);
+  CHECK(at_scan.quality == 100);
+  CHECK(at_scan.scan_stamp.ns == b.out.stamp.ns);
+  CHECK((at_scan.p_world_m - b.out.state.p_world_m).norm() < 1e-3);
+  // 100 ms of 1 m/s^2 forward: each sample moves it on, as p = a t^2 / 2 and v = a t would.
+  const std::int64_t t0 = b.t_ns;
+  for (int k = 1; k <= 20; ++k) {
+    b.lio->add_imu({TimeNs(t0 + k * 5000000), Vec3::Zero(), Vec3(1.0, 0.0, 9.80665)});
+    const msg::ImuOdometry& o = b.lio->imu_odometry();
+    REQUIRE(o.stamp.ns == t0 + k * 5000000);
+    CHECK(o.scan_stamp.ns == at_scan.scan_stamp.ns);
+  }
+  const msg::ImuOdometry& o = b.lio->imu_odometry();
+  const double t = (o.stamp.ns - at_scan.scan_stamp.ns) * 1e-9;
+  INFO("v " << o.v_world_m_s.transpose() << " p " << o.p_world_m.transpose() << " after " << t << " s");
+  CHECK(o.v_world_m_s.x() - at_scan.v_world_m_s.x() == Approx(t).margin(0.01));
+  CHECK(o.p_world_m.x() - at_scan.p_world_m.x() == Approx(at_scan.v_world_m_s.x() * t + 0.5 * t * t).margin(0.001));
+  CHECK(std::fabs(o.v_world_m_s.z() - at_scan.v_world_m_s.z()) < 0.01);
+  // Its uncertainty grew with the time since the scan.
+  CHECK(o.velocity_covariance.trace() > at_scan.velocity_covariance.trace());
+  CHECK(o.pose_covariance.block<3, 3>(3, 3).trace() > at_scan.pose_covariance.block<3, 3>(3, 3).trace());
 }
