@@ -364,7 +364,7 @@ TEST_CASE("a state pushed away from the map is detected as lost registration and
   CHECK(b.lio->status().lost_streak == 0);
 }
 
-TEST_CASE("an implausible speed re-initialises with the velocity zeroed; without resets the filter stops",
+TEST_CASE("an implausible speed re-initialises with the velocity zeroed, and without resets the filter stops",
           "[lio][fault]") {
   for (const bool resets : {true, false}) {
     INFO("reset_on_divergence " << resets);
