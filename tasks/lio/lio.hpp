@@ -61,6 +61,12 @@ struct LioConfig {
   double lost_match_frac = 0.2;
   int lost_scans = 3;
   int lost_min_map_scans = 30;
+  // A jump onto a wrong alignment: after 10 scans matching at least jump_steady_frac on average,
+  // one scan matches fewer than lost_match_frac and the 3 after it all stay below jump_regain of
+  // that average (the iterations re-converged onto a worse fit; a fast turn into new space
+  // regains it at once).
+  double jump_steady_frac = 0.6;
+  double jump_regain = 0.85;
   double max_speed_m_s = 30.0;
   double max_position_sigma_m = 10.0;
   // Bias bounds far beyond an IMU's offsets: at 8 rad/s of yaw the filter's biases also carry
@@ -114,6 +120,7 @@ enum class LioPhase : std::uint8_t { kInitialising, kRunning, kDiverged, kRecove
 enum class LioDivergence : std::uint8_t {
   kNone,
   kLostRegistration,  // lost_scans scans in a row matched too few of their points
+  kRegistrationJump,  // a collapse, then a persistently worse fit (a jump onto a wrong alignment)
   kNotFinite,         // a non-finite state or covariance (the last good state is kept)
   kSpeed,             // faster than max_speed_m_s
   kBias,              // a gyro or accelerometer bias beyond its bound
@@ -125,6 +132,7 @@ constexpr const char* to_string(LioDivergence d) {
   switch (d) {
     case LioDivergence::kNone: return "none";
     case LioDivergence::kLostRegistration: return "lost_registration";
+    case LioDivergence::kRegistrationJump: return "registration_jump";
     case LioDivergence::kNotFinite: return "not_finite";
     case LioDivergence::kSpeed: return "speed";
     case LioDivergence::kBias: return "bias";
@@ -296,6 +304,12 @@ class LioTask {
   int recovery_left_ = 0;        // matched updates still needed before kRecovering ends
   int recovery_scans_ = 0;       // scans since the re-initialisation
   int map_scans_ = 0;            // scans inserted since the map was (re)started
+  // The matched fractions of the last 10 scans registered (a ring), and after a collapse its
+  // steady level and how many scans since have stayed below regaining it (-1: no collapse).
+  std::array<double, 10> matched_ring_{};
+  int matched_n_ = 0;
+  double jump_steady_ = 0.0;
+  int jump_after_ = -1;
   bool map_empty_ = true;
   // Deskew nodes for the current scan.
   std::array<Node, MaxImu + 2> nodes_{};

@@ -123,6 +123,8 @@ void LioTask<S, V, K, I>::reset() {
   recovery_left_ = 0;
   recovery_scans_ = 0;
   map_scans_ = 0;
+  matched_n_ = 0;
+  jump_after_ = -1;
   map_empty_ = true;
   R_prev_.setIdentity();
   p_prev_.setZero();
@@ -537,6 +539,8 @@ void LioTask<S, V, K, I>::reinitialise_in_flight(LioDivergence why, double t_s) 
   map_.clear();
   map_empty_ = true;
   map_scans_ = 0;
+  matched_n_ = 0;
+  jump_after_ = -1;
 }
 
 template <std::size_t S, std::size_t V, int K, std::size_t I>
@@ -611,7 +615,32 @@ Status LioTask<S, V, K, I>::process_scan(TimeNs scan_start, DurationNs duration,
       !map_empty_ && reg_n_ > 0 ? static_cast<double>(status_.correspondences) / static_cast<double>(reg_n_) : 0.0;
   const bool lost = tried && (st != Status::kOk || status_.matched_frac < cfg_.lost_match_frac);
   status_.lost_streak = lost ? status_.lost_streak + 1 : 0;
-  const LioDivergence why = check_divergence();
+  bool jumped = false;
+  if (tried) {  // a collapse after a steady stretch, then a fit that does not come back
+    const double f = st == Status::kOk ? status_.matched_frac : 0.0;
+    if (jump_after_ >= 0) {
+      jump_after_ = f < cfg_.jump_regain * jump_steady_ ? jump_after_ + 1 : -1;
+      if (jump_after_ >= 3) {
+        jumped = true;
+        jump_after_ = -1;
+      }
+    } else if (matched_n_ == static_cast<int>(matched_ring_.size()) && f < cfg_.lost_match_frac) {
+      double mean = 0.0;
+      for (const double v : matched_ring_) mean += v;
+      mean /= static_cast<double>(matched_ring_.size());
+      if (mean >= cfg_.jump_steady_frac) {
+        jump_steady_ = mean;
+        jump_after_ = 0;
+      }
+    }
+    if (jump_after_ < 0) {  // the steady stretch holds only scans outside a collapse
+      for (std::size_t k = matched_ring_.size() - 1; k > 0; --k) matched_ring_[k] = matched_ring_[k - 1];
+      matched_ring_[0] = f;
+      matched_n_ = std::min(matched_n_ + 1, static_cast<int>(matched_ring_.size()));
+    }
+  }
+  const LioDivergence why = jumped && check_divergence() == LioDivergence::kNone ? LioDivergence::kRegistrationJump
+                                                                                 : check_divergence();
   if (why != LioDivergence::kNone) {
     ++status_.divergences;
     status_.last_divergence = why;

@@ -187,6 +187,28 @@ TEST_CASE("an odometry pushed metres away re-initialises in flight, holds, and f
   CHECK(m.find("\"diverged\": false") != std::string::npos);
 }
 
+#ifndef AWARE_SANITIZE  // the flight below is this one (sanitizer builds fly shorter ones)
+TEST_CASE("a push the registration pulls onto a wrong alignment is caught as a registration jump", "[sim][sil][fault]") {
+  // In the subway the same push is matched again one scan later, onto a worse fit: no scan streak
+  // is lost, the collapse and the fit that does not come back are what show it.
+  sil::SilConfig c = flight("static:500", "lio-kick", 30.0);
+  c.scene = "subway";
+  c.seed = 2;
+  c.out_dir += "_subway";
+  std::string error;
+  REQUIRE(sim::load_realism("nominal", &c.realism, &error));
+  REQUIRE(sil::run_sil(c, &error) == 0);
+  const std::string m = slurp(c.out_dir + "/metrics.json");
+  INFO(m);
+  CHECK(m.find("\"lio_last_divergence\": \"registration_jump\"") != std::string::npos);
+  CHECK(field(m, "lio_resets") == 1);
+  CHECK(field(m, "lio_first_reset_s") < 1.5 + 15.0 + 1.0);
+  CHECK(field(m, "lio_recovered_s") < field(m, "lio_first_reset_s") + 3.0);
+  CHECK(field(m, "ape_after_recovery_m") < 0.3);
+  CHECK(field(m, "collisions") == 0);
+}
+#endif
+
 TEST_CASE("bad flags, scenes, files and methods are refused with one line", "[sim][sil][fault]") {
   sil::SilConfig c;
   std::string error;
