@@ -19,6 +19,16 @@
 namespace aware::board {
 namespace {
 
+// The attitude as a quaternion with w >= 0 (x, y, z, w): the sign the DBC's 16-bit fields carry.
+void quat_xyzw_of(const Mat3& R_world_body, double* q_xyzw) {
+  const Eigen::Quaterniond q(R_world_body);
+  const double sgn = q.w() < 0 ? -1.0 : 1.0;
+  q_xyzw[0] = sgn * q.x();
+  q_xyzw[1] = sgn * q.y();
+  q_xyzw[2] = sgn * q.z();
+  q_xyzw[3] = sgn * q.w();
+}
+
 namespace mc = models::can;
 
 std::atomic<bool> g_stop{false};
@@ -221,12 +231,7 @@ void HilBoard::send_odometry() {
   if (!o.valid) return;
   mc::OdometryMsg m;
   m.stamp_us = static_cast<std::uint64_t>((o.stamp.ns - g_rig.offset_ns) / 1000);  // back on the rig's clock
-  const Eigen::Quaterniond q(o.R_world_body);
-  const double sgn = q.w() < 0 ? -1.0 : 1.0;
-  m.q_xyzw[0] = sgn * q.x();
-  m.q_xyzw[1] = sgn * q.y();
-  m.q_xyzw[2] = sgn * q.z();
-  m.q_xyzw[3] = sgn * q.w();
+  quat_xyzw_of(o.R_world_body, m.q_xyzw);
   for (int i = 0; i < 3; ++i) {
     m.p[i] = o.p_world_m[i];
     m.v[i] = o.v_world_m_s[i];
@@ -257,12 +262,7 @@ void HilBoard::send_frame_reports() {
     mc::EstimateMsg e;
     e.stamp_us = static_cast<std::uint64_t>((o.stamp.ns - g_rig.offset_ns) / 1000);  // back on the rig's clock
     for (int i = 0; i < 3; ++i) e.p[i] = o.p_world_m[i];
-    const Eigen::Quaterniond q(o.R_world_body);
-    const double sgn = q.w() < 0 ? -1.0 : 1.0;
-    e.q_xyzw[0] = sgn * q.x();
-    e.q_xyzw[1] = sgn * q.y();
-    e.q_xyzw[2] = sgn * q.z();
-    e.q_xyzw[3] = sgn * q.w();
+    quat_xyzw_of(o.R_world_body, e.q_xyzw);
     e.seq = est_seq_++;
     if (mc::encode(e, d)) send(bus_, mc::kEstimate, d);
   }
