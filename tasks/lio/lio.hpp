@@ -307,6 +307,10 @@ class LioTask {
   // The matched fractions of the last 10 scans registered (a ring), and after a collapse its
   // steady level and how many scans since have stayed below regaining it (-1: no collapse).
   std::array<double, 10> matched_ring_{};
+  // The velocity after each of the last scans (newest first): a reset starts from the one before
+  // the divergence began (the scans since had a bad fit or none).
+  std::array<Vec3, 8> v_ring_{};
+  int v_n_ = 0;
   int matched_n_ = 0;
   double jump_steady_ = 0.0;
   int jump_after_ = -1;

@@ -165,8 +165,8 @@ TEST_CASE("every fault is survived with a status and finite outputs", "[sim][sil
 
 TEST_CASE("an odometry pushed metres away re-initialises in flight, holds, and flies on without contact",
           "[sim][sil][fault]") {
-  // In the building the push (3 m, 0.7 m/s, 29 deg of yaw) leaves no wall near its plane: the
-  // registration is lost and the filter must notice (in the tunnel the iterations pull it back).
+  // In the building the push (3 m, 0.7 m/s, 29 deg of yaw) leaves the scans without their map: the filter
+  // must notice (in some scenes the iterations pull it onto a wrong alignment unseen; README).
   sil::SilConfig c = flight("static:500", "lio-kick", 20.0 * kScale);
   c.scene = "building";
   std::string error;
@@ -175,7 +175,9 @@ TEST_CASE("an odometry pushed metres away re-initialises in flight, holds, and f
   const std::string m = slurp(c.out_dir + "/metrics.json");
   INFO(m);
   CHECK(field(m, "lio_resets") >= 1);
-  CHECK(m.find("\"lio_last_divergence\": \"lost_registration\"") != std::string::npos);
+  // Lost (no plane near the pushed state) or, where a few scans match again onto a worse fit, a jump.
+  CHECK((m.find("\"lio_last_divergence\": \"lost_registration\"") != std::string::npos ||
+         m.find("\"lio_last_divergence\": \"registration_jump\"") != std::string::npos));
   const double kicked_s = 1.5 + c.duration_s / 2;  // the fault's time (after the 1.5 s hover)
   CHECK(field(m, "lio_first_reset_s") > kicked_s);
   CHECK(field(m, "lio_first_reset_s") < kicked_s + 1.0);

@@ -234,7 +234,7 @@ int Flight::setup(std::string* error) {
   trace_ << "t_s,yaw_rad,yaw_rate_rad_s,lambda_p,lambda_v,lambda_a,lambda_yaw_rate,lambda_obs,j_obs_current,"
             "best_heading_rad,j_obs_best,unknown_current,unknown_pano,guided,target_heading_rad,lio_matched_frac,"
             "lio_residual_m,lio_info_min,lio_degenerate_dirs,lio_speed_m_s,lio_pos_sigma_m,lio_gyro_bias_rad_s,"
-            "lio_accel_bias_m_s2,lio_phase,lio_resets\n";
+            "lio_accel_bias_m_s2,lio_phase,lio_resets,clearance_m\n";
   return 0;
 }
 
@@ -315,7 +315,7 @@ void Flight::record_estimate() {
            << ',' << ls.mean_residual_m << ',' << ls.position_info_eigenvalues.minCoeff() << ','
            << ls.degenerate_directions << ',' << x.v_world_m_s.norm() << ','
            << std::sqrt(std::max(0.0, P.block<3, 3>(3, 3).trace())) << ',' << x.gyro_bias.norm() << ','
-           << x.accel_bias.norm() << ',' << static_cast<int>(ls.phase) << ',' << ls.resets;
+           << x.accel_bias.norm() << ',' << static_cast<int>(ls.phase) << ',' << ls.resets << ',' << clearance_;
   }
   trace_ << '\n';
   landscape_ << truth_at_scan_.t_s << ',' << yaw_true << ',' << std::remainder(yaw_true + r.best_yaw_body_rad, 2 * kPi);
