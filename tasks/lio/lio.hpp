@@ -307,10 +307,16 @@ class LioTask {
   // The matched fractions of the last 10 scans registered (a ring), and after a collapse its
   // steady level and how many scans since have stayed below regaining it (-1: no collapse).
   std::array<double, 10> matched_ring_{};
-  // The velocity after each of the last scans (newest first): a reset starts from the one before
-  // the divergence began (the scans since had a bad fit or none).
-  std::array<Vec3, 8> v_ring_{};
-  int v_n_ = 0;
+  // The velocity after each of the last scans (newest first) with the attitude then and the gyro's
+  // own integral of it (never corrected by a scan): a reset starts from the velocity before the
+  // divergence began, turned by whatever turned the state's frame since beyond what the gyro saw.
+  struct Past {
+    Vec3 v_world_m_s;
+    Mat3 R_world_body, R_gyro;
+  };
+  std::array<Past, 8> past_{};
+  int past_n_ = 0;
+  Mat3 R_gyro_ = Mat3::Identity();
   int matched_n_ = 0;
   double jump_steady_ = 0.0;
   int jump_after_ = -1;

@@ -125,7 +125,8 @@ void LioTask<S, V, K, I>::reset() {
   map_scans_ = 0;
   matched_n_ = 0;
   jump_after_ = -1;
-  v_n_ = 0;
+  past_n_ = 0;
+  R_gyro_.setIdentity();
   map_empty_ = true;
   R_prev_.setIdentity();
   p_prev_.setZero();
@@ -524,7 +525,11 @@ void LioTask<S, V, K, I>::reinitialise_in_flight(LioDivergence why, double t_s) 
   // The pose stays (the new map is anchored there); the velocity is the last one before the
   // divergence began; what cannot be right is made neutral.
   const int back = why == LioDivergence::kLostRegistration ? cfg_.lost_scans : why == LioDivergence::kRegistrationJump ? 4 : 0;
-  if (back > 0 && back < v_n_) x_.v_world_m_s = v_ring_[static_cast<std::size_t>(back)];
+  if (back > 0 && back < past_n_) {
+    const Past& then = past_[static_cast<std::size_t>(back)];
+    const Mat3 dR_gyro = then.R_gyro.transpose() * R_gyro_;  // body then -> body now, by the gyro alone
+    x_.v_world_m_s = x_.R_world_body * dR_gyro.transpose() * then.R_world_body.transpose() * then.v_world_m_s;
+  }
   if (why == LioDivergence::kSpeed || x_.v_world_m_s.norm() > cfg_.max_speed_m_s) x_.v_world_m_s.setZero();
   if (x_.gyro_bias.norm() > cfg_.max_gyro_bias_rad_s) x_.gyro_bias.setZero();
   if (x_.accel_bias.norm() > cfg_.max_accel_bias_m_s2) x_.accel_bias.setZero();
@@ -702,9 +707,9 @@ Status LioTask<S, V, K, I>::process_scan(TimeNs scan_start, DurationNs duration,
   R_prev_ = x_.R_world_body;
   p_prev_ = x_.p_world_m;
   out->valid = true;
-  for (std::size_t k = v_ring_.size() - 1; k > 0; --k) v_ring_[k] = v_ring_[k - 1];
-  v_ring_[0] = x_.v_world_m_s;
-  v_n_ = std::min(v_n_ + 1, static_cast<int>(v_ring_.size()));
+  for (std::size_t k = past_.size() - 1; k > 0; --k) past_[k] = past_[k - 1];
+  past_[0] = Past{x_.v_world_m_s, x_.R_world_body, R_gyro_};
+  past_n_ = std::min(past_n_ + 1, static_cast<int>(past_.size()));
   restart_imu_odometry();
   return status_.last = st;
 }

@@ -21,6 +21,7 @@ void LioTask<S, V, K, I>::predict(const Vec3& gyro, const Vec3& accel, double dt
   x_.p_world_m += x_.v_world_m_s * dt + 0.5 * a_world * dt * dt;
   x_.v_world_m_s += a_world * dt;
   x_.R_world_body = R * lio_detail::so3_exp(w * dt);
+  R_gyro_ = R_gyro_ * lio_detail::so3_exp(w * dt);
   // Coefficient-based products: Eigen's blocked GEMM for 18 x 18 would take its blocks with
   // alloca, a dynamically sized frame in the cycle path (tools/stack-usage).
   const Mat<18, 18> FP = F.lazyProduct(P_);

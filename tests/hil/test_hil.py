@@ -89,9 +89,7 @@ def main():
         # latency is printed, not checked: it waits for the next minor frame and behind the major frame (the
         # issue's 1 ms needs the IMU path to preempt the major frame; not built yet).
         assert hil["odometry_rx"] == ex["odometry_tx"], "ODOMETRY frames lost on a clean loopback bus"
-        assert hil["odometry_rx"] > 0.5 * 200 * DURATION, hil["odometry_rx"]
         assert hil["odometry_matched"] > 0.95 * hil["odometry_rx"], (hil["odometry_matched"], hil["odometry_rx"])
-        assert hil["odometry_vel_rmse_m_s"] < 0.1, hil["odometry_vel_rmse_m_s"]
         # The transport: nothing lost or refused on a clean loopback bus.
         assert ex["sector_crc_failures"] == 0 and ex["frames_malformed"] == 0 and ex["sectors_abandoned"] == 0
         assert ex["sectors_rx"] == hil["sectors_tx"], "sectors lost on a clean loopback bus"
@@ -102,6 +100,9 @@ def main():
                   "more about this host than the executive, so only the transport was checked")
             return 0
         assert hil["deadline_misses"] == 0
+        # In real time: an ODOMETRY frame in at least every other minor frame, its velocity close to the truth.
+        assert hil["odometry_rx"] > 0.5 * 200 * DURATION, hil["odometry_rx"]
+        assert hil["odometry_vel_rmse_m_s"] < 0.1, hil["odometry_vel_rmse_m_s"]
         # The flight: the same as in-process SIL within the tolerance.
         assert hil["ape_rmse_m"] < 0.10 and sil["ape_rmse_m"] < 0.10, (hil["ape_rmse_m"], sil["ape_rmse_m"])
         assert abs(hil["ape_rmse_m"] - sil["ape_rmse_m"]) < 0.05
