@@ -63,8 +63,8 @@ struct LioConfig {
   int lost_min_map_scans = 30;
   // A jump onto a wrong alignment: after 10 scans matching at least jump_steady_frac on average,
   // one scan matches fewer than lost_match_frac and the 3 after it all stay below jump_regain of
-  // that average (the iterations re-converged onto a worse fit; a fast turn into new space
-  // regains it at once).
+  // that average (the iterations re-converged onto a worse fit; a fast turn into unmapped
+  // space regains it at once).
   double jump_steady_frac = 0.6;
   double jump_regain = 0.85;
   double max_speed_m_s = 30.0;
@@ -80,7 +80,7 @@ struct LioConfig {
   // value is zeroed first), the map is cleared and restarted from this scan. The phase is
   // kRecovering, and the stack holds position, until recovery_scans updates in a row matched; if
   // that takes more than recovery_timeout_scans, or the position sigma blew up (the scans have not
-  // constrained the position for long: a new anchor would not either), the filter stops.
+  // constrained the position for long: another anchor would not either), the filter stops.
   bool reset_on_divergence = true;
   int recovery_scans = 10;
   int recovery_timeout_scans = 50;
@@ -155,7 +155,6 @@ struct LioStatus {
   std::uint64_t scans = 0, degraded_scans = 0, divergences = 0, empty_scans = 0, imu_gaps = 0;
   std::uint64_t resets = 0;                          // in-flight re-initialisations (ODOMETRY/STATUS reset counter)
   LioDivergence last_divergence = LioDivergence::kNone;
-  double last_reset_s = -1.0;                        // IMU time of the last re-initialisation
   double matched_frac = 0.0;                         // this scan's registration points with a plane
   int lost_streak = 0;                               // scans in a row with registration lost
   std::uint64_t imu_rejected = 0, points_rejected = 0, stale_imu = 0;
@@ -255,7 +254,15 @@ class LioTask {
   LioDivergence check_divergence() const;
   // Re-initialisation in flight: keeps the pose, resets velocity / attitude / bias confidence,
   // clears the map (this scan restarts it), phase kRecovering.
-  void reinitialise_in_flight(LioDivergence why, double t_s);
+  void reinitialise_in_flight(LioDivergence why);
+  bool note_registration_jump(double matched_frac);  // true: a jump onto a wrong alignment
+  // P's [rotation, position] block, as the outputs carry it.
+  Mat6 pose_covariance() const {
+    Mat6 C;
+    C << P_.template block<3, 3>(0, 0), P_.template block<3, 3>(0, 3), P_.template block<3, 3>(3, 0),
+        P_.template block<3, 3>(3, 3);
+    return C;
+  }
   void propagate_to(double t_s);
   void predict(const Vec3& gyro, const Vec3& accel, double dt);
   // The iterated update; NC = 7 carries the extrinsic and time-offset states, NC = 0 does not.

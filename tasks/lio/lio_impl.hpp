@@ -210,63 +210,6 @@ Status LioTask<S, V, K, I>::add_checked_imu(const ImuSample& s_imu, bool gap) {
   return st;
 }
 
-// The plane through the k nearest map points of registration point i (at pw in the world), as
-// n.x + d = 0 with a unit normal; plane_ok_[i] says whether there is one.
-template <std::size_t S, std::size_t V, int K, std::size_t I>
-void LioTask<S, V, K, I>::fit_plane(const Vec3f& pw, const typename VoxelMap<V, K>::Probe& probe, int kp, float max_d2,
-                                    std::size_t i) {
-  plane_ok_[i] = 0;
-  Vec3f nb[8];
-  float d2[8];
-  if (map_.knn(pw, probe, kp, max_d2, nb, d2) < kp) return;
-  // Plane n.x + 1 = 0 through the neighbours (least squares, 3x3 normal equations by the
-  // adjugate), then unit normal and offset.
-  Mat3 AtA = Mat3::Zero();
-  Vec3 Atb = Vec3::Zero();
-  for (int j = 0; j < kp; ++j) {
-    const Vec3 q = nb[j].cast<double>();
-    AtA += q * q.transpose();
-    Atb -= q;
-  }
-  const double det = AtA.determinant();
-  if (!(std::fabs(det) > 1e-12)) return;
-  const Vec3 nraw = AtA.inverse() * Atb;
-  const double norm = nraw.norm();
-  if (!std::isfinite(norm) || norm < 1e-9) return;
-  const Vec3 n = nraw / norm;
-  const double d = 1.0 / norm;
-  for (int j = 0; j < kp; ++j)
-    if (std::fabs(n.dot(nb[j].cast<double>()) + d) > cfg_.plane_thickness_m) return;
-  plane_n_[i] = n.cast<float>();
-  plane_d_[i] = static_cast<float>(d);
-  plane_ok_[i] = 1;
-}
-
-// Correspondences: the k nearest map points of every registration point and their plane.
-// Software-pipelined so that the cache misses of many points overlap instead of following one
-// another: point i + kAhead's table slots are prefetched, point i + kAhead / 2 finds its voxels
-// (and prefetches them) while point i is searched and fitted.
-template <std::size_t S, std::size_t V, int K, std::size_t I>
-void LioTask<S, V, K, I>::search_correspondences(const Mat3f& Rf, const Vec3f& pf, int kp, float max_d2) {
-  constexpr std::size_t kAhead = 16, kRing = 32;  // kRing: a power of two > kAhead
-  typename VoxelMap<V, K>::Probe probes[kRing];
-  Vec3f pws[kRing];
-  const std::size_t n = reg_n_;
-  for (std::size_t j = 0; j < std::min(kAhead, n); ++j) {
-    pws[j] = Rf * reg_[j] + pf;
-    map_.prefetch(pws[j]);
-  }
-  for (std::size_t j = 0; j < std::min(kAhead / 2, n); ++j) map_.resolve(pws[j], &probes[j]);
-  for (std::size_t i = 0; i < n; ++i) {
-    if (const std::size_t j = i + kAhead; j < n) {
-      pws[j % kRing] = Rf * reg_[j] + pf;
-      map_.prefetch(pws[j % kRing]);
-    }
-    if (const std::size_t j = i + kAhead / 2; j < n) map_.resolve(pws[j % kRing], &probes[j % kRing]);
-    fit_plane(pws[i % kRing], probes[i % kRing], kp, max_d2, i);
-  }
-}
-
 template <std::size_t S, std::size_t V, int K, std::size_t I>
 template <int NC>
 Status LioTask<S, V, K, I>::update() {
@@ -494,65 +437,6 @@ void LioTask<S, V, K, I>::insert_into_map() {
 }
 
 template <std::size_t S, std::size_t V, int K, std::size_t I>
-LioDivergence LioTask<S, V, K, I>::check_divergence() const {
-  if (!x_.p_world_m.allFinite() || !x_.R_world_body.allFinite() || !x_.v_world_m_s.allFinite() ||
-      !x_.gyro_bias.allFinite() || !x_.accel_bias.allFinite() || !x_.gravity_m_s2.allFinite() || !P_.allFinite()) {
-    return LioDivergence::kNotFinite;
-  }
-  if (x_.v_world_m_s.norm() > cfg_.max_speed_m_s) return LioDivergence::kSpeed;
-  if (x_.gyro_bias.norm() > cfg_.max_gyro_bias_rad_s || x_.accel_bias.norm() > cfg_.max_accel_bias_m_s2) {
-    return LioDivergence::kBias;
-  }
-  if (std::fabs(x_.gravity_m_s2.norm() - gravity0_m_s2_) > cfg_.max_gravity_error_m_s2) return LioDivergence::kGravity;
-  if (std::sqrt(std::max(0.0, P_.template block<3, 3>(3, 3).trace())) > cfg_.max_position_sigma_m) {
-    return LioDivergence::kCovariance;
-  }
-  if (status_.phase == LioPhase::kRecovering && recovery_scans_ > cfg_.recovery_timeout_scans) {
-    return LioDivergence::kRecoveryTimeout;
-  }
-  if (cfg_.lost_scans > 0 && status_.lost_streak >= cfg_.lost_scans) return LioDivergence::kLostRegistration;
-  return LioDivergence::kNone;
-}
-
-template <std::size_t S, std::size_t V, int K, std::size_t I>
-void LioTask<S, V, K, I>::reinitialise_in_flight(LioDivergence why, double t_s) {
-  ++status_.resets;
-  status_.last_reset_s = t_s;
-  status_.phase = LioPhase::kRecovering;
-  status_.lost_streak = 0;
-  recovery_left_ = cfg_.recovery_scans;
-  recovery_scans_ = 0;
-  // The pose stays (the new map is anchored there); the velocity is the last one before the
-  // divergence began; what cannot be right is made neutral.
-  const int back = why == LioDivergence::kLostRegistration ? cfg_.lost_scans : why == LioDivergence::kRegistrationJump ? 4 : 0;
-  if (back > 0 && back < past_n_) {
-    const Past& then = past_[static_cast<std::size_t>(back)];
-    const Mat3 dR_gyro = then.R_gyro.transpose() * R_gyro_;  // body then -> body now, by the gyro alone
-    x_.v_world_m_s = x_.R_world_body * dR_gyro.transpose() * then.R_world_body.transpose() * then.v_world_m_s;
-  }
-  if (why == LioDivergence::kSpeed || x_.v_world_m_s.norm() > cfg_.max_speed_m_s) x_.v_world_m_s.setZero();
-  if (x_.gyro_bias.norm() > cfg_.max_gyro_bias_rad_s) x_.gyro_bias.setZero();
-  if (x_.accel_bias.norm() > cfg_.max_accel_bias_m_s2) x_.accel_bias.setZero();
-  const double g = x_.gravity_m_s2.norm();
-  x_.gravity_m_s2 = g > 1.0 && std::fabs(g - gravity0_m_s2_) <= cfg_.max_gravity_error_m_s2
-                        ? x_.gravity_m_s2
-                        : Vec3(0.0, 0.0, -gravity0_m_s2_);
-  // Covariance as at the static initialisation but for velocity and tilt: the vehicle is moving
-  // and its attitude has seen a bad update. Yaw and position define the new map's frame.
-  const double va = cfg_.reset_velocity_sigma_m_s * cfg_.reset_velocity_sigma_m_s;
-  const double ra = cfg_.reset_attitude_sigma_rad * cfg_.reset_attitude_sigma_rad;
-  P_.setZero();
-  P_.diagonal() << Vec3(ra, ra, 1e-6), Vec3::Constant(1e-6), Vec3::Constant(va), Vec3::Constant(1e-5),
-      Vec3::Constant(1e-2), Vec3::Constant(1e-4);
-  Pac_.setZero();
-  map_.clear();
-  map_empty_ = true;
-  map_scans_ = 0;
-  matched_n_ = 0;
-  jump_after_ = -1;
-}
-
-template <std::size_t S, std::size_t V, int K, std::size_t I>
 Status LioTask<S, V, K, I>::process_scan(TimeNs scan_start, DurationNs duration, const TimedPoint* points, std::size_t n,
                                          Output* out) {
   out->valid = false;
@@ -624,32 +508,9 @@ Status LioTask<S, V, K, I>::process_scan(TimeNs scan_start, DurationNs duration,
       !map_empty_ && reg_n_ > 0 ? static_cast<double>(status_.correspondences) / static_cast<double>(reg_n_) : 0.0;
   const bool lost = tried && (st != Status::kOk || status_.matched_frac < cfg_.lost_match_frac);
   status_.lost_streak = lost ? status_.lost_streak + 1 : 0;
-  bool jumped = false;
-  if (tried) {  // a collapse after a steady stretch, then a fit that does not come back
-    const double f = st == Status::kOk ? status_.matched_frac : 0.0;
-    if (jump_after_ >= 0) {
-      jump_after_ = f < cfg_.jump_regain * jump_steady_ ? jump_after_ + 1 : -1;
-      if (jump_after_ >= 3) {
-        jumped = true;
-        jump_after_ = -1;
-      }
-    } else if (matched_n_ == static_cast<int>(matched_ring_.size()) && f < cfg_.lost_match_frac) {
-      double mean = 0.0;
-      for (const double v : matched_ring_) mean += v;
-      mean /= static_cast<double>(matched_ring_.size());
-      if (mean >= cfg_.jump_steady_frac) {
-        jump_steady_ = mean;
-        jump_after_ = 0;
-      }
-    }
-    if (jump_after_ < 0) {  // the steady stretch holds only scans outside a collapse
-      for (std::size_t k = matched_ring_.size() - 1; k > 0; --k) matched_ring_[k] = matched_ring_[k - 1];
-      matched_ring_[0] = f;
-      matched_n_ = std::min(matched_n_ + 1, static_cast<int>(matched_ring_.size()));
-    }
-  }
-  const LioDivergence why = jumped && check_divergence() == LioDivergence::kNone ? LioDivergence::kRegistrationJump
-                                                                                 : check_divergence();
+  const bool jumped = tried && note_registration_jump(st == Status::kOk ? status_.matched_frac : 0.0);
+  LioDivergence why = check_divergence();
+  if (why == LioDivergence::kNone && jumped) why = LioDivergence::kRegistrationJump;
   if (why != LioDivergence::kNone) {
     ++status_.divergences;
     status_.last_divergence = why;
@@ -667,7 +528,7 @@ Status LioTask<S, V, K, I>::process_scan(TimeNs scan_start, DurationNs duration,
       out->stamp = scan_start + duration + DurationNs::from_s(status_.lidar_time_offset_s);
       return status_.last = Status::kNumericalFailure;
     }
-    reinitialise_in_flight(why, t1);
+    reinitialise_in_flight(why);
     st = Status::kDegraded;
   } else if (status_.phase == LioPhase::kRecovering) {
     ++recovery_scans_;
@@ -698,10 +559,7 @@ Status LioTask<S, V, K, I>::process_scan(TimeNs scan_start, DurationNs duration,
   out->state = x_;
   out->recovering = status_.phase == LioPhase::kRecovering;
   out->reset_counter = static_cast<std::uint32_t>(status_.resets);
-  Mat6 C;
-  C << P_.template block<3, 3>(0, 0), P_.template block<3, 3>(0, 3), P_.template block<3, 3>(3, 0),
-      P_.template block<3, 3>(3, 3);
-  out->pose_covariance = C;
+  out->pose_covariance = pose_covariance();
   out->R_curr_prev = x_.R_world_body.transpose() * R_prev_;
   out->t_curr_prev = x_.R_world_body.transpose() * (p_prev_ - x_.p_world_m);
   R_prev_ = x_.R_world_body;
@@ -714,57 +572,8 @@ Status LioTask<S, V, K, I>::process_scan(TimeNs scan_start, DurationNs duration,
   return status_.last = st;
 }
 
-template <std::size_t S, std::size_t V, int K, std::size_t I>
-void LioTask<S, V, K, I>::restart_imu_odometry() {
-  odo_.R_world_body = x_.R_world_body;
-  odo_.p_world_m = x_.p_world_m;
-  odo_.v_world_m_s = x_.v_world_m_s;
-  odo_.w_body_rad_s = last_imu_.gyro_rad_s - x_.gyro_bias;
-  odo_.stamp = TimeNs{static_cast<std::int64_t>(std::llround(t_state_s_ * 1e9))};
-  odo_.scan_stamp = odo_.stamp;
-  odo_.pose_covariance << P_.template block<3, 3>(0, 0), P_.template block<3, 3>(0, 3), P_.template block<3, 3>(3, 0),
-      P_.template block<3, 3>(3, 3);
-  odo_Ppv_ = P_.template block<6, 6>(3, 3);
-  odo_.velocity_covariance = odo_Ppv_.template block<3, 3>(3, 3);
-  odo_.reset_counter = static_cast<std::uint32_t>(status_.resets);
-  odo_.quality = status_.phase == LioPhase::kRecovering ? 25 : status_.degenerate_directions > 0 ? 50 : 100;
-  odo_.valid = status_.phase == LioPhase::kRunning || status_.phase == LioPhase::kRecovering;
-  odo_last_ = last_imu_;
-  odo_t_s_ = t_state_s_;
-  odo_applied_ = 0;
-  advance_imu_odometry();
-}
-
-template <std::size_t S, std::size_t V, int K, std::size_t I>
-void LioTask<S, V, K, I>::advance_imu_odometry() {
-  const double qa = cfg_.accel_noise_m_s2, qg = cfg_.gyro_noise_rad_s;
-  for (; odo_applied_ < imu_n_; ++odo_applied_) {
-    const ImuSample& next = imu_[odo_applied_];
-    const double t1 = next.stamp.to_s(), dt = t1 - odo_t_s_;
-    if (!(dt > 0.0)) continue;
-    const double t0 = odo_last_.stamp.to_s();
-    const double u = t1 > t0 ? std::clamp((0.5 * (odo_t_s_ + t1) - t0) / (t1 - t0), 0.0, 1.0) : 1.0;
-    const Vec3 gyro = odo_last_.gyro_rad_s + u * (next.gyro_rad_s - odo_last_.gyro_rad_s);
-    const Vec3 accel = odo_last_.accel_m_s2 + u * (next.accel_m_s2 - odo_last_.accel_m_s2);
-    const Vec3 a_world = odo_.R_world_body * (accel - x_.accel_bias) + x_.gravity_m_s2;
-    odo_.p_world_m += odo_.v_world_m_s * dt + 0.5 * a_world * dt * dt;
-    odo_.v_world_m_s += a_world * dt;
-    // [position, velocity] through p += v dt, with the accelerometer's noise on v (as predict()).
-    Mat6 F = Mat6::Identity();
-    F.template block<3, 3>(0, 3) = Mat3::Identity() * dt;
-    odo_Ppv_ = F.lazyProduct(odo_Ppv_).lazyProduct(F.transpose());
-    odo_Ppv_.diagonal().template tail<3>().array() += (qa * dt) * (qa * dt);
-    odo_.pose_covariance.diagonal().template head<3>().array() += (qg * dt) * (qg * dt);
-    odo_.R_world_body = odo_.R_world_body * lio_detail::so3_exp((gyro - x_.gyro_bias) * dt);
-    odo_.w_body_rad_s = next.gyro_rad_s - x_.gyro_bias;
-    odo_t_s_ = t1;
-    odo_last_ = next;
-    odo_.stamp = next.stamp;
-  }
-  odo_.pose_covariance.template block<3, 3>(3, 3) = odo_Ppv_.template block<3, 3>(0, 0);
-  odo_.velocity_covariance = odo_Ppv_.template block<3, 3>(3, 3);
-}
-
 }  // namespace aware::tasks
 
+#include "tasks/lio/lio_correspondences_impl.hpp"
+#include "tasks/lio/lio_divergence_impl.hpp"
 #include "tasks/lio/lio_propagation_impl.hpp"
