@@ -36,6 +36,27 @@ constexpr std::uint64_t kEpochUs = 1000000;  // sensor time starts at 1 s, so no
 using sim::iso;
 using sim::yaw_of;
 std::uint64_t us_of(double t_s) { return kEpochUs + static_cast<std::uint64_t>(std::llround(t_s * 1e6)); }
+
+// The entry whose stamp is nearest to us, within tol_us (end() if none): stamps come back through
+// the executive's clock sync a little off.
+template <class T>
+typename std::map<std::uint64_t, T>::iterator nearest_within(std::map<std::uint64_t, T>& m, std::uint64_t us,
+                                                             std::uint64_t tol_us) {
+  auto best = m.end();
+  std::uint64_t best_d = tol_us;
+  const auto consider = [&](typename std::map<std::uint64_t, T>::iterator it) {
+    if (it == m.end()) return;
+    const std::uint64_t d = it->first > us ? it->first - us : us - it->first;
+    if (d <= best_d) {
+      best_d = d;
+      best = it;
+    }
+  };
+  const auto hi = m.lower_bound(us);
+  consider(hi);
+  if (hi != m.begin()) consider(std::prev(hi));
+  return best;
+}
 double t_of(std::uint64_t us) { return (static_cast<double>(us) - kEpochUs) * 1e-6; }
 std::string jnum(double v) {
   if (!std::isfinite(v)) return "null";
@@ -276,20 +297,7 @@ void Rig::poll_bus(double t_sim) {
 }
 
 std::map<std::uint64_t, sim::StampedPose>::iterator Rig::truth_near(std::uint64_t us) {
-  auto hi = truth_by_stamp_.lower_bound(us);
-  auto best = truth_by_stamp_.end();
-  std::uint64_t best_d = 5000;
-  const auto consider = [&](std::map<std::uint64_t, sim::StampedPose>::iterator it) {
-    if (it == truth_by_stamp_.end()) return;
-    const std::uint64_t d = it->first > us ? it->first - us : us - it->first;
-    if (d <= best_d) {
-      best_d = d;
-      best = it;
-    }
-  };
-  consider(hi);
-  if (hi != truth_by_stamp_.begin()) consider(std::prev(hi));
-  return best;
+  return nearest_within(truth_by_stamp_, us, 5000);
 }
 
 void Rig::apply_estimate() {  // fly the estimate: the newest one maps setpoints through its error (as aware sim)
@@ -381,14 +389,8 @@ void Rig::on_odometry(const hal::CanFrame& f) {
   odometry_latency_us_.push_back(m.latency_us);
   if (odometry_rx_ > 1 && m.reset_counter != last_odometry_reset_) ++odometry_resets_seen_;
   last_odometry_reset_ = m.reset_counter;
-  // The stamp comes back through the executive's clock sync: the nearest IMU stamp within 2.5 ms.
-  auto it = v_body_by_imu_us_.lower_bound(m.stamp_us >= 2500 ? m.stamp_us - 2500 : 0);
-  if (it == v_body_by_imu_us_.end() || it->first > m.stamp_us + 2500) return;
-  if (auto nx = std::next(it); nx != v_body_by_imu_us_.end() && nx->first <= m.stamp_us + 2500 &&
-                               (nx->first > m.stamp_us ? nx->first - m.stamp_us : m.stamp_us - nx->first) <
-                                   (it->first > m.stamp_us ? it->first - m.stamp_us : m.stamp_us - it->first)) {
-    it = nx;
-  }
+  const auto it = nearest_within(v_body_by_imu_us_, m.stamp_us, 2500);  // IMU stamps are 5 ms apart
+  if (it == v_body_by_imu_us_.end()) return;
   const Eigen::Quaterniond q(m.q_xyzw[3], m.q_xyzw[0], m.q_xyzw[1], m.q_xyzw[2]);
   const Eigen::Vector3d v_body = q.normalized().conjugate() * Eigen::Vector3d(m.v[0], m.v[1], m.v[2]);
   odometry_v_err_sq_ += (v_body - it->second).squaredNorm();
