@@ -22,9 +22,17 @@ target_link_libraries(aware_hil PUBLIC aware_sim aware_eval aware_hal_can)
 add_library(aware_eval STATIC eval/trajectory_eval.cpp eval/lio_flight.cpp eval/stats.cpp)
 target_link_libraries(aware_eval PUBLIC aware_sim aware_board_common)
 
+# MCAP (written from its specification) and the flight recordings in it (aware sim --record, aware replay).
+add_library(aware_mcap STATIC mcap/mcap_writer.cpp mcap/mcap_reader.cpp)
+target_link_libraries(aware_mcap PUBLIC aware_core)
+add_library(aware_record STATIC record/json.cpp record/recorder.cpp)
+target_link_libraries(aware_record PUBLIC aware_mcap aware_board_common)
+
 # A closed-loop SIL flight: the simulated world around the SIL board, evaluated (aware sim, aware-sil).
-add_library(aware_sil_flight STATIC sil/flight.cpp)
-target_link_libraries(aware_sil_flight PUBLIC aware_board_sil aware_sim aware_eval aware_quantize)
+add_library(aware_sil_flight STATIC sil/flight.cpp sil/trace.cpp)
+target_link_libraries(aware_sil_flight PUBLIC aware_board_sil aware_sim aware_eval aware_quantize aware_record)
+add_library(aware_replay STATIC replay/replay.cpp)
+target_link_libraries(aware_replay PUBLIC aware_sil_flight)
 add_executable(aware-sil sil/main.cpp)
 target_link_libraries(aware-sil PRIVATE aware_sil_flight)
 
@@ -36,9 +44,9 @@ target_link_libraries(aware_train PUBLIC aware_sil_flight aware_eval aware_quant
 add_executable(aware aware/main.cpp aware/train.cpp aware/footprint.cpp bench/bench.cpp bench/bench_mpc.cpp
                bench/bench_perception.cpp
                bench/bench_sim.cpp bench/bench_lio.cpp bench/bench_accuracy.cpp bench/accuracy_suite.cpp bench/accuracy_report.cpp bench/accuracy_slurm.cpp bench/bench_policy.cpp bench/bench_timing.cpp bench/bench_can.cpp aware/scenes.cpp aware/sim.cpp
-               aware/plot.cpp aware/quantize.cpp aware/can.cpp aware/hil_bridge.cpp)
+               aware/plot.cpp aware/quantize.cpp aware/can.cpp aware/hil_bridge.cpp aware/replay.cpp)
 target_link_libraries(aware PRIVATE aware_board_common aware_sil_flight aware_tools_bench aware_sim aware_eval
-                      aware_quantize aware_hal_can aware_hil aware_train)
+                      aware_quantize aware_hal_can aware_hil aware_train aware_replay)
 get_filename_component(AWARE_SHARED_ABS "${PROJECT_SOURCE_DIR}/../shared" ABSOLUTE)
 target_compile_definitions(aware PRIVATE AWARE_SHARED_DIR="${AWARE_SHARED_ABS}" AWARE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 if(NOT AWARE_SANITIZE)

@@ -16,6 +16,7 @@ int bench_accuracy(const std::vector<std::string>& args);
 int cmd_scenes(const std::vector<std::string>& args);
 int cmd_render(const std::vector<std::string>& args);
 int cmd_sim(const std::vector<std::string>& args);
+int cmd_replay(const std::vector<std::string>& args);
 int cmd_plot(const std::vector<std::string>& args);
 int cmd_quantize(const std::vector<std::string>& args);
 int cmd_train(const std::vector<std::string>& args);

@@ -25,6 +25,8 @@ const Command kCommands[] = {
     {"render", "fly a scene's expert path and write what the simulated LiDAR saw", &aware::tools::cmd_render, nullptr},
     {"sim", "fly one closed-loop simulation (the onboard stack in lockstep with the simulator)",
      &aware::tools::cmd_sim, nullptr},
+    {"replay", "fly the stack again on a recording's inputs (aware sim --record FILE.mcap) and compare",
+     &aware::tools::cmd_replay, nullptr},
     {"bench", "micro and frame benchmarks (mpc, perception, policy, sim, lio, accuracy)",
      &aware::tools::cmd_bench, nullptr},
     {"train", "train the policy with PPO on closed-loop flights", &aware::tools::cmd_train, nullptr},

@@ -19,6 +19,8 @@
 #include "tools/eval/stats.hpp"
 #include "tools/eval/trajectory_eval.hpp"
 #include "tools/quantize/states_io.hpp"
+#include "tools/record/recorder.hpp"
+#include "tools/sil/trace.hpp"
 #include "tools/sim/planner.hpp"
 #include "tools/sim/world.hpp"
 
@@ -28,7 +30,6 @@ namespace {
 constexpr double kVehicleRadius_m = 0.25;
 constexpr double kHover_s = 1.5;  // the LIO's static initialisation
 constexpr double kFairProgress = 0.8;  // below this share of the pilot's plan a flight stopped short
-constexpr int kLandscapeStep = 5;  // landscape.csv: every 5th candidate (5 deg with 360 candidates)
 
 TimeNs to_ns(double t_s) { return TimeNs(static_cast<std::int64_t>(std::llround(t_s * 1e9))); }
 
@@ -139,6 +140,7 @@ class Flight {
   int collisions_seen_ = 0;
   bool in_seen_collision_ = false;
   void record_seen(std::size_t stride);
+  bool open_recording(const std::string& policy_file, std::string* error);
   bool seen_near(const Eigen::Vector3d& p_world_m) const;
   std::vector<double> heading_gap_deg_, obs_gain_;  // per frame with a sweep
   bool in_collision_ = false, recorded_now_ = false, have_scan_ = false;
@@ -149,6 +151,13 @@ class Flight {
   sim::StampedPose truth_at(double t_s) const;
   Eigen::Vector3d v_true_at_scan_ = Eigen::Vector3d::Zero();
   TimeNs last_recorded_{-1};
+  // --record: every input the board takes and every output, in the board's order (tools/record).
+  std::optional<record::Recorder> rec_;
+  TimeNs board_t_{};  // the board clock's last setting: the recording's log time
+  void set_board_time(TimeNs t) {
+    board_t_ = t;
+    board_.set_time(t);
+  }
   std::mt19937 nan_rng_;
 };
 
@@ -222,20 +231,41 @@ int Flight::setup(std::string* error) {
   T_WL_ = iso(Eigen::AngleAxisd(fl_.yaw0_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix(), scene.path[0]);
   T_map_ = T_WL_;
   fault_t_ = kHover_s + cfg_.duration_s / 2;
+  if (!cfg_.record_file.empty() && !open_recording(file, error)) return 2;
   hold_.p_world_m = scene.path[0];
   hold_.yaw_rad = fl_.yaw0_rad;
   current_ = hold_;
   nan_rng_.seed(cfg_.seed);
   trace_.open(cfg_.out_dir + "/trace.csv");
   landscape_.open(cfg_.out_dir + "/landscape.csv");
-  landscape_ << "t_s,yaw_rad,best_heading_rad";
-  for (int k = 0; k < board::Sweep::kCandidates; k += kLandscapeStep) landscape_ << ",j_body_deg_" << 360 * k / board::Sweep::kCandidates;
-  landscape_ << '\n';
-  trace_ << "t_s,yaw_rad,yaw_rate_rad_s,lambda_p,lambda_v,lambda_a,lambda_yaw_rate,lambda_obs,j_obs_current,"
-            "best_heading_rad,j_obs_best,unknown_current,unknown_pano,guided,target_heading_rad,lio_matched_frac,"
-            "lio_residual_m,lio_info_min,lio_degenerate_dirs,lio_speed_m_s,lio_pos_sigma_m,lio_gyro_bias_rad_s,"
-            "lio_accel_bias_m_s2,lio_phase,lio_resets,clearance_m\n";
+  write_trace_headers(trace_, landscape_);
   return 0;
+}
+
+bool Flight::open_recording(const std::string& policy_file, std::string* error) {
+  record::RecordConfig rc;
+  rc.board = "sil";
+  rc.method = cfg_.method;
+  rc.sensor = cfg_.sensor.name;
+  rc.mount = cfg_.mount;
+  rc.obs_guide_ratio = cfg_.obs_guide_ratio;
+  rc.clock = cfg_.clock == SilClockKind::kWall ? "wall" : "sim";
+  rc.has_world_lio = true;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) rc.world_lio[3 * r + c] = T_WL_.linear()(r, c);
+    rc.world_lio[9 + r] = T_WL_.translation()[r];
+  }
+  rc.extra = {{"scene", cfg_.scene},     {"seed", std::to_string(cfg_.seed)}, {"realism", cfg_.realism.name},
+              {"pilot", cfg_.pilot},     {"fault", cfg_.fault},               {"duration_s", std::to_string(cfg_.duration_s)},
+              {"lidar_points", std::to_string(cfg_.lidar_points)}};
+  std::string policy;
+  if (!policy_file.empty()) {
+    std::ifstream f(policy_file, std::ios::binary);
+    policy.assign(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+    rc.policy_name = std::filesystem::path(policy_file).filename().string();
+  }
+  rec_.emplace();
+  return rec_->open(cfg_.record_file, rc, policy_file.empty() ? nullptr : &policy, error);
 }
 
 sim::Setpoint Flight::on_control_step(const sim::QuadState& s) {
@@ -246,19 +276,27 @@ sim::Setpoint Flight::on_control_step(const sim::QuadState& s) {
           cfg_.pilot == "wall-push" ? wall_->command(s.p_world_m, 0.02) : expert_->command(s.p_world_m, 0.02);
       if (c.finished && finished_at_s_ < 0.0 && cfg_.pilot != "wall-push") finished_at_s_ = s.t_s;
       stick_speed_m_s_ = c.v_world_mps.norm();
-      board_.set_pilot_velocity(T_map_.linear().transpose() * c.v_world_mps);
+      const Vec3 v_odom = T_map_.linear().transpose() * c.v_world_mps;
+      board_.set_pilot_velocity(v_odom);
+      if (rec_) rec_->pilot_command({v_odom, 0.0}, board_t_);
     }
-    if (!in_fault("pilot-loss", s.t_s, 2.0)) board_.pilot_heard();
+    if (!in_fault("pilot-loss", s.t_s, 2.0)) {
+      board_.pilot_heard();
+      if (rec_) rec_->pilot_heard(board_t_);
+    }
   }
   if (s.t_s + 1e-9 >= next_tick_) {  // a minor frame: the executive runs (and its major frame)
     next_tick_ += 0.005;
-    board_.set_time(to_ns(s.t_s));
+    set_board_time(to_ns(s.t_s));
     if (cfg_.fault == "clock-jump" && !jumped_ && s.t_s >= fault_t_) {
       board_.clock().jump(DurationNs::from_ms(500));
+      if (rec_) rec_->clock_jump(board_t_, DurationNs::from_ms(500));
       jumped_ = true;
     }
+    if (rec_) rec_->tick(board_t_);
     const board::SilBoard::MajorFrameMs ms = board_.poll_major_ms();
     if (ms.ran) major_ms_this_frame_ = ms;
+    if (rec_) rec_->outputs(stack(), board_.exec().status().major_frames, board_t_, ms.ran, ms.clock_ms, ms.wall_ms);
     const auto& sp = stack().topics.setpoint.get();
     if (sp.valid && s.t_s >= kHover_s) {
       current_.p_world_m = T_map_ * sp.p_world_m - v_error_world_ * (s.t_s - t_error_s_);
@@ -301,26 +339,18 @@ void Flight::record_estimate() {
   const auto& r = stack().topics.observability.get();
   const auto& w = stack().topics.weights.get();
   const double yaw_true = yaw_of(truth_at_scan_.q_world_body.toRotationMatrix());
-  trace_ << truth_at_scan_.t_s << ',' << yaw_true << ',' << fl_.world->vehicle().state().w_body_rps.z() << ','
-         << w.lambda_p << ',' << w.lambda_v << ',' << w.lambda_a << ',' << w.lambda_yaw_rate << ',' << w.lambda_obs
-         << ',' << jnum(r.j_current) << ',' << std::remainder(yaw_true + r.best_yaw_body_rad, 2 * kPi) << ','
-         << jnum(r.best_j) << ',' << r.unknown_current << ','
-         << static_cast<double>(stack().tasks.pano.stats().unknown_pixels) / board::Pano::kPixels << ','
-         << (r.guided ? 1 : 0) << ',' << std::remainder(yaw_true + r.target_yaw_body_rad, 2 * kPi);
-  {  // what the LIO saw in this scan: registration, degeneracy, and how plausible its state is
-    const tasks::LioStatus& ls = stack().tasks.lio.status();
-    const tasks::LioState& x = stack().tasks.lio.state();
-    const auto& P = stack().tasks.lio.covariance();
-    trace_ << ',' << (ls.registration_points > 0 ? static_cast<double>(ls.correspondences) / ls.registration_points : 0.0)
-           << ',' << ls.mean_residual_m << ',' << ls.position_info_eigenvalues.minCoeff() << ','
-           << ls.degenerate_directions << ',' << x.v_world_m_s.norm() << ','
-           << std::sqrt(std::max(0.0, P.block<3, 3>(3, 3).trace())) << ',' << x.gyro_bias.norm() << ','
-           << x.accel_bias.norm() << ',' << static_cast<int>(ls.phase) << ',' << ls.resets << ',' << clearance_;
+  const double yaw_rate_true = fl_.world->vehicle().state().w_body_rps.z();
+  write_trace_rows(trace_, landscape_, stack(), truth_at_scan_.t_s, yaw_true, yaw_rate_true, clearance_);
+  if (rec_) {
+    record::TruthSample ts;
+    ts.t_s = truth_at_scan_.t_s;
+    for (int i = 0; i < 3; ++i) ts.p_world_m[i] = truth_at_scan_.p_world_m[i];
+    const Eigen::Quaterniond& q = truth_at_scan_.q_world_body;
+    ts.q_world_body[0] = q.x(), ts.q_world_body[1] = q.y(), ts.q_world_body[2] = q.z(), ts.q_world_body[3] = q.w();
+    ts.yaw_rate_rad_s = yaw_rate_true;
+    ts.clearance_m = clearance_;
+    rec_->truth(ts, board_t_);
   }
-  trace_ << '\n';
-  landscape_ << truth_at_scan_.t_s << ',' << yaw_true << ',' << std::remainder(yaw_true + r.best_yaw_body_rad, 2 * kPi);
-  for (int k = 0; k < board::Sweep::kCandidates; k += kLandscapeStep) landscape_ << ',' << jnum(stack().tasks.sweep.j(k));
-  landscape_ << '\n';
   if (r.informative_pixels > 0 && r.best_j > 0.0) {  // the yaw behaviour: how far and how much better the best heading is
     heading_gap_deg_.push_back(std::fabs(r.best_yaw_body_rad) * 180.0 / kPi);
     obs_gain_.push_back(r.j_current / r.best_j);
@@ -405,16 +435,18 @@ void Flight::feed_scan() {  // this frame's scan for the next major frame (fault
   }
   record_seen(stride);
   const double t_end = frame_.t0_s + fl_.world->period_s();
-  board_.set_time(to_ns(t_end));
+  set_board_time(to_ns(t_end));
   // The LiDAR's clock runs the true time offset behind the IMU's (the stack knows the mount's), and
   // each scan's stamp jitters.
   board_.publish_scan(to_ns(stamps_->scan_stamp_s(frame_.t0_s)), DurationNs::from_s(fl_.world->period_s()));
+  if (rec_) rec_->scan(raw, board_t_);
   const sim::RenderStats& rs = fl_.world->render_stats();
   returns_dropped_ += rs.dropped;
   returns_undetected_ += rs.undetected;
   returns_dust_ += rs.dust;
   if (cfg_.fault == "overrun" && !stalled_ && frame_.t0_s >= fault_t_) {
     board_.clock().stall_once(DurationNs::from_ms(150));  // the next frame takes 150 ms longer than it does
+    if (rec_) rec_->stall(board_t_, DurationNs::from_ms(150));
     stalled_ = true;
   }
   truth_at_scan_ = frame_.truth.back();
@@ -446,12 +478,15 @@ bool Flight::step(int f) {
   fl_.world->advance([this](const sim::QuadState& s) { return on_control_step(s); }, &frame_,
                      [&](const sim::ImuSample& m) {
                        if (in_fault("imu-gap", m.t_s, 0.3)) return;
-                       board_.push_imu({to_ns(m.t_s), m.gyro_rps, m.accel_mps2});
+                       const msg::ImuSample x{to_ns(m.t_s), m.gyro_rps, m.accel_mps2};
+                       board_.push_imu(x);
+                       if (rec_) rec_->imu(x, board_t_);
                      });
   record_estimate();
   record_safety();
   if (cfg_.fault == "lio-kick" && !kicked_ && frame_.t0_s >= fault_t_) {  // metres away, as a divergence would
     board_.kick_odometry(Eigen::Vector3d(2.0, 2.0, 1.0), Eigen::Vector3d(0.5, -0.5, 0.0), 0.5);
+    if (rec_) rec_->lio_kick(board_t_, Eigen::Vector3d(2.0, 2.0, 1.0), Eigen::Vector3d(0.5, -0.5, 0.0), 0.5);
     kicked_ = true;
   }
   feed_scan();
@@ -599,6 +634,13 @@ int Flight::finish(std::string* error) {
   if (cfg_.progress) std::fprintf(stderr, "\n");
   trace_.close();
   landscape_.close();
+  if (rec_) {
+    const std::uint64_t bytes = rec_->bytes(), messages = rec_->messages();
+    if (!rec_->close(error)) return 2;
+    std::fprintf(stderr, "aware sim: recorded %llu messages, %.1f MB (%.0f kB per flown second) to %s\n",
+                 static_cast<unsigned long long>(messages), bytes / 1e6,
+                 bytes / 1e3 / std::max(1e-9, flown_s_ + kHover_s), cfg_.record_file.c_str());
+  }
   eval::ApeStats a;
   const bool ape_ok = eval::ape(est_, gt_, true, &a, error);
   if (!sim::write_tum(cfg_.out_dir + "/gt.tum", gt_, error) || !sim::write_tum(cfg_.out_dir + "/est.tum", est_, error)) {
@@ -630,13 +672,15 @@ const char* sil_usage() {
          "                 [--sensor avia|mid70|mid360] [--pilot expert|wall-push] [--fault NAME]\n"
          "                 [--policy FILE] [--path FILE] [--record-states FILE] [--lidar-points N]\n"
          "                 [--clock wall|sim] [--whole-path] [--mount KEYS|FILE]\n"
-         "                 [--realism ideal|nominal|harsh|FILE] [--obs-guide RATIO] [--progress]\n"
+         "                 [--realism ideal|nominal|harsh|FILE] [--obs-guide RATIO] [--record FILE.mcap] [--progress]\n"
          "  Flies the onboard stack (LIO, perception, observability, corridor, MPC, output) in lockstep\n"
          "  with the simulator and writes DIR/metrics.json, gt.tum, est.tum, trace.csv, landscape.csv, timing.json.\n"
          "  METHOD: fixed-slow (1 rad/s), fixed-fast (8 rad/s), static:LAMBDA (lambda_obs fixed, e.g.\n"
          "  static:500), aware (the trained int8 policy; --policy FILE for another one).\n"
          "  --record-states FILE: the policy's encoded state every frame (any method), for aware quantize.\n"
          "  --lidar-points N: keep about N returns per scan (every k-th), as aware hil-bridge sends them.\n"
+         "  --record FILE.mcap: record the stack's inputs and outputs (MCAP, JSON channels Foxglove shows);\n"
+         "  aware replay FILE.mcap flies the stack on them again (bit for bit with --clock sim).\n"
          "  --clock: wall (default): compute takes real time, deadlines are real; sim: compute takes no\n"
          "  simulated time, so the flight is identical on any machine (task timings and metrics.json's\n"
          "  frame_ms then read zero; timing.json's wall_frame_ms_* is the compute on the wall).\n"
@@ -733,6 +777,8 @@ bool parse_sil_args(const std::vector<std::string>& args, SilConfig* cfg, std::s
     } else if (a == "--lidar-points") {
       if (!parse_int("--lidar-points", v.c_str(), 100, 1000000, &n, why, sizeof why)) return (*error = why, false);
       cfg->lidar_points = static_cast<int>(n);
+    } else if (a == "--record") {
+      cfg->record_file = v;
     } else if (a == "--record-states") {
       cfg->record_states = v;
     } else if (a == "--clock") {

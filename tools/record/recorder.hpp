@@ -1,0 +1,123 @@
+// Flight recordings in MCAP (tools/mcap): what went into the onboard stack (IMU samples, LiDAR scans,
+// pilot commands, the board's minor-frame ticks and injected faults, in the order the board saw
+// them) and what came out (setpoints, odometry at scan and IMU rate, status, timing), as JSON
+// channels with JSON schemas that Foxglove shows, plus the stack's configuration (metadata
+// "aware.config") and the policy file it flew (attachment). `aware replay` feeds the inputs back.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "board/common/stack.hpp"
+#include "tools/mcap/mcap.hpp"
+
+namespace aware::record {
+
+// The topics. Inputs first: a replay reads these and nothing else.
+inline constexpr const char* kImu = "/imu";
+inline constexpr const char* kLidar = "/lidar/points";
+inline constexpr const char* kPilotCommand = "/pilot/command";
+inline constexpr const char* kPilotHeard = "/pilot/heard";
+inline constexpr const char* kTick = "/board/tick";
+inline constexpr const char* kFault = "/board/fault";
+inline constexpr const char* kSetpoint = "/aware/setpoint";
+inline constexpr const char* kOdometry = "/aware/odometry";
+inline constexpr const char* kPose = "/aware/pose";
+inline constexpr const char* kImuOdometry = "/aware/imu_odometry";
+inline constexpr const char* kStatus = "/aware/status";
+inline constexpr const char* kTiming = "/aware/timing";
+inline constexpr const char* kTruth = "/truth/pose";
+
+// What a replay needs to build the same stack, and where the recording came from.
+struct RecordConfig {
+  std::string board = "sil";  // sil (aware sim), hil, fc
+  std::string method = "static:500";
+  std::string sensor = "avia";
+  models::SensorMount mount{};
+  double obs_guide_ratio = 0.0;
+  std::string clock = "sim";  // sim: the flight is a function of its inputs; a replay reproduces it bit for bit
+  std::string policy_name;    // the attachment's name, "" without a policy
+  // The simulator's world from the LIO's frame (sim only): est.tum is written in the world frame.
+  bool has_world_lio = false;
+  double world_lio[12] = {1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0};  // rotation row-major, then translation (m)
+  mcap::KeyValues extra;      // scene, seed, realism, ...: recorded, not needed to replay
+};
+mcap::KeyValues encode_config(const RecordConfig& c);
+bool decode_config(const mcap::KeyValues& kv, RecordConfig* c, std::string* why);
+
+// The outputs' messages, shared by the recorder and the replay's comparison.
+std::string encode_setpoint(const msg::Setpoint& s);
+std::string encode_odometry(const msg::Odometry& o);
+std::string encode_pose(const msg::Odometry& o);  // foxglove.PoseInFrame
+std::string encode_imu_odometry(const msg::ImuOdometry& o);
+std::string encode_status(const board::Stack& s);
+
+// After each board poll: the outputs published since the last call, each once.
+struct OutputCursor {
+  std::uint64_t setpoint = 0, odometry = 0, imu_odometry = 0, majors = 0;
+};
+enum class OutputKind { kOutSetpoint, kOutOdometry, kOutPose, kOutImuOdometry, kOutStatus };
+inline constexpr int kOutputKinds = 5;
+inline constexpr const char* kOutputTopics[kOutputKinds] = {kSetpoint, kOdometry, kPose, kImuOdometry, kStatus};
+template <class Emit>
+void collect_outputs(const board::Stack& s, std::uint64_t major_frames, OutputCursor* c, Emit&& emit) {
+  const auto& t = s.topics;
+  if (t.setpoint.seq() != c->setpoint && t.setpoint.get().valid) emit(OutputKind::kOutSetpoint, encode_setpoint(t.setpoint.get()));
+  c->setpoint = t.setpoint.seq();
+  if (t.odometry.seq() != c->odometry) {
+    emit(OutputKind::kOutOdometry, encode_odometry(t.odometry.get()));
+    emit(OutputKind::kOutPose, encode_pose(t.odometry.get()));
+  }
+  c->odometry = t.odometry.seq();
+  if (t.imu_odometry.seq() != c->imu_odometry && t.imu_odometry.get().valid)
+    emit(OutputKind::kOutImuOdometry, encode_imu_odometry(t.imu_odometry.get()));
+  c->imu_odometry = t.imu_odometry.seq();
+  if (major_frames != c->majors) emit(OutputKind::kOutStatus, encode_status(s));
+  c->majors = major_frames;
+}
+
+// The ground truth a simulator knows at a scan's end (aware sim): the replay's gt.tum and trace.csv.
+struct TruthSample {
+  double t_s = 0.0;
+  double p_world_m[3] = {0, 0, 0};
+  double q_world_body[4] = {0, 0, 0, 1};  // x y z w
+  double yaw_rate_rad_s = 0.0, clearance_m = 0.0;
+};
+std::string encode_truth(const TruthSample& t);
+bool decode_truth(const char* json, std::size_t n, TruthSample* t);
+
+class Recorder {
+ public:
+  // The policy file's bytes go in as an attachment (policy_bytes nullptr: none).
+  bool open(const std::string& path, const RecordConfig& cfg, const std::string* policy_bytes, std::string* error);
+  bool is_open() const { return w_.is_open(); }
+
+  // Inputs, in the order the board sees them; log time = the board's clock.
+  void imu(const msg::ImuSample& m, TimeNs board_now);
+  void pilot_command(const msg::PilotCommand& p, TimeNs board_now);
+  void pilot_heard(TimeNs board_now);
+  void tick(TimeNs t);  // the board's clock set to t, then one executive poll
+  void scan(const board::RawScanMsg& raw, TimeNs board_now);  // clock set to board_now, the scan published
+  void clock_jump(TimeNs board_now, DurationNs d);
+  void stall(TimeNs board_now, DurationNs d);
+  void lio_kick(TimeNs board_now, const Vec3& dp_world_m, const Vec3& dv_world_m_s, double dyaw_rad);
+  // Outputs after a poll; the major frame's length on the board's clock and the wall when one ran.
+  void outputs(const board::Stack& s, std::uint64_t major_frames, TimeNs board_now, bool major_ran, double clock_ms,
+               double wall_ms);
+  void truth(const TruthSample& t, TimeNs board_now);
+  bool close(std::string* error);
+
+  std::uint64_t bytes() const { return w_.bytes(); }
+  std::uint64_t messages() const { return w_.messages(); }
+
+ private:
+  std::uint16_t channel(const char* topic, const char* schema_name, const char* schema);
+  void put(std::uint16_t ch, TimeNs t, const std::string& json);
+  mcap::Writer w_;
+  std::uint16_t imu_ = 0, lidar_ = 0, pilot_ = 0, heard_ = 0, tick_ = 0, fault_ = 0, timing_ = 0, truth_ = 0;
+  std::uint16_t out_[kOutputKinds] = {};
+  OutputCursor cursor_{};
+  bool failed_ = false;
+};
+
+}  // namespace aware::record
