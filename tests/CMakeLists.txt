@@ -92,6 +92,12 @@ if(NOT AWARE_SANITIZE)  # the same bench code runs under the sanitizers in the t
                        LABELS "cluster" SKIP_RETURN_CODE 77 RUN_SERIAL TRUE TIMEOUT 300)
 endif()
 aware_add_test(test_sil LABELS sim SOURCES board/test_sil.cpp LIBS aware_sil_flight aware_quantize)
+# Recording and replay: MCAP and its JSON, then a flight recorded and replayed through the command line.
+aware_add_test(test_mcap LABELS unit fault SOURCES tools/test_mcap.cpp LIBS aware_record)
+add_test(NAME "aware replay: a --clock sim recording replays bit for bit, a truncated one up to its last chunk"
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sim/replay.sh $<TARGET_FILE:aware> ${CMAKE_CURRENT_BINARY_DIR}/replay)
+set_tests_properties("aware replay: a --clock sim recording replays bit for bit, a truncated one up to its last chunk"
+                     PROPERTIES LABELS "sim" TIMEOUT 300 WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 # The command line: a bad flag is exit status 2 with one line on stderr.
 add_test(NAME "aware_cli: bad flags exit with status 2"
          COMMAND sh -c "for c in 'sim --bogus' 'scenes --bogus' 'render --scene moon --out /tmp/x.pcd' 'bench sim --frames 0' 'bench lio --bogus' 'bench policy --bogus' 'bench timing --frames 0' 'quantize --bogus' 'train --bogus' 'train --out /tmp/aware_cli_t --scenes moon' 'train --out /tmp/aware_cli_t --alpha 1,2' 'can load --bogus' 'can dump --can serial:x' 'can send --can udp 12345#00' 'quantize --in /nonexistent.f32 --out /tmp/x.int8 --synthetic 3' 'sim --scene tunnel --method aware --policy /nonexistent.int8 --duration 1 --out /tmp/aware_cli_x'; do $<TARGET_FILE:aware> $c 2>/dev/null; test $? -eq 2 || exit 1; done")
@@ -161,6 +167,13 @@ aware_add_fuzz(fuzz_policy policy 1000 aware_tasks)
 aware_add_fuzz(fuzz_files files 6000 aware_quantize aware_sim)
 aware_add_fuzz(fuzz_sector sector 120000 aware_models)
 aware_add_fuzz(fuzz_fc_config fc_config 20000 aware_fc_config)
+# The official MCAP implementation (npm @mcap/core, installed by tools/test) reads our recordings,
+# and writes one our replay must reproduce bit for bit.
+add_test(NAME "interop: @mcap/core reads aware sim --record, aware replay replays its copy"
+         COMMAND node ${CMAKE_CURRENT_SOURCE_DIR}/interop/test_mcap_node.js $<TARGET_FILE:aware> ${CMAKE_CURRENT_BINARY_DIR}/mcap_interop)
+set_tests_properties("interop: @mcap/core reads aware sim --record, aware replay replays its copy" PROPERTIES
+                     LABELS "interop" SKIP_RETURN_CODE 77 TIMEOUT 300
+                     ENVIRONMENT "NODE_PATH=${CMAKE_CURRENT_SOURCE_DIR}/interop/node_modules")
 add_test(NAME "interop: python3-can udp_multicast <-> aware can"
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/interop/test_python_can.py $<TARGET_FILE:aware>)
 set_tests_properties("interop: python3-can udp_multicast <-> aware can" PROPERTIES LABELS "interop" SKIP_RETURN_CODE 77

@@ -35,6 +35,27 @@ aware_install_deps() {
   "${sudo[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}"
 }
 
+# The npm peers of the interop tests (tests/interop/package.json: the official @mcap/core reader and
+# writer) into tests/interop/node_modules. Node.js comes with these machines; where `node` is missing
+# Debian's nodejs and npm are installed. A registry that cannot be reached is a warning: the interop
+# test then skips and says why.
+aware_install_npm() {
+  local dir=tests/interop
+  if [ -d "$dir/node_modules/@mcap/core" ]; then
+    return 0
+  fi
+  if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
+    aware_log "installing Debian's nodejs and npm for the MCAP interop test"
+    local sudo=()
+    [ "$(id -u)" -ne 0 ] && command -v sudo >/dev/null 2>&1 && sudo=(sudo)
+    DEBIAN_FRONTEND=noninteractive "${sudo[@]}" apt-get install -y -qq --no-install-recommends nodejs npm ||
+      { aware_log "warning: cannot install nodejs/npm; the MCAP interop test will skip"; return 0; }
+  fi
+  aware_log "installing the npm peers of the interop tests ($dir/package.json)"
+  (cd "$dir" && timeout 300 npm install --no-audit --no-fund --loglevel=error >/dev/null) ||
+    aware_log "warning: npm install failed (registry unreachable?); the MCAP interop test will skip"
+}
+
 # aware_build PRESET: configure (once) and build with the named CMake preset.
 aware_build() {
   local preset=$1

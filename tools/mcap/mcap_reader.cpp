@@ -238,7 +238,10 @@ bool read_file(const std::string& path, const ReadHandlers& h, ReadReport* r, st
       char tail[8];
       const bool magic_ok = size - (pos + 9 + len) >= 8 && std::fread(tail, 1, 8, f.get()) == 8 &&
                             std::memcmp(tail, kMagic, 8) == 0;
-      if (!magic_ok) r->problem = "the footer is not followed by the MCAP magic";
+      if (!magic_ok) {
+        r->problem = "the footer is not followed by the MCAP magic";
+        r->truncated = size - (pos + 9 + len) < 8;
+      }
       r->read_bytes = pos + 9 + len + (magic_ok ? 8 : 0);
       r->complete = c.ok && magic_ok && r->data_crc_ok && r->summary_crc_ok && r->chunk_crc_errors == 0;
       break;
