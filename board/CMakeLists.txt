@@ -1,6 +1,12 @@
 add_library(aware_board_common STATIC common/stack.cpp common/options.cpp)
 target_link_libraries(aware_board_common PUBLIC aware_tasks aware_hal)
 
+# Flight recordings (MCAP): the stack's inputs and outputs as JSON channels; the boards' queue to a
+# writer thread keeps disk I/O and encoding out of the cycle.
+add_library(aware_board_record STATIC common/recorder.cpp common/record_queue.cpp)
+find_package(Threads REQUIRED)
+target_link_libraries(aware_board_record PUBLIC aware_board_common aware_hal_mcap Threads::Threads)
+
 # SIL: the stack on a lockstep clock that a simulator sets (tools/sil flies it; board/ never
 # depends on tools/).
 add_library(aware_board_sil STATIC sil/sil_board.cpp)
@@ -8,7 +14,7 @@ target_link_libraries(aware_board_sil PUBLIC aware_board_common)
 
 # HIL: the executive alone, every input and output over CAN (udp multicast or SocketCAN).
 add_library(aware_board_hil STATIC hil/hil.cpp)
-target_link_libraries(aware_board_hil PUBLIC aware_board_common aware_hal_can)
+target_link_libraries(aware_board_hil PUBLIC aware_board_common aware_board_record aware_hal_can)
 add_executable(aware-hil hil/main.cpp)
 target_link_libraries(aware-hil PRIVATE aware_board_hil)
 

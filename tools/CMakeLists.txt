@@ -22,15 +22,9 @@ target_link_libraries(aware_hil PUBLIC aware_sim aware_eval aware_hal_can)
 add_library(aware_eval STATIC eval/trajectory_eval.cpp eval/lio_flight.cpp eval/stats.cpp)
 target_link_libraries(aware_eval PUBLIC aware_sim aware_board_common)
 
-# MCAP (written from its specification) and the flight recordings in it (aware sim --record, aware replay).
-add_library(aware_mcap STATIC mcap/mcap_writer.cpp mcap/mcap_reader.cpp)
-target_link_libraries(aware_mcap PUBLIC aware_core)
-add_library(aware_record STATIC record/json.cpp record/recorder.cpp)
-target_link_libraries(aware_record PUBLIC aware_mcap aware_board_common)
-
 # A closed-loop SIL flight: the simulated world around the SIL board, evaluated (aware sim, aware-sil).
 add_library(aware_sil_flight STATIC sil/flight.cpp sil/trace.cpp)
-target_link_libraries(aware_sil_flight PUBLIC aware_board_sil aware_sim aware_eval aware_quantize aware_record)
+target_link_libraries(aware_sil_flight PUBLIC aware_board_sil aware_sim aware_eval aware_quantize aware_board_record)
 add_library(aware_replay STATIC replay/replay.cpp)
 target_link_libraries(aware_replay PUBLIC aware_sil_flight)
 add_executable(aware-sil sil/main.cpp)

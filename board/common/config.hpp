@@ -35,6 +35,9 @@ struct Capacity {
   // Near-field memory: 0.1 m cells hit within 3 m of the vehicle (two 3 m walls of a 2 m passage,
   // floor and ceiling take about 6,000).
   static constexpr std::size_t kSfcNearCells = 8192;
+  // The boards' recorder (--record): 64 MiB between the cycle and the writer thread, about 8 s of
+  // full Avia scans if the disk stalls.
+  static constexpr std::size_t kRecordQueueBytes = std::size_t{64} << 20;
   static constexpr std::size_t kSfcPoints =
       kScanBlockPoints + kSfcNearCells + kSfcMapPoints + kUnseenAnchors * (2 * kUnseenPatchHalf + 1) * (2 * kUnseenPatchHalf + 1);
 };

@@ -23,7 +23,8 @@ const char* const kDefaults =
     "lidar_xyz_m = 0,0,0       # LiDAR origin in the body frame (m; x forward, y left, z up)\n"
     "lidar_time_offset_ms = 0  # true scan time = its stamp + this\n"
     "imu_rpy_deg = 0,0,0       # IMU orientation in the body frame (deg)\n"
-    "estimate_calibration = off  # or rotation,translation,time (any of them): refined online by the LIO\n";
+    "estimate_calibration = off  # or rotation,translation,time (any of them): refined online by the LIO\n"
+    "record = off              # or FILE.mcap: record the inputs and outputs (aware replay FILE.mcap)\n";
 
 namespace {
 
@@ -31,7 +32,7 @@ namespace {
 const char* const kKeyOrder[] = {"can",         "method",        "policy",        "sensor",
                                  "cpu",         "priority",      "lock_memory",   "duration",
                                  "rig_timeout", "lidar_rpy_deg", "lidar_xyz_m",   "lidar_time_offset_ms",
-                                 "imu_rpy_deg", "estimate_calibration"};
+                                 "imu_rpy_deg", "estimate_calibration", "record"};
 
 std::string trim(const std::string& t) {
   const auto a = t.find_first_not_of(" \t\r"), b = t.find_last_not_of(" \t\r");
@@ -154,6 +155,7 @@ bool resolve(const FcKeys& keys, FcConfig* out, std::string* error) {
   }
   c.can = value_of(keys, "can");
   c.policy = value_of(keys, "policy");
+  c.record = value_of(keys, "record") == "off" ? std::string() : value_of(keys, "record");
   c.effective = "# aware-fc configuration in effect\n";
   for (const char* k : kKeyOrder) c.effective += std::string(k) + " = " + value_of(keys, k) + "\n";
   *out = c;

@@ -26,6 +26,7 @@ struct FcKeys {
 // The configuration in effect, validated.
 struct FcConfig {
   std::string can, method, policy;
+  std::string record;  // "" : not recording
   const models::LidarModel* sensor = nullptr;
   int cpu = 1, priority = 80;
   bool lock_memory = true;

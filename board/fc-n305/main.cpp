@@ -53,6 +53,11 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "aware-fc: %s\n", error.c_str());
         return 2;
       }
+    } else if (a == "--record" && i + 1 < argc) {  // the same as record=FILE
+      if (!fc::parse_line(std::string("record = ") + argv[++i], "command line", &keys, &error)) {
+        std::fprintf(stderr, "aware-fc: %s\n", error.c_str());
+        return 2;
+      }
     } else if (a == "--jitter" && i + 1 < argc) {
       char why[256];
       if (!aware::parse_real("--jitter (s)", argv[++i], 0.001, 3600, &jitter_s, why, sizeof why)) {
@@ -105,6 +110,7 @@ int main(int argc, char** argv) {
   cfg.duration_s = c.duration_s;
   cfg.rig_timeout_s = c.rig_timeout_s > 0 ? c.rig_timeout_s : 1e9;
   cfg.periodic = true;
+  cfg.record_file = c.record.empty() ? nullptr : c.record.c_str();
   aware::board::HilReport rep;
   char why[256] = "";
   const int rc = aware::board::run_hil(cfg, &rep, why, sizeof(why));
@@ -113,9 +119,11 @@ int main(int argc, char** argv) {
     return rc;
   }
   std::printf("{\"major_frames\": %llu, \"deadline_misses\": %llu, \"scans\": %llu, \"setpoints_tx\": %llu, "
-              "\"wakeups\": %llu, \"wakeup_late_us_mean\": %.1f, \"wakeup_late_us_max\": %.1f}\n",
+              "\"wakeups\": %llu, \"wakeup_late_us_mean\": %.1f, \"wakeup_late_us_max\": %.1f, \"record_bytes\": %llu, "
+              "\"record_dropped\": %llu}\n",
               (unsigned long long)rep.major_frames, (unsigned long long)rep.deadline_misses,
               (unsigned long long)rep.scans, (unsigned long long)rep.setpoints_tx, (unsigned long long)rep.wakeups,
-              rep.wakeups ? rep.wakeup_late_sum_ns * 1e-3 / rep.wakeups : 0.0, rep.wakeup_late_max_ns * 1e-3);
+              rep.wakeups ? rep.wakeup_late_sum_ns * 1e-3 / rep.wakeups : 0.0, rep.wakeup_late_max_ns * 1e-3,
+              (unsigned long long)rep.record_bytes, (unsigned long long)rep.record_dropped);
   return 0;
 }

@@ -10,6 +10,7 @@
 #include <cstring>
 
 #include "board/common/options.hpp"
+#include "board/common/record_queue.hpp"
 #include "board/common/stack.hpp"
 #include "hal/can/open_bus.hpp"
 #include "hal/linux/monotonic_clock.hpp"
@@ -69,6 +70,7 @@ struct RigClock {
   TimeNs to_local(std::uint64_t rig_us) const { return TimeNs(static_cast<std::int64_t>(rig_us) * 1000 + offset_ns); }
 };
 RigClock g_rig;
+AsyncRecorder g_recorder;  // --record: started before the first cycle, stopped after the last
 
 void send(hal::CanBus* bus, const mc::MessageDef& def, const std::uint8_t* data) {
   hal::CanFrame f;
@@ -81,7 +83,7 @@ void send(hal::CanBus* bus, const mc::MessageDef& def, const std::uint8_t* data)
 }
 
 // Closes the scan being assembled: the stack gets it as a raw scan and the executive a trigger.
-void close_scan(HilState& s, StackExecutive& exec, HilReport* rep) {
+void close_scan(HilState& s, StackExecutive& exec, HilReport* rep, TimeNs now) {
   if (!s.scan_open) return;
   s.scan_open = false;
   auto& raw = s.stack.in.raw_scan;
@@ -90,6 +92,7 @@ void close_scan(HilState& s, StackExecutive& exec, HilReport* rep) {
   raw.edit().start = g_rig.to_local(s.scan_start_us);
   raw.edit().duration = DurationNs::from_s(s.scan_duration_s);
   raw.publish(raw.get().start);
+  if (g_recorder.running()) g_recorder.scan(raw.get(), now);
   s.scan_points.clear();
   ++rep->scans;
   exec.notify_scan();
@@ -109,11 +112,12 @@ class HilBoard {
   void send_outputs(); // setpoint every minor frame; estimate, status, timing after a major frame
   void run();          // until the duration, the rig's heartbeat stopping, or a signal
   void report();
+  TimeNs start_time() const { return t_start_; }
 
  private:
   void on_imu(const hal::CanFrame& f, TimeNs now);
   void on_pilot(const hal::CanFrame& f, TimeNs now);
-  void on_sector(const hal::CanFrame& f);
+  void on_sector(const hal::CanFrame& f, TimeNs now);
   void send_setpoint();
   void send_odometry();  // ODOMETRY, once per new IMU sample the stack has taken in
   void send_frame_reports();
@@ -149,6 +153,7 @@ void HilBoard::on_imu(const hal::CanFrame& f, TimeNs now) {
   in.stamps.imu = now;  // staleness on our own clock, not the rig's stamps
   in.stamps.imu_seen = true;
   ++rep_->imu_rx;
+  if (g_recorder.running()) g_recorder.imu(x, now);
 }
 
 void HilBoard::on_pilot(const hal::CanFrame& f, TimeNs now) {
@@ -158,18 +163,20 @@ void HilBoard::on_pilot(const hal::CanFrame& f, TimeNs now) {
     return;
   }
   auto& in = s_.stack.in;
-  in.pilot.publish(msg::PilotCommand{Vec3(m.v_m_s[0], m.v_m_s[1], m.v_m_s[2]), m.yaw_rate_rad_s}, now);
+  const msg::PilotCommand cmd{Vec3(m.v_m_s[0], m.v_m_s[1], m.v_m_s[2]), m.yaw_rate_rad_s};
+  in.pilot.publish(cmd, now);
   in.stamps.pilot = now;
   in.stamps.pilot_seen = true;
+  if (g_recorder.running()) g_recorder.pilot(cmd, now);
   ++rep_->pilot_rx;
 }
 
-void HilBoard::on_sector(const hal::CanFrame& f) {
+void HilBoard::on_sector(const hal::CanFrame& f, TimeNs now) {
   mc::SectorHeader h;
   const Status st = s_.sectors.push(f.data.data(), f.len, &h, s_.sector_points.data());
   if (st != Status::kOk || !g_rig.synced) return;  // no scan before the clocks are synced
   ++rep_->sectors_rx;
-  if (s_.scan_open && h.scan_seq != s_.scan_seq) close_scan(s_, exec_, rep_);  // its last sector was lost
+  if (s_.scan_open && h.scan_seq != s_.scan_seq) close_scan(s_, exec_, rep_, now);  // its last sector was lost
   if (!s_.scan_open) {
     s_.scan_open = true;
     s_.scan_seq = h.scan_seq;
@@ -181,7 +188,7 @@ void HilBoard::on_sector(const hal::CanFrame& f) {
     const float dt = static_cast<float>(h.sector_offset_us * 1e-6) + p.t_s;
     if (s_.scan_points.push_back(msg::TimedPoint{p.x, p.y, p.z, dt}) != Status::kOk) ++rep_->points_dropped;
   }
-  if (h.flags & 1u) close_scan(s_, exec_, rep_);
+  if (h.flags & 1u) close_scan(s_, exec_, rep_, now);
 }
 
 void HilBoard::receive() {
@@ -193,7 +200,7 @@ void HilBoard::receive() {
     } else if (f.id == mc::kPilot.id) {
       on_pilot(f, now);
     } else if (f.id == mc::kLidarBlock.id) {
-      on_sector(f);
+      on_sector(f, now);
     } else if (f.id == mc::kHeartbeat.id) {
       mc::HeartbeatMsg m;
       if (mc::decode(f.data.data(), f.len, &m) == Status::kOk && m.node_id == mc::kNodeHil) {
@@ -340,8 +347,17 @@ void HilBoard::sleep_to_next_minor() {
 void HilBoard::run() {
   while (!g_stop) {
     receive();
+    const std::uint64_t majors = exec_.status().major_frames, minors = exec_.status().minor_frames;
+    const TimeNs t_poll = clock_.now();
     exec_.poll(s_.stack);
     send_outputs();
+    // A recorded tick is a poll that ran a frame (the others change nothing); its outputs follow it.
+    if (g_recorder.running() && (exec_.status().minor_frames != minors || exec_.status().major_frames != majors)) {
+      const bool ran = exec_.status().major_frames != majors;
+      g_recorder.tick(t_poll);
+      g_recorder.outputs(s_.stack, exec_.status().major_frames, t_poll, ran,
+                         ran ? (clock_.now() - t_poll).to_ms() : 0.0);
+    }
     const TimeNs now = clock_.now();
     if (cfg_.duration_s > 0 && (now - t_start_).to_s() >= cfg_.duration_s) break;
     if (rig_seen_ && (now - last_rig_).to_s() > cfg_.rig_timeout_s) {
@@ -359,6 +375,36 @@ void HilBoard::report() {
   rep_->sector_crc_failures = s_.sectors.stats().crc_failures;
   rep_->sectors_abandoned = s_.sectors.stats().abandoned;
   rep_->duplicates = s_.sectors.stats().duplicates;
+}
+
+bool start_recording(const HilConfig& cfg, TimeNs board_start, char* why, std::size_t why_len) {
+  record::RecordConfig rc;
+  rc.board = cfg.periodic ? "fc" : "hil";
+  rc.method = cfg.method;
+  rc.sensor = cfg.sensor.name;
+  rc.mount = cfg.mount;
+  rc.obs_guide_ratio = StackConfig{}.observability.guide_ratio;
+  rc.clock = "wall";
+  rc.start_ns = board_start.ns;
+  rc.extra = {{"can", cfg.can}};
+  std::string policy;
+  if (method_uses_policy(cfg.method)) {
+    const char* file = cfg.policy_file != nullptr ? cfg.policy_file : kDefaultPolicyFile;
+    if (std::FILE* f = std::fopen(file, "rb")) {
+      char buf[65536];
+      for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, f)) > 0;) policy.append(buf, n);
+      std::fclose(f);
+    }
+    const char* slash = std::strrchr(file, '/');
+    rc.policy_name = slash != nullptr ? slash + 1 : file;
+  }
+  std::string error;
+  if (!g_recorder.start(cfg.record_file, rc, rc.policy_name.empty() ? nullptr : &policy, Capacity::kRecordQueueBytes,
+                        &error)) {
+    std::snprintf(why, why_len, "%s", error.c_str());
+    return false;
+  }
+  return true;
 }
 
 }  // namespace
@@ -389,9 +435,24 @@ int run_hil(const HilConfig& cfg, HilReport* rep, char* why, std::size_t why_len
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   HilBoard board(cfg, s, bus, rep);
+  if (cfg.record_file != nullptr && !start_recording(cfg, board.start_time(), why, why_len)) return 2;
   if (!cfg.quiet) std::fprintf(stderr, "aware-hil: executive up on %s, method %s\n", cfg.can, cfg.method);
   board.run();
   board.report();
+  if (g_recorder.running()) {
+    std::string error;
+    const bool ok = g_recorder.stop(&error);
+    const RecordQueueStats q = g_recorder.stats();
+    rep->record_records = q.queued;
+    rep->record_dropped = q.dropped;
+    rep->record_dropped_scans = q.dropped_scans;
+    rep->record_bytes = g_recorder.bytes_written();
+    rep->record_queue_high_water = q.high_water_bytes;
+    if (!ok) {
+      std::snprintf(why, why_len, "%s", error.c_str());
+      return 1;
+    }
+  }
   return 0;
 }
 

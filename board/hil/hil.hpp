@@ -28,6 +28,7 @@ struct HilConfig {
   double rig_timeout_s = 3.0;         // the rig is gone after this long without its heartbeat
   bool quiet = false;
   bool periodic = false;              // flight board: clock_nanosleep to each minor frame, no poll()
+  const char* record_file = nullptr;  // --record FILE.mcap: inputs and outputs (board/common/record_queue.hpp)
 };
 
 struct HilReport {
@@ -39,6 +40,9 @@ struct HilReport {
   std::int64_t wakeup_late_max_ns = 0, wakeup_late_sum_ns = 0;
   // ODOMETRY frames sent, and their latency from the IMU stamp (50 us bins up to 50 ms, then the last bin).
   std::uint64_t odometry_tx = 0;
+  // --record: records queued by the cycle, dropped on a full queue, bytes on disk.
+  std::uint64_t record_records = 0, record_dropped = 0, record_dropped_scans = 0, record_bytes = 0;
+  std::size_t record_queue_high_water = 0;
   std::int64_t odometry_latency_max_us = 0;
   std::array<std::uint32_t, 1000> odometry_latency_hist{};
   void note_odometry_latency(std::int64_t us) {

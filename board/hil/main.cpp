@@ -12,7 +12,9 @@ namespace {
 const char* kUsage =
     "usage: aware-hil [--can udp[:GROUP[:PORT[:TTL]]]|socketcan:IFACE] [--method METHOD] [--policy FILE]\n"
     "                 [--sensor avia|mid70|mid360] [--mount KEYS|FILE] [--duration SECONDS]\n"
-    "                 [--rig-timeout SECONDS] [--quiet]\n"
+    "                 [--rig-timeout SECONDS] [--record FILE.mcap] [--quiet]\n"
+    "  --record FILE.mcap: every input and output of the stack (MCAP, JSON channels Foxglove shows),\n"
+    "  written by a thread off the cycle; aware replay FILE.mcap flies the stack on it again.\n"
     "  --mount: the sensors' mount (lidar_rpy_deg=R,P,Y lidar_xyz_m=X,Y,Z lidar_time_offset_ms=T\n"
     "  imu_rpy_deg=R,P,Y estimate_calibration=LIST, or a file of key = value lines), as in aware sim\n"
     "  and aware-fc; LIST: off or any of rotation, translation, time, refined online by the LIO.\n"
@@ -37,6 +39,8 @@ int main(int argc, char** argv) {
       cfg.can = argv[++i];
     } else if (v && a == "--method") {
       cfg.method = argv[++i];
+    } else if (v && a == "--record") {
+      cfg.record_file = argv[++i];
     } else if (v && a == "--policy") {
       cfg.policy_file = argv[++i];
     } else if (v && a == "--mount") {
@@ -75,12 +79,14 @@ int main(int argc, char** argv) {
   std::printf("{\"major_frames\": %llu, \"deadline_misses\": %llu, \"scans\": %llu, \"imu_rx\": %llu, \"pilot_rx\": %llu, "
               "\"sectors_rx\": %llu, \"setpoints_tx\": %llu, \"frames_malformed\": %llu, \"sector_crc_failures\": %llu, "
               "\"sectors_abandoned\": %llu, \"duplicates\": %llu, \"points_dropped\": %llu, \"odometry_tx\": %llu, "
-              "\"odometry_latency_p99_us\": %.0f, \"odometry_latency_max_us\": %lld}\n",
+              "\"odometry_latency_p99_us\": %.0f, \"odometry_latency_max_us\": %lld, \"record_records\": %llu, "
+              "\"record_dropped\": %llu, \"record_bytes\": %llu, \"record_queue_high_water\": %zu}\n",
               (unsigned long long)r.major_frames, (unsigned long long)r.deadline_misses, (unsigned long long)r.scans,
               (unsigned long long)r.imu_rx, (unsigned long long)r.pilot_rx, (unsigned long long)r.sectors_rx,
               (unsigned long long)r.setpoints_tx, (unsigned long long)r.frames_malformed,
               (unsigned long long)r.sector_crc_failures, (unsigned long long)r.sectors_abandoned,
               (unsigned long long)r.duplicates, (unsigned long long)r.points_dropped, (unsigned long long)r.odometry_tx,
-              r.odometry_latency_p99_us(), (long long)r.odometry_latency_max_us);
+              r.odometry_latency_p99_us(), (long long)r.odometry_latency_max_us, (unsigned long long)r.record_records,
+              (unsigned long long)r.record_dropped, (unsigned long long)r.record_bytes, r.record_queue_high_water);
   return 0;
 }

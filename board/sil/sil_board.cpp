@@ -55,6 +55,8 @@ void SilBoard::set_pilot_velocity(const Vec3& v_world_m_s) {
   p.publish(clock_.now());
 }
 
+void SilBoard::set_pilot(const msg::PilotCommand& c) { stack_->in.pilot.publish(c, clock_.now()); }
+
 void SilBoard::pilot_heard() {
   stack_->in.stamps.pilot = clock_.now();
   stack_->in.stamps.pilot_seen = true;

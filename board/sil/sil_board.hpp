@@ -55,6 +55,7 @@ class SilBoard {
   // Inputs.
   void push_imu(const msg::ImuSample& m);
   void set_pilot_velocity(const Vec3& v_world_m_s);
+  void set_pilot(const msg::PilotCommand& c);  // velocity and yaw rate (a replay of a CAN pilot)
   void pilot_heard();  // the pilot's link delivered a command now
   RawScanMsg& scan_buffer() { return stack_->in.raw_scan.edit(); }
   void publish_scan(TimeNs start, DurationNs duration);  // the buffer's points; triggers a major frame

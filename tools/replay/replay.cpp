@@ -14,9 +14,9 @@
 #include "board/common/options.hpp"
 #include "board/sil/sil_board.hpp"
 #include "tools/eval/trajectory_eval.hpp"
-#include "tools/mcap/mcap.hpp"
-#include "tools/record/json.hpp"
-#include "tools/record/recorder.hpp"
+#include "hal/mcap/mcap.hpp"
+#include "hal/mcap/json.hpp"
+#include "board/common/recorder.hpp"
 #include "tools/sil/trace.hpp"
 #include "tools/sim/world.hpp"
 
@@ -157,6 +157,7 @@ bool Replayer::start() {
       }
     }
   }
+  board_.set_time(TimeNs(rc_.start_ns));  // the executive's minor frames count from the board's start
   if (!board_.init(sc, policy.empty() ? nullptr : policy.c_str(), nullptr, w, sizeof w)) {
     fatal_ = w;
     return false;
@@ -273,7 +274,7 @@ bool Replayer::on_message(const mcap::Message& m) {
         ++bad_messages_;
         return true;
       }
-      board_.set_pilot_velocity(Vec3(p[0], p[1], p[2]));
+      board_.set_pilot({Vec3(p[0], p[1], p[2]), v.number_or("yaw_rate_rad_s", 0.0)});
       ++pilot_;
       return true;
     }

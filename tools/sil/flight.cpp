@@ -19,7 +19,7 @@
 #include "tools/eval/stats.hpp"
 #include "tools/eval/trajectory_eval.hpp"
 #include "tools/quantize/states_io.hpp"
-#include "tools/record/recorder.hpp"
+#include "board/common/recorder.hpp"
 #include "tools/sil/trace.hpp"
 #include "tools/sim/planner.hpp"
 #include "tools/sim/world.hpp"
@@ -151,7 +151,7 @@ class Flight {
   sim::StampedPose truth_at(double t_s) const;
   Eigen::Vector3d v_true_at_scan_ = Eigen::Vector3d::Zero();
   TimeNs last_recorded_{-1};
-  // --record: every input the board takes and every output, in the board's order (tools/record).
+  // --record: every input the board takes and every output, in the board's order (board/common/recorder.hpp).
   std::optional<record::Recorder> rec_;
   TimeNs board_t_{};  // the board clock's last setting: the recording's log time
   void set_board_time(TimeNs t) {

@@ -1,4 +1,4 @@
-// Flight recordings in MCAP (tools/mcap): what went into the onboard stack (IMU samples, LiDAR scans,
+// Flight recordings in MCAP (hal/mcap): what went into the onboard stack (IMU samples, LiDAR scans,
 // pilot commands, the board's minor-frame ticks and injected faults, in the order the board saw
 // them) and what came out (setpoints, odometry at scan and IMU rate, status, timing), as JSON
 // channels with JSON schemas that Foxglove shows, plus the stack's configuration (metadata
@@ -9,7 +9,7 @@
 #include <string>
 
 #include "board/common/stack.hpp"
-#include "tools/mcap/mcap.hpp"
+#include "hal/mcap/mcap.hpp"
 
 namespace aware::record {
 
@@ -37,6 +37,7 @@ struct RecordConfig {
   double obs_guide_ratio = 0.0;
   std::string clock = "sim";  // sim: the flight is a function of its inputs; a replay reproduces it bit for bit
   std::string policy_name;    // the attachment's name, "" without a policy
+  std::int64_t start_ns = 0;  // the board's clock when its executive started (its minor frames count from it)
   // The simulator's world from the LIO's frame (sim only): est.tum is written in the world frame.
   bool has_world_lio = false;
   double world_lio[12] = {1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0};  // rotation row-major, then translation (m)
@@ -50,7 +51,20 @@ std::string encode_setpoint(const msg::Setpoint& s);
 std::string encode_odometry(const msg::Odometry& o);
 std::string encode_pose(const msg::Odometry& o);  // foxglove.PoseInFrame
 std::string encode_imu_odometry(const msg::ImuOdometry& o);
-std::string encode_status(const board::Stack& s);
+// The status as a plain copy: the boards' recorder queues it from the cycle and encodes it later.
+struct StatusSnapshot {
+  msg::SafeAction action = msg::SafeAction::kNone;
+  std::uint32_t health_flags = 0;
+  Mode exec_mode = Mode::kNominal;
+  msg::HoldReason hold_reason = msg::HoldReason::kNone;
+  bool push_refused = false;
+  std::uint8_t lio_phase = 0;
+  double lio_matched_frac = 0.0, lambda_obs = 0.0;
+  int lio_degenerate_dirs = 0;
+  std::uint64_t lio_resets = 0, lio_divergences = 0, major_frames = 0, deadline_misses = 0, safe_mode_entries = 0;
+};
+StatusSnapshot status_of(const board::Stack& s);
+std::string encode_status(const StatusSnapshot& s);
 
 // After each board poll: the outputs published since the last call, each once.
 struct OutputCursor {
@@ -72,7 +86,7 @@ void collect_outputs(const board::Stack& s, std::uint64_t major_frames, OutputCu
   if (t.imu_odometry.seq() != c->imu_odometry && t.imu_odometry.get().valid)
     emit(OutputKind::kOutImuOdometry, encode_imu_odometry(t.imu_odometry.get()));
   c->imu_odometry = t.imu_odometry.seq();
-  if (major_frames != c->majors) emit(OutputKind::kOutStatus, encode_status(s));
+  if (major_frames != c->majors) emit(OutputKind::kOutStatus, encode_status(status_of(s)));
   c->majors = major_frames;
 }
 
@@ -97,13 +111,20 @@ class Recorder {
   void pilot_command(const msg::PilotCommand& p, TimeNs board_now);
   void pilot_heard(TimeNs board_now);
   void tick(TimeNs t);  // the board's clock set to t, then one executive poll
-  void scan(const board::RawScanMsg& raw, TimeNs board_now);  // clock set to board_now, the scan published
+  // The board's clock set to board_now, then the scan published.
+  void scan(TimeNs start, DurationNs duration, const tasks::TimedPoint* points, std::size_t n, TimeNs board_now);
+  void scan(const board::RawScanMsg& raw, TimeNs board_now) {
+    scan(raw.start, raw.duration, raw.points.begin(), raw.points.size(), board_now);
+  }
   void clock_jump(TimeNs board_now, DurationNs d);
   void stall(TimeNs board_now, DurationNs d);
   void lio_kick(TimeNs board_now, const Vec3& dp_world_m, const Vec3& dv_world_m_s, double dyaw_rad);
   // Outputs after a poll; the major frame's length on the board's clock and the wall when one ran.
   void outputs(const board::Stack& s, std::uint64_t major_frames, TimeNs board_now, bool major_ran, double clock_ms,
                double wall_ms);
+  // The same, one by one (the boards' queue, board/common/record_queue.hpp).
+  void output(OutputKind k, const std::string& json, TimeNs board_now) { put(out_[static_cast<int>(k)], board_now, json); }
+  void timing(double clock_ms, double wall_ms, TimeNs board_now);
   void truth(const TruthSample& t, TimeNs board_now);
   bool close(std::string* error);
 

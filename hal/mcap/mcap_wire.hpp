@@ -7,7 +7,7 @@
 #include <cstring>
 #include <string>
 
-#include "tools/mcap/mcap.hpp"
+#include "hal/mcap/mcap.hpp"
 
 namespace aware::mcap::wire {
 

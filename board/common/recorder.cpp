@@ -1,11 +1,11 @@
-#include "tools/record/recorder.hpp"
+#include "board/common/recorder.hpp"
 
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 
-#include "tools/record/json.hpp"
+#include "hal/mcap/json.hpp"
 
 namespace aware::record {
 namespace {
@@ -95,7 +95,8 @@ mcap::KeyValues encode_config(const RecordConfig& c) {
                         {"mount.estimate_calibration", models::calibration_list(c.mount).c_str()},
                         {"obs_guide_ratio", json::number(c.obs_guide_ratio)},
                         {"clock", c.clock},
-                        {"policy", c.policy_name}};
+                        {"policy", c.policy_name},
+                        {"start_ns", std::to_string(c.start_ns)}};
   if (c.has_world_lio) {
     std::string w;
     for (int i = 0; i < 12; ++i) {
@@ -130,6 +131,7 @@ bool decode_config(const mcap::KeyValues& kv, RecordConfig* c, std::string* why)
   c->sensor = *get("sensor");
   c->clock = *get("clock");
   if (const std::string* p = get("policy")) c->policy_name = *p;
+  if (const std::string* p = get("start_ns")) c->start_ns = std::strtoll(p->c_str(), nullptr, 10);
   char w[256];
   if (!parse_three(*get("mount.lidar_rpy_deg"), c->mount.lidar_rpy_deg) ||
       !parse_three(*get("mount.lidar_xyz_m"), c->mount.lidar_xyz_m) ||
@@ -203,26 +205,46 @@ std::string encode_imu_odometry(const msg::ImuOdometry& o) {
       .done();
 }
 
-std::string encode_status(const board::Stack& s) {
+StatusSnapshot status_of(const board::Stack& s) {
+  StatusSnapshot x;
   const auto& h = s.topics.health.get();
   const tasks::LioStatus& ls = s.tasks.lio.status();
-  const ExecStatus* es = s.diag.exec_status;
-  const auto& w = s.topics.weights.get();
+  x.action = h.action;
+  x.health_flags = h.flags;
+  x.exec_mode = h.exec_mode;
+  x.hold_reason = s.diag.hold_reason;
+  x.push_refused = s.diag.push_refused;
+  x.lio_phase = static_cast<std::uint8_t>(ls.phase);
+  x.lio_matched_frac = ls.matched_frac;
+  x.lio_degenerate_dirs = ls.degenerate_directions;
+  x.lio_resets = ls.resets;
+  x.lio_divergences = ls.divergences;
+  x.lambda_obs = s.topics.weights.get().lambda_obs;
+  if (const ExecStatus* es = s.diag.exec_status) {
+    x.major_frames = es->major_frames;
+    x.deadline_misses = es->deadline_misses;
+    x.safe_mode_entries = es->safe_mode_entries;
+  }
+  return x;
+}
+
+std::string encode_status(const StatusSnapshot& s) {
+  const auto i = [](std::uint64_t v) { return static_cast<std::int64_t>(v); };
   return json::Out()
-      .str("safe_action", msg::to_string(h.action))
-      .integer("health_flags", h.flags)
-      .str("exec_mode", to_string(h.exec_mode))
-      .str("hold_reason", msg::to_string(s.diag.hold_reason))
-      .boolean("push_refused", s.diag.push_refused)
-      .integer("lio_phase", static_cast<int>(ls.phase))
-      .num("lio_matched_frac", ls.matched_frac)
-      .integer("lio_degenerate_dirs", ls.degenerate_directions)
-      .integer("lio_resets", static_cast<std::int64_t>(ls.resets))
-      .integer("lio_divergences", static_cast<std::int64_t>(ls.divergences))
-      .num("lambda_obs", w.lambda_obs)
-      .integer("major_frames", es ? static_cast<std::int64_t>(es->major_frames) : 0)
-      .integer("deadline_misses", es ? static_cast<std::int64_t>(es->deadline_misses) : 0)
-      .integer("safe_mode_entries", es ? static_cast<std::int64_t>(es->safe_mode_entries) : 0)
+      .str("safe_action", msg::to_string(s.action))
+      .integer("health_flags", s.health_flags)
+      .str("exec_mode", to_string(s.exec_mode))
+      .str("hold_reason", msg::to_string(s.hold_reason))
+      .boolean("push_refused", s.push_refused)
+      .integer("lio_phase", s.lio_phase)
+      .num("lio_matched_frac", s.lio_matched_frac)
+      .integer("lio_degenerate_dirs", s.lio_degenerate_dirs)
+      .integer("lio_resets", i(s.lio_resets))
+      .integer("lio_divergences", i(s.lio_divergences))
+      .num("lambda_obs", s.lambda_obs)
+      .integer("major_frames", i(s.major_frames))
+      .integer("deadline_misses", i(s.deadline_misses))
+      .integer("safe_mode_entries", i(s.safe_mode_entries))
       .done();
 }
 
@@ -348,21 +370,21 @@ void Recorder::pilot_heard(TimeNs now) { put(heard_, now, json::Out().integer("t
 
 void Recorder::tick(TimeNs t) { put(tick_, t, json::Out().integer("t_ns", t.ns).done()); }
 
-void Recorder::scan(const board::RawScanMsg& raw, TimeNs now) {
+void Recorder::scan(TimeNs start, DurationNs duration, const tasks::TimedPoint* points, std::size_t n, TimeNs now) {
   static_assert(sizeof(tasks::TimedPoint) == 16, "the point layout below is x, y, z, dt_s as float32");
   const std::string fields =
       R"([{"name":"x","offset":0,"type":7},{"name":"y","offset":4,"type":7},{"name":"z","offset":8,"type":7},)"
       R"({"name":"dt_s","offset":12,"type":7}])";
   put(lidar_, now,
       json::Out()
-          .stamp("timestamp", raw.start.ns)
+          .stamp("timestamp", start.ns)
           .str("frame_id", "lidar")
           .raw("pose", R"({"position":{"x":0,"y":0,"z":0},"orientation":{"x":0,"y":0,"z":0,"w":1}})")
           .integer("point_stride", 16)
           .raw("fields", fields)
-          .str("data", json::base64(raw.points.begin(), raw.points.size() * sizeof(tasks::TimedPoint)))
-          .integer("start_ns", raw.start.ns)
-          .integer("duration_ns", raw.duration.ns)
+          .str("data", json::base64(points, n * sizeof(tasks::TimedPoint)))
+          .integer("start_ns", start.ns)
+          .integer("duration_ns", duration.ns)
           .integer("board_time_ns", now.ns)
           .done());
 }
@@ -389,7 +411,11 @@ void Recorder::outputs(const board::Stack& s, std::uint64_t major_frames, TimeNs
                        double wall_ms) {
   collect_outputs(s, major_frames, &cursor_,
                   [&](OutputKind k, const std::string& json) { put(out_[static_cast<int>(k)], now, json); });
-  if (major_ran) put(timing_, now, json::Out().num("major_frame_ms", clock_ms).num("major_frame_wall_ms", wall_ms).done());
+  if (major_ran) timing(clock_ms, wall_ms, now);
+}
+
+void Recorder::timing(double clock_ms, double wall_ms, TimeNs now) {
+  put(timing_, now, json::Out().num("major_frame_ms", clock_ms).num("major_frame_wall_ms", wall_ms).done());
 }
 
 void Recorder::truth(const TruthSample& t, TimeNs now) { put(truth_, now, encode_truth(t)); }

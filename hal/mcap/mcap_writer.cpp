@@ -1,8 +1,8 @@
 #include <cstring>
 
 #include "core/crc.hpp"
-#include "tools/mcap/mcap.hpp"
-#include "tools/mcap/mcap_wire.hpp"
+#include "hal/mcap/mcap.hpp"
+#include "hal/mcap/mcap_wire.hpp"
 
 namespace aware::mcap {
 

@@ -1,4 +1,4 @@
-// The MCAP writer and reader (tools/mcap) and the recordings' JSON (tools/record/json): a round trip,
+// The MCAP writer and reader (hal/mcap) and the recordings' JSON (hal/mcap/json): a round trip,
 // every truncation of a file, a damaged chunk, and doubles that read back to the same bits.
 #include <catch2/catch.hpp>
 
@@ -11,8 +11,8 @@
 #include <random>
 #include <string>
 
-#include "tools/mcap/mcap.hpp"
-#include "tools/record/json.hpp"
+#include "hal/mcap/mcap.hpp"
+#include "hal/mcap/json.hpp"
 
 using namespace aware;
 

@@ -1,4 +1,4 @@
-#include "tools/record/json.hpp"
+#include "hal/mcap/json.hpp"
 
 #include <cerrno>
 #include <cmath>
