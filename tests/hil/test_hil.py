@@ -4,7 +4,8 @@ as two processes on one multicast group.
 
 clean  the same short flight as `aware sim` with the same LiDAR decimation: the metrics agree
        within the stated tolerance (APE RMSE within 5 cm of each other and both under 10 cm in the
-       feature-rich building scene; path length within 15 %), no frame lost or refused.
+       feature-rich building scene; path length within 15 %), no frame lost or refused. The
+       executive records the flight (--record) and `aware replay` feeds every recorded input back.
 mount  a 30 deg pitched-down LiDAR, offset from the body origin, told to both processes with --mount
        (the configuration aware sim and aware-fc read too): it flies as well as a level one.
 faults the rig drops, duplicates and corrupts a few per cent of its frames and withholds the pilot
@@ -72,7 +73,19 @@ def main():
         return 77
     tmp = tempfile.mkdtemp(prefix="aware_hil_")
     if MODE == "clean":
-        hil, ex = hil_flight(f"{tmp}/hil", [])
+        hil, ex = hil_flight(f"{tmp}/hil", [], ["--record", f"{tmp}/hil.mcap"])
+        rep = subprocess.run([f"{BIN}/aware", "replay", f"{tmp}/hil.mcap", "--out", f"{tmp}/replay"],
+                             capture_output=True, text=True, timeout=120)
+        assert rep.returncode == 0, f"aware replay failed: {rep.stderr}"
+        r = json.load(open(f"{tmp}/replay/metrics.json"))
+        print(f"recording: {ex['record_bytes']} bytes, {ex['record_records']} records, {ex['record_dropped']} dropped, "
+              f"queue high water {ex['record_queue_high_water']} bytes; replay {r['replay_speed']:.1f}x real time, "
+              f"{r['replay_outputs_compared']} outputs compared ({r['replay_outputs_differ']} differ: the board's "
+              f"compute took real time)")
+        # Everything the executive took in is in the recording and replays: the same samples, scans, commands.
+        assert ex["record_dropped"] == 0 and r["recording_complete"], (ex["record_dropped"], r["recording_problem"])
+        assert (r["imu_samples"], r["scans"], r["pilot_commands"]) == (ex["imu_rx"], ex["scans"], ex["pilot_rx"]), r
+        assert not r["diverged"] and r["lio_resets"] == 0 and r["bad_messages"] == 0, r
         sil_dir = f"{tmp}/sil"
         subprocess.run([f"{BIN}/aware", "sim", "--scene", "building", "--method", "static:500", "--duration",
                         str(DURATION), "--lidar-points", "3500", "--out", sil_dir], check=True, capture_output=True)
