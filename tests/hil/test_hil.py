@@ -5,7 +5,8 @@ as two processes on one multicast group.
 clean  the same short flight as `aware sim` with the same LiDAR decimation: the metrics agree
        within the stated tolerance (APE RMSE within 5 cm of each other and both under 10 cm in the
        feature-rich building scene; path length within 15 %), no frame lost or refused. The
-       executive records the flight (--record) and `aware replay` feeds every recorded input back.
+       executive and the rig record the flight (--record); `aware replay` feeds every recorded input
+       back (the rig's recording, with its truth, gives the replayed stack's APE).
 mount  a 30 deg pitched-down LiDAR, offset from the body origin, told to both processes with --mount
        (the configuration aware sim and aware-fc read too): it flies as well as a level one.
 faults the rig drops, duplicates and corrupts a few per cent of its frames and withholds the pilot
@@ -73,7 +74,14 @@ def main():
         return 77
     tmp = tempfile.mkdtemp(prefix="aware_hil_")
     if MODE == "clean":
-        hil, ex = hil_flight(f"{tmp}/hil", [], ["--record", f"{tmp}/hil.mcap"])
+        hil, ex = hil_flight(f"{tmp}/hil", ["--record", f"{tmp}/rig.mcap"], ["--record", f"{tmp}/hil.mcap"])
+        # The rig's recording (what it sent, and the truth) flies a stack on a laptop, evaluated.
+        rig = subprocess.run([f"{BIN}/aware", "replay", f"{tmp}/rig.mcap", "--method", "static:500", "--out",
+                              f"{tmp}/rig_replay"], capture_output=True, text=True, timeout=120)
+        assert rig.returncode == 0, f"aware replay of the rig's recording failed: {rig.stderr}"
+        rr = json.load(open(f"{tmp}/rig_replay/metrics.json"))
+        print(f"rig recording replayed: APE RMSE {rr['ape_rmse_m']} m over {rr['path_length_m']} m, {rr['scans']} scans")
+        assert rr["scans"] == ex["scans"] and rr["ape_rmse_m"] is not None and rr["ape_rmse_m"] < 0.10, rr
         rep = subprocess.run([f"{BIN}/aware", "replay", f"{tmp}/hil.mcap", "--out", f"{tmp}/replay"],
                              capture_output=True, text=True, timeout=120)
         assert rep.returncode == 0, f"aware replay failed: {rep.stderr}"

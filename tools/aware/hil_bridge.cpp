@@ -20,7 +20,9 @@ int cmd_hil_bridge(const std::vector<std::string>& args) {
       "  setpoints in; writes DIR/metrics.json, gt.tum, est.tum like aware sim. --lidar-points: points per\n"
       "  scan on the bus (default 3500, about half of 5 Mbit/s; 1600 for 2 Mbit/s: aware can load).\n"
       "  Faults: drop / duplicate / corrupt a fraction P of outgoing frames; --pilot-loss withholds the\n"
-      "  pilot for 2 s at mid-flight. Start aware-hil first; the bridge waits 5 s for its heartbeat.\n";
+      "  pilot for 2 s at mid-flight. Start aware-hil first; the bridge waits 5 s for its heartbeat.\n"
+      "  --record FILE.mcap: what the rig sent (IMU, pilot, scans as aware-hil assembles them) and the\n"
+      "  truth at every scan end; aware replay FILE.mcap --method M flies a stack on it (APE against the truth).\n";
   hil::BridgeConfig cfg;
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
@@ -35,6 +37,8 @@ int cmd_hil_bridge(const std::vector<std::string>& args) {
       cfg.pilot_loss = true;
     } else if (v && a == "--out") {
       cfg.out_dir = args[++i];
+    } else if (v && a == "--record") {
+      cfg.record_file = args[++i];
     } else if (v && a == "--can") {
       cfg.can = args[++i];
     } else if (v && a == "--scene") {

@@ -17,6 +17,7 @@
 #include <thread>
 #include <vector>
 
+#include "board/common/recorder.hpp"
 #include "core/math.hpp"
 #include "hal/can/open_bus.hpp"
 #include "models/can/typed.hpp"
@@ -178,7 +179,34 @@ class Rig {
   double next_fc_log_s_ = 0.0;
   std::vector<mc::SectorPoint> sector_;
   std::array<std::array<std::uint8_t, 64>, mc::kMaxTransferFrames> frames_buf_{};
+  // --record: what the rig sent (before the bus's quantisation) and the truth, on the rig's clock.
+  std::optional<record::Recorder> rec_;
+  std::vector<tasks::TimedPoint> rec_points_;
+  bool have_pending_truth_ = false;
+  record::TruthSample pending_truth_{};  // the last scan's end: written once its estimate can be out
+  static TimeNs rig_ns(double t_s) { return TimeNs(static_cast<std::int64_t>(us_of(t_s)) * 1000); }
+  bool open_recording(std::string* error);
 };
+
+bool Rig::open_recording(std::string* error) {
+  record::RecordConfig rc;
+  rc.board = "rig";
+  rc.method.clear();  // the rig does not know what the executive flies: aware replay --method says
+  rc.sensor = cfg_.sensor.name;
+  rc.mount = cfg_.mount;
+  rc.obs_guide_ratio = tasks::ObservabilityConfig{}.guide_ratio;
+  rc.clock = "wall";
+  rc.start_ns = rig_ns(0.0).ns;
+  rc.has_world_lio = true;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) rc.world_lio[3 * r + c] = T_WL_.linear()(r, c);
+    rc.world_lio[9 + r] = T_WL_.translation()[r];
+  }
+  rc.extra = {{"scene", cfg_.scene}, {"seed", std::to_string(cfg_.seed)}, {"realism", cfg_.realism.name},
+              {"can", cfg_.can}, {"lidar_points", std::to_string(cfg_.lidar_points)}};
+  rec_.emplace();
+  return rec_->open(cfg_.record_file, rc, nullptr, error);
+}
 
 int Rig::open(std::string* error) {
   if (cfg_.out_dir.empty()) {
@@ -213,6 +241,7 @@ int Rig::open(std::string* error) {
   hold_.yaw_rad = fl_.yaw0_rad;
   current_ = hold_;
   fault_t_ = kHover_s + cfg_.duration_s / 2;
+  if (!cfg_.record_file.empty() && !open_recording(error)) return 2;
   return 0;
 }
 
@@ -324,7 +353,13 @@ void Rig::send_pilot_and_heartbeat(const sim::QuadState& s) {
     for (int i = 0; i < 3; ++i) m.v_m_s[i] = v[i];
     m.seq = pilot_seq_++;
     std::uint8_t d[64];
-    if (!lost && mc::encode(m, d)) bus_->send(mc::kPilot, d);
+    if (!lost && mc::encode(m, d)) {
+      bus_->send(mc::kPilot, d);
+      if (rec_) {
+        rec_->pilot_command({v, 0.0}, rig_ns(s.t_s));
+        rec_->pilot_heard(rig_ns(s.t_s));
+      }
+    }
   }
   if (s.t_s + 1e-9 >= next_hb_) {
     next_hb_ += 0.1;
@@ -372,6 +407,7 @@ void Rig::send_imu(const sim::ImuSample& m) {
   x.seq = imu_seq_++;
   std::uint8_t d[64];
   if (mc::encode(x, d)) bus_->send(mc::kImu, d);
+  if (rec_) rec_->imu({TimeNs(static_cast<std::int64_t>(x.stamp_us) * 1000), m.gyro_rps, m.accel_mps2}, rig_ns(m.t_s));
   const sim::QuadState& s = fl_.world->vehicle().state();
   v_body_by_imu_us_[x.stamp_us] = s.q_world_body.conjugate() * s.v_world_mps;
   while (!v_body_by_imu_us_.empty() && v_body_by_imu_us_.begin()->first + 2000000 < x.stamp_us) {
@@ -405,6 +441,7 @@ void Rig::send_scan() {  // decimated to the bus budget, in 5 ms sectors
   const double stamp_s = stamps_->scan_stamp_s(frame_.t0_s);
   constexpr int kSectors = 20;
   const double sector_s = period_s / kSectors;
+  rec_points_.clear();
   for (int sct = 0; sct < kSectors; ++sct) {
     sector_.clear();
     for (std::size_t i = 0; i < n; i += stride) {
@@ -433,8 +470,16 @@ void Rig::send_scan() {  // decimated to the bus budget, in 5 ms sectors
     ++sectors_tx_;
     lidar_frames_tx_ += static_cast<std::uint64_t>(nf);
     points_tx_ += sector_.size();
+    if (rec_) {  // as aware-hil puts the scan together: the sector's offset plus the point's time in it
+      for (const auto& p : sector_)
+        rec_points_.push_back({p.x, p.y, p.z, static_cast<float>(h.sector_offset_us * 1e-6) + p.t_s});
+    }
   }
   ++scan_seq_;
+  if (rec_) {
+    rec_->scan(TimeNs(static_cast<std::int64_t>(us_of(stamp_s)) * 1000), DurationNs::from_s(period_s),
+               rec_points_.data(), rec_points_.size(), rig_ns(frame_.t0_s + period_s));
+  }
 }
 
 void Rig::record_safety() {
@@ -460,6 +505,18 @@ void Rig::fly() {
     truth_by_stamp_[us_of(t_end)] = frame_.truth.back();
     apply_estimate();
     record_safety();
+    if (rec_) {  // the previous scan's truth, now that the executive has had a frame for it
+      if (have_pending_truth_) rec_->truth(pending_truth_, rig_ns(t_end));
+      const sim::StampedPose& tr = frame_.truth.back();
+      pending_truth_.t_s = static_cast<double>(us_of(tr.t_s)) * 1e-6;  // on the rig's clock, as the estimates
+      for (int i = 0; i < 3; ++i) pending_truth_.p_world_m[i] = tr.p_world_m[i];
+      const Eigen::Quaterniond& q = tr.q_world_body;
+      pending_truth_.q_world_body[0] = q.x(), pending_truth_.q_world_body[1] = q.y();
+      pending_truth_.q_world_body[2] = q.z(), pending_truth_.q_world_body[3] = q.w();
+      pending_truth_.yaw_rate_rad_s = world.vehicle().state().w_body_rps.z();
+      pending_truth_.clearance_m = index_->nearest(world.vehicle().state().p_world_m, 3.0);
+      have_pending_truth_ = true;
+    }
     send_scan();
     if (t_end > 3.0 && t_end - fc_last_seen_ > 3.0) fc_lost_ = true;
     if (cfg_.progress && k % 20 == 0) {
@@ -533,6 +590,11 @@ bool Rig::write_fc_log(std::string* error) const {
 }
 
 int Rig::evaluate(std::string* error) {
+  if (rec_) {
+    const std::uint64_t bytes = rec_->bytes();
+    if (!rec_->close(error)) return 2;
+    std::fprintf(stderr, "aware hil-bridge: recorded %.1f MB to %s\n", bytes / 1e6, cfg_.record_file.c_str());
+  }
   // The estimates the executive reported, against the truth at the same scan ends.
   eval::Trajectory gt, est;
   for (const auto& [stamp, T_L] : est_by_stamp_) {

@@ -30,6 +30,7 @@ struct BridgeConfig {
   double drop = 0.0, duplicate = 0.0, corrupt = 0.0;
   bool pilot_loss = false;        // no pilot frames for 2 s at mid-flight
   bool progress = false;
+  std::string record_file;        // --record FILE.mcap: what the rig sent and the truth (aware replay --method M)
 };
 
 // 0 ok, 2 bad configuration (*error), 1 the run failed (no executive, or no estimate).

@@ -73,6 +73,8 @@ class Replayer {
   std::map<std::uint16_t, std::pair<Topic, int>> channels_;  // id -> topic, output kind
   mcap::KeyValues config_kv_;
   bool have_config_ = false, started_ = false, method_changed_ = false, policy_changed_ = false;
+  bool synth_ticks_ = false;
+  std::int64_t next_tick_ns_ = 0;
   record::RecordConfig rc_;
   std::map<std::string, std::string> attachments_;
   std::string fatal_;
@@ -130,8 +132,12 @@ bool Replayer::start() {
   sc.sensor = *sensor;
   sc.mount = rc_.mount;
   sc.observability.guide_ratio = rc_.obs_guide_ratio;
+  if (rc_.method.empty() && cfg_.method.empty()) {
+    fatal_ = "the recording (board " + rc_.board + ") does not say which method the executive flew: pass --method METHOD";
+    return false;
+  }
   const std::string method = cfg_.method.empty() ? rc_.method : cfg_.method;
-  method_changed_ = method != rc_.method;
+  method_changed_ = !rc_.method.empty() && method != rc_.method;
   char w[512] = "";
   if (!board::configure_method(method.c_str(), &sc, w, sizeof w)) {
     fatal_ = w;
@@ -144,16 +150,20 @@ bool Replayer::start() {
       policy_changed_ = true;
     } else {
       const auto it = attachments_.find(rc_.policy_name);
-      if (rc_.policy_name.empty() || it == attachments_.end()) {
+      if (rc_.policy_name.empty() && rc_.board == "rig" && std::filesystem::exists(board::kDefaultPolicyFile)) {
+        policy = board::kDefaultPolicyFile;
+        policy_changed_ = true;
+      } else if (rc_.policy_name.empty() || it == attachments_.end()) {
         fatal_ = "method " + method + " needs a policy and the recording has none attached (pass --policy FILE)";
         return false;
-      }
-      policy = cfg_.out_dir + "/" + std::filesystem::path(rc_.policy_name).filename().string();
-      std::ofstream f(policy, std::ios::binary);
-      f << it->second;
-      if (!f) {
-        fatal_ = policy + ": cannot write the recorded policy";
-        return false;
+      } else {
+        policy = cfg_.out_dir + "/" + std::filesystem::path(rc_.policy_name).filename().string();
+        std::ofstream f(policy, std::ios::binary);
+        f << it->second;
+        if (!f) {
+          fatal_ = policy + ": cannot write the recorded policy";
+          return false;
+        }
       }
     }
   }
@@ -168,6 +178,9 @@ bool Replayer::start() {
       for (int c = 0; c < 3; ++c) R(r, c) = rc_.world_lio[3 * r + c];
     T_WL_ = sim::iso(R, Eigen::Vector3d(rc_.world_lio[9], rc_.world_lio[10], rc_.world_lio[11]));
   }
+  // The rig's recording has no board ticks: the board is ticked every minor frame of its log time.
+  synth_ticks_ = rc_.board == "rig";
+  next_tick_ns_ = rc_.start_ns;
   trace_.open(cfg_.out_dir + "/trace.csv");
   landscape_.open(cfg_.out_dir + "/landscape.csv");
   sil::write_trace_headers(trace_, landscape_);
@@ -224,6 +237,8 @@ void Replayer::truth(const mcap::Message& m) {
     return;
   }
   const auto& o = board_.stack().topics.odometry.get();
+  // The estimate of the scan that ended then (a rig's recording may be a frame ahead of the stack).
+  if (!o.valid || std::fabs(o.stamp.to_s() - t.t_s) > 0.005) return;
   const sim::StampedPose g{t.t_s, Eigen::Vector3d(t.p_world_m[0], t.p_world_m[1], t.p_world_m[2]),
                            Eigen::Quaterniond(t.q_world_body[3], t.q_world_body[0], t.q_world_body[1], t.q_world_body[2])};
   const Eigen::Isometry3d T_W_est = T_WL_ * sim::iso(o.R_world_body, o.p_world_m);
@@ -240,6 +255,11 @@ bool Replayer::on_message(const mcap::Message& m) {
   if (topic == Topic::kOther) return true;
   if (!started_ && !start()) return false;
   if (first_ns_ < 0) first_ns_ = static_cast<std::int64_t>(m.log_time_ns);
+  if (synth_ticks_) {
+    for (; next_tick_ns_ <= static_cast<std::int64_t>(m.log_time_ns); next_tick_ns_ += board::kExecConfig.minor_period.ns) {
+      tick(next_tick_ns_);
+    }
+  }
   last_ns_ = std::max<std::int64_t>(last_ns_, static_cast<std::int64_t>(m.log_time_ns));
   if (topic == Topic::kOutput) {
     const int k = it->second.second;
