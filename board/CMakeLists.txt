@@ -13,7 +13,7 @@ add_library(aware_board_sil STATIC sil/sil_board.cpp)
 target_link_libraries(aware_board_sil PUBLIC aware_board_common)
 
 # HIL: the executive alone, every input and output over CAN (udp multicast or SocketCAN).
-add_library(aware_board_hil STATIC hil/hil.cpp)
+add_library(aware_board_hil STATIC hil/hil.cpp hil/odometry_path.cpp)
 target_link_libraries(aware_board_hil PUBLIC aware_board_common aware_board_record aware_hal_can)
 add_executable(aware-hil hil/main.cpp)
 target_link_libraries(aware-hil PRIVATE aware_board_hil)

@@ -138,6 +138,7 @@ aware_add_test(test_policy_task LABELS policy fault SOURCES tasks/policy/test_po
 # CAN: the HAL backends, the decoder's fuzz target on its corpus, and interop with Debian's
 # python3-can (a second, independent implementation of the udp_multicast bus).
 aware_add_test(test_can LABELS unit fault SOURCES hal/test_can.cpp LIBS aware_hal_can)
+target_compile_definitions(test_can PRIVATE AWARE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 aware_add_test(test_can_messages LABELS unit fault SOURCES models/test_can_messages.cpp LIBS aware_models)
 target_compile_definitions(test_can_messages PRIVATE AWARE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # Fuzz targets (tests/fuzz): each defines LLVMFuzzerTestOneInput. With g++ they link a driver that

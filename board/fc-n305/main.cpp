@@ -119,11 +119,14 @@ int main(int argc, char** argv) {
     return rc;
   }
   std::printf("{\"major_frames\": %llu, \"deadline_misses\": %llu, \"scans\": %llu, \"setpoints_tx\": %llu, "
-              "\"wakeups\": %llu, \"wakeup_late_us_mean\": %.1f, \"wakeup_late_us_max\": %.1f, \"record_bytes\": %llu, "
-              "\"record_dropped\": %llu}\n",
+              "\"wakeups\": %llu, \"wakeup_late_us_mean\": %.1f, \"wakeup_late_us_max\": %.1f, \"odometry_tx\": %llu, "
+              "\"odometry_latency_p99_us\": %.0f, \"odometry_own_latency_p99_us\": %.0f, \"odometry_own_latency_max_us\": %lld, "
+              "\"record_bytes\": %llu, \"record_dropped\": %llu}\n",
               (unsigned long long)rep.major_frames, (unsigned long long)rep.deadline_misses,
               (unsigned long long)rep.scans, (unsigned long long)rep.setpoints_tx, (unsigned long long)rep.wakeups,
               rep.wakeups ? rep.wakeup_late_sum_ns * 1e-3 / rep.wakeups : 0.0, rep.wakeup_late_max_ns * 1e-3,
-              (unsigned long long)rep.record_bytes, (unsigned long long)rep.record_dropped);
+              (unsigned long long)rep.odometry_tx, rep.odometry_latency_p99_us(), rep.odometry_own_latency_p99_us(),
+              (long long)rep.odometry_own_latency_max_us, (unsigned long long)rep.record_bytes,
+              (unsigned long long)rep.record_dropped);
   return 0;
 }

@@ -11,6 +11,7 @@
 
 #include "board/common/options.hpp"
 #include "board/common/record_queue.hpp"
+#include "board/hil/odometry_path.hpp"
 #include "board/common/stack.hpp"
 #include "hal/can/open_bus.hpp"
 #include "hal/linux/monotonic_clock.hpp"
@@ -71,6 +72,7 @@ struct RigClock {
 };
 RigClock g_rig;
 AsyncRecorder g_recorder;  // --record: started before the first cycle, stopped after the last
+OdometryPath g_odometry;   // ODOMETRY on its own thread (HilConfig::odometry_thread)
 
 void send(hal::CanBus* bus, const mc::MessageDef& def, const std::uint8_t* data) {
   hal::CanFrame f;
@@ -121,6 +123,7 @@ class HilBoard {
   void send_setpoint();
   void send_odometry();  // ODOMETRY, once per new IMU sample the stack has taken in
   void send_frame_reports();
+  void feed_odometry_path();  // the LIO's new seed and the rig's clock to the ODOMETRY thread
   void sleep_to_next_minor();
 
   const HilConfig& cfg_;
@@ -134,6 +137,8 @@ class HilBoard {
   bool rig_seen_ = false;
   std::uint8_t sp_seq_ = 0, hb_seq_ = 0, est_seq_ = 0, odo_seq_ = 0;
   Reader odometry_sent_;  // imu_odometry
+  std::uint64_t seed_restarts_ = 0;
+  bool seed_valid_ = false;
   std::uint16_t timing_seq_ = 0;
   std::uint64_t majors_seen_ = 0, inputs_rejected_ = 0;
   TimeNs last_est_stamp_{-1};
@@ -260,6 +265,19 @@ void HilBoard::send_odometry() {
   }
 }
 
+void HilBoard::feed_odometry_path() {
+  if (g_rig.synced) g_odometry.publish_rig_offset(g_rig.offset_ns);
+  const auto& lio = s_.stack.tasks.lio;
+  const bool valid = lio.imu_odometry().valid;
+  if (lio.imu_odometry_restarts() != seed_restarts_ || valid != seed_valid_) {
+    seed_restarts_ = lio.imu_odometry_restarts();
+    seed_valid_ = valid;
+    tasks::ImuOdometrySeed seed = lio.imu_odometry_seed();
+    seed.valid = seed.valid && valid;  // the filter stopped since its last scan
+    g_odometry.publish_seed(seed);
+  }
+}
+
 void HilBoard::send_frame_reports() {
   std::uint8_t d[64];
   const Stack& st = s_.stack;
@@ -313,7 +331,7 @@ void HilBoard::send_outputs() {
     if (next_minor_ < now) next_minor_ = now + kExecConfig.minor_period;
     send_setpoint();
   }
-  send_odometry();
+  if (!g_odometry.running()) send_odometry();
   if (exec_.status().major_frames != majors_seen_) {
     majors_seen_ = exec_.status().major_frames;
     send_frame_reports();
@@ -351,6 +369,7 @@ void HilBoard::run() {
     const TimeNs t_poll = clock_.now();
     exec_.poll(s_.stack);
     send_outputs();
+    if (g_odometry.running()) feed_odometry_path();
     // A recorded tick is a poll that ran a frame (the others change nothing); its outputs follow it.
     if (g_recorder.running() && (exec_.status().minor_frames != minors || exec_.status().major_frames != majors)) {
       const bool ran = exec_.status().major_frames != majors;
@@ -434,11 +453,20 @@ int run_hil(const HilConfig& cfg, HilReport* rep, char* why, std::size_t why_len
   if (hal::open_can_bus(cfg.can, &s.bus_storage, &bus, why, why_len) != Status::kOk) return 2;
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
+  if (cfg.odometry_thread && !g_odometry.start(cfg.can, why, why_len)) return 2;
   HilBoard board(cfg, s, bus, rep);
   if (cfg.record_file != nullptr && !start_recording(cfg, board.start_time(), why, why_len)) return 2;
   if (!cfg.quiet) std::fprintf(stderr, "aware-hil: executive up on %s, method %s\n", cfg.can, cfg.method);
   board.run();
   board.report();
+  if (g_odometry.running()) {
+    g_odometry.stop();
+    rep->odometry_tx = g_odometry.sent();
+    rep->odometry_latency_hist = g_odometry.latency_hist();
+    rep->odometry_latency_max_us = g_odometry.latency_max_us();
+    rep->odometry_own_latency_hist = g_odometry.own_latency_hist();
+    rep->odometry_own_latency_max_us = g_odometry.own_latency_max_us();
+  }
   if (g_recorder.running()) {
     std::string error;
     const bool ok = g_recorder.stop(&error);

@@ -28,6 +28,7 @@ struct HilConfig {
   double rig_timeout_s = 3.0;         // the rig is gone after this long without its heartbeat
   bool quiet = false;
   bool periodic = false;              // flight board: clock_nanosleep to each minor frame, no poll()
+  bool odometry_thread = true;        // ODOMETRY from its own thread (false: from the loop, after minor frames)
   const char* record_file = nullptr;  // --record FILE.mcap: inputs and outputs (board/common/record_queue.hpp)
 };
 
@@ -49,14 +50,23 @@ struct HilReport {
     odometry_latency_max_us = std::max(odometry_latency_max_us, us);
     ++odometry_latency_hist[static_cast<std::size_t>(std::clamp<std::int64_t>(us / 50, 0, 999))];
   }
+  // With the ODOMETRY thread: from each IMU frame's arrival to its ODOMETRY's send (10 us bins to 10 ms).
+  std::array<std::uint32_t, 1000> odometry_own_latency_hist{};
+  std::int64_t odometry_own_latency_max_us = 0;
   // The upper edge of the bin holding the 99th percentile (us); 0 without frames.
-  double odometry_latency_p99_us() const {
-    std::uint64_t seen = 0;
-    for (std::size_t b = 0; b < odometry_latency_hist.size(); ++b) {
-      seen += odometry_latency_hist[b];
-      if (odometry_tx > 0 && seen * 100 >= odometry_tx * 99) return 50.0 * static_cast<double>(b + 1);
+  template <std::size_t N>
+  static double p99_us(const std::array<std::uint32_t, N>& hist, double bin_us, std::int64_t max_us) {
+    std::uint64_t n = 0, seen = 0;
+    for (const auto c : hist) n += c;
+    for (std::size_t b = 0; b < hist.size(); ++b) {
+      seen += hist[b];
+      if (n > 0 && seen * 100 >= n * 99) return bin_us * static_cast<double>(b + 1);
     }
-    return odometry_tx > 0 ? static_cast<double>(odometry_latency_max_us) : 0.0;
+    return n > 0 ? static_cast<double>(max_us) : 0.0;
+  }
+  double odometry_latency_p99_us() const { return p99_us(odometry_latency_hist, 50.0, odometry_latency_max_us); }
+  double odometry_own_latency_p99_us() const {
+    return p99_us(odometry_own_latency_hist, 10.0, odometry_own_latency_max_us);
   }
 };
 

@@ -12,7 +12,9 @@ namespace {
 const char* kUsage =
     "usage: aware-hil [--can udp[:GROUP[:PORT[:TTL]]]|socketcan:IFACE] [--method METHOD] [--policy FILE]\n"
     "                 [--sensor avia|mid70|mid360] [--mount KEYS|FILE] [--duration SECONDS]\n"
-    "                 [--rig-timeout SECONDS] [--record FILE.mcap] [--quiet]\n"
+    "                 [--rig-timeout SECONDS] [--record FILE.mcap] [--odometry-thread on|off] [--quiet]\n"
+    "  --odometry-thread: ODOMETRY from its own thread as each IMU frame arrives (on, default), or from\n"
+    "  the executive's loop after the minor frame that took the sample in (off).\n"
     "  --record FILE.mcap: every input and output of the stack (MCAP, JSON channels Foxglove shows),\n"
     "  written by a thread off the cycle; aware replay FILE.mcap flies the stack on it again.\n"
     "  --mount: the sensors' mount (lidar_rpy_deg=R,P,Y lidar_xyz_m=X,Y,Z lidar_time_offset_ms=T\n"
@@ -39,6 +41,13 @@ int main(int argc, char** argv) {
       cfg.can = argv[++i];
     } else if (v && a == "--method") {
       cfg.method = argv[++i];
+    } else if (v && a == "--odometry-thread") {
+      const std::string o = argv[++i];
+      if (o != "on" && o != "off") {
+        std::fprintf(stderr, "aware-hil: --odometry-thread must be on or off\n");
+        return 2;
+      }
+      cfg.odometry_thread = o == "on";
     } else if (v && a == "--record") {
       cfg.record_file = argv[++i];
     } else if (v && a == "--policy") {
@@ -79,14 +88,16 @@ int main(int argc, char** argv) {
   std::printf("{\"major_frames\": %llu, \"deadline_misses\": %llu, \"scans\": %llu, \"imu_rx\": %llu, \"pilot_rx\": %llu, "
               "\"sectors_rx\": %llu, \"setpoints_tx\": %llu, \"frames_malformed\": %llu, \"sector_crc_failures\": %llu, "
               "\"sectors_abandoned\": %llu, \"duplicates\": %llu, \"points_dropped\": %llu, \"odometry_tx\": %llu, "
-              "\"odometry_latency_p99_us\": %.0f, \"odometry_latency_max_us\": %lld, \"record_records\": %llu, "
+              "\"odometry_latency_p99_us\": %.0f, \"odometry_latency_max_us\": %lld, \"odometry_own_latency_p99_us\": %.0f, "
+              "\"odometry_own_latency_max_us\": %lld, \"record_records\": %llu, "
               "\"record_dropped\": %llu, \"record_bytes\": %llu, \"record_queue_high_water\": %zu}\n",
               (unsigned long long)r.major_frames, (unsigned long long)r.deadline_misses, (unsigned long long)r.scans,
               (unsigned long long)r.imu_rx, (unsigned long long)r.pilot_rx, (unsigned long long)r.sectors_rx,
               (unsigned long long)r.setpoints_tx, (unsigned long long)r.frames_malformed,
               (unsigned long long)r.sector_crc_failures, (unsigned long long)r.sectors_abandoned,
               (unsigned long long)r.duplicates, (unsigned long long)r.points_dropped, (unsigned long long)r.odometry_tx,
-              r.odometry_latency_p99_us(), (long long)r.odometry_latency_max_us, (unsigned long long)r.record_records,
+              r.odometry_latency_p99_us(), (long long)r.odometry_latency_max_us, r.odometry_own_latency_p99_us(),
+              (long long)r.odometry_own_latency_max_us, (unsigned long long)r.record_records,
               (unsigned long long)r.record_dropped, (unsigned long long)r.record_bytes, r.record_queue_high_water);
   return 0;
 }

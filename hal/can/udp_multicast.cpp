@@ -303,6 +303,35 @@ Status UdpMulticastBus::send(const CanFrame& f) {
   return Status::kOk;
 }
 
+bool udp_peek_id(const std::uint8_t* buf, std::size_t n, std::uint32_t* id) {
+  // python-can packs "arbitration_id" before "data", and the float timestamp before it cannot hold
+  // the key's 15 bytes: the first occurrence is the key. Its value: a msgpack unsigned integer.
+  static constexpr char kKey[] = "\xae" "arbitration_id";
+  constexpr std::size_t kKeyLen = sizeof kKey - 1;
+  const void* at = n >= kKeyLen ? ::memmem(buf, n, kKey, kKeyLen) : nullptr;
+  if (at == nullptr) return false;
+  const std::size_t i = static_cast<std::size_t>(static_cast<const std::uint8_t*>(at) - buf) + kKeyLen;
+  if (i >= n) return false;
+  const std::uint8_t t = buf[i];
+  const auto be = [&](std::size_t bytes) {
+    std::uint32_t v = 0;
+    for (std::size_t k = 1; k <= bytes; ++k) v = (v << 8) | buf[i + k];
+    return v;
+  };
+  if (t < 0x80) {
+    *id = t;
+  } else if (t == 0xcc && i + 1 < n) {
+    *id = be(1);
+  } else if (t == 0xcd && i + 2 < n) {
+    *id = be(2);
+  } else if (t == 0xce && i + 4 < n) {
+    *id = be(4);
+  } else {
+    return false;
+  }
+  return true;
+}
+
 bool UdpMulticastBus::pass(std::uint32_t id) const {
   if (n_filters_ == 0) return true;
   for (int i = 0; i < n_filters_; ++i)
@@ -330,6 +359,13 @@ Status UdpMulticastBus::receive(CanFrame* f) {
       continue;
     }
     const TimeNs rx_time = rx_time_monotonic(&msg);
+    // With filters set, a frame they refuse is skipped before the full decode: as a kernel filter
+    // would on SocketCAN, a burst of other traffic costs a lookup per datagram, not a decode.
+    std::uint32_t peeked = 0;
+    if (n_filters_ > 0 && udp_peek_id(rx_buf_, static_cast<std::size_t>(n), &peeked) && !pass(peeked)) {
+      ++stats_.rx_filtered;
+      continue;
+    }
     if (static_cast<std::size_t>(n) > kUdpMaxDatagram || (msg.msg_flags & MSG_TRUNC) != 0 ||
         udp_decode_frame(rx_buf_, static_cast<std::size_t>(n), f, nullptr) != Status::kOk) {
       ++stats_.rx_malformed;

@@ -23,6 +23,8 @@ inline constexpr std::size_t kUdpMaxDatagram = 512;  // a 64-byte FD frame packs
 // Wire format on its own (tests, fuzzing): frame <-> one msgpack map.
 Status udp_encode_frame(const CanFrame& f, double timestamp_s, std::uint8_t* buf, std::size_t cap, std::size_t* n);
 Status udp_decode_frame(const std::uint8_t* buf, std::size_t n, CanFrame* f, double* timestamp_s);
+// The frame's arbitration id without decoding the rest (false: not found; decode it).
+bool udp_peek_id(const std::uint8_t* buf, std::size_t n, std::uint32_t* id);
 
 class UdpMulticastBus final : public CanBus {
  public:

@@ -18,6 +18,7 @@
 #include "core/time.hpp"
 #include "models/messages.hpp"
 #include "tasks/ingest/ingest.hpp"
+#include "tasks/lio/imu_odometry.hpp"
 #include "tasks/lio/voxel_map.hpp"
 
 namespace aware::tasks {
@@ -236,7 +237,10 @@ class LioTask {
   // The odometry at IMU rate: the state of the last scan carried through every sample buffered
   // since (the same midpoint rule, without the filter's covariance products; that covariance grows
   // by the velocity's and the accelerometer noise's share over the time since).
-  const msg::ImuOdometry& imu_odometry() const { return odo_; }
+  const msg::ImuOdometry& imu_odometry() const { return odo_.odometry(); }
+  // Where imu_odometry() restarted at the last scan (a board may carry it on its own thread).
+  const ImuOdometrySeed& imu_odometry_seed() const { return odo_.seed(); }
+  std::uint64_t imu_odometry_restarts() const { return odo_restarts_; }
   const LioState& state() const { return x_; }
   const Mat<18, 18>& covariance() const { return P_; }
   const VoxelMap<MapVoxels, PerVoxel>& map() const { return map_; }
@@ -361,11 +365,9 @@ class LioTask {
   Vec3 p_prev_ = Vec3::Zero();
   // The IMU-rate odometry: its state, the last sample it used, and how many buffered samples it
   // has integrated.
-  msg::ImuOdometry odo_{};
-  ImuSample odo_last_{};
-  double odo_t_s_ = 0.0;
-  Mat6 odo_Ppv_ = Mat6::Identity();  // [position, velocity] covariance
-  std::size_t odo_applied_ = 0;
+  ImuOdometryPropagator odo_{};
+  std::size_t odo_applied_ = 0;  // imu_ samples it has taken
+  std::uint64_t odo_restarts_ = 0;
 };
 
 }  // namespace aware::tasks

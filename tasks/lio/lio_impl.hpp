@@ -8,30 +8,10 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 
+#include "tasks/lio/so3.hpp"
+
 namespace aware::tasks {
 namespace lio_detail {
-
-inline Mat3 skew(const Vec3& v) {
-  Mat3 m;
-  m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
-  return m;
-}
-
-// Rodrigues: exp of the rotation vector w.
-inline Mat3 so3_exp(const Vec3& w) {
-  const double th = w.norm();
-  const Mat3 K = skew(w);
-  if (th < 1e-8) return Mat3::Identity() + K;
-  return Mat3::Identity() + (std::sin(th) / th) * K + ((1.0 - std::cos(th)) / (th * th)) * K * K;
-}
-
-inline Vec3 so3_log(const Mat3& R) {
-  const double c = std::clamp((R.trace() - 1.0) * 0.5, -1.0, 1.0);
-  const double th = std::acos(c);
-  const Vec3 v(R(2, 1) - R(1, 2), R(0, 2) - R(2, 0), R(1, 0) - R(0, 1));
-  if (th < 1e-8) return 0.5 * v;
-  return (th / (2.0 * std::sin(th))) * v;
-}
 
 inline std::int64_t voxel_key(const Vec3f& p, float inv) {
   const auto ix = static_cast<std::int64_t>(std::floor(p.x() * inv)), iy = static_cast<std::int64_t>(std::floor(p.y() * inv)),
@@ -118,7 +98,7 @@ void LioTask<S, V, K, I>::reset() {
   init_n_ = 0;
   init_start_s_ = -1.0;
   gravity0_m_s2_ = 9.81;
-  odo_ = msg::ImuOdometry{};
+  odo_ = ImuOdometryPropagator{};
   odo_applied_ = 0;
   recovery_left_ = 0;
   recovery_scans_ = 0;
@@ -198,7 +178,7 @@ Status LioTask<S, V, K, I>::add_checked_imu(const ImuSample& s_imu, bool gap) {
     return st;
   }
   if (status_.phase == LioPhase::kDiverged) {
-    odo_.valid = false;
+    odo_.invalidate();
     return Status::kDegraded;
   }
   if (imu_n_ == I) {  // no scan for a while: integrate the oldest sample to make room

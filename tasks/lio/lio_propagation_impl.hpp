@@ -114,52 +114,31 @@ Vec3 LioTask<S, V, K, I>::deskew(double t_s, const Vec3& p_body, std::size_t* cu
 // The odometry at IMU rate (imu_odometry()).
 template <std::size_t S, std::size_t V, int K, std::size_t I>
 void LioTask<S, V, K, I>::restart_imu_odometry() {
-  odo_.R_world_body = x_.R_world_body;
-  odo_.p_world_m = x_.p_world_m;
-  odo_.v_world_m_s = x_.v_world_m_s;
-  odo_.w_body_rad_s = last_imu_.gyro_rad_s - x_.gyro_bias;
-  odo_.stamp = TimeNs{static_cast<std::int64_t>(std::llround(t_state_s_ * 1e9))};
-  odo_.scan_stamp = odo_.stamp;
-  odo_.pose_covariance = pose_covariance();
-  odo_Ppv_ = P_.template block<6, 6>(3, 3);
-  odo_.velocity_covariance = odo_Ppv_.template block<3, 3>(3, 3);
-  odo_.reset_counter = static_cast<std::uint32_t>(status_.resets);
-  odo_.quality = status_.phase == LioPhase::kRecovering ? 25 : status_.degenerate_directions > 0 ? 50 : 100;
-  odo_.valid = status_.phase == LioPhase::kRunning || status_.phase == LioPhase::kRecovering;
-  odo_last_ = last_imu_;
-  odo_t_s_ = t_state_s_;
+  ImuOdometrySeed seed;
+  seed.R_world_body = x_.R_world_body;
+  seed.p_world_m = x_.p_world_m;
+  seed.v_world_m_s = x_.v_world_m_s;
+  seed.gyro_bias = x_.gyro_bias;
+  seed.accel_bias = x_.accel_bias;
+  seed.gravity_m_s2 = x_.gravity_m_s2;
+  seed.pose_covariance = pose_covariance();
+  seed.P_pv = P_.template block<6, 6>(3, 3);
+  seed.t_s = t_state_s_;
+  seed.last = last_imu_;
+  seed.accel_noise_m_s2 = cfg_.accel_noise_m_s2;
+  seed.gyro_noise_rad_s = cfg_.gyro_noise_rad_s;
+  seed.reset_counter = static_cast<std::uint32_t>(status_.resets);
+  seed.quality = status_.phase == LioPhase::kRecovering ? 25 : status_.degenerate_directions > 0 ? 50 : 100;
+  seed.valid = status_.phase == LioPhase::kRunning || status_.phase == LioPhase::kRecovering;
+  odo_.restart(seed);
+  ++odo_restarts_;
   odo_applied_ = 0;
   advance_imu_odometry();
 }
 
 template <std::size_t S, std::size_t V, int K, std::size_t I>
 void LioTask<S, V, K, I>::advance_imu_odometry() {
-  const double qa = cfg_.accel_noise_m_s2, qg = cfg_.gyro_noise_rad_s;
-  for (; odo_applied_ < imu_n_; ++odo_applied_) {
-    const ImuSample& next = imu_[odo_applied_];
-    const double t1 = next.stamp.to_s(), dt = t1 - odo_t_s_;
-    if (!(dt > 0.0)) continue;
-    const double t0 = odo_last_.stamp.to_s();
-    const double u = t1 > t0 ? std::clamp((0.5 * (odo_t_s_ + t1) - t0) / (t1 - t0), 0.0, 1.0) : 1.0;
-    const Vec3 gyro = odo_last_.gyro_rad_s + u * (next.gyro_rad_s - odo_last_.gyro_rad_s);
-    const Vec3 accel = odo_last_.accel_m_s2 + u * (next.accel_m_s2 - odo_last_.accel_m_s2);
-    const Vec3 a_world = odo_.R_world_body * (accel - x_.accel_bias) + x_.gravity_m_s2;
-    odo_.p_world_m += odo_.v_world_m_s * dt + 0.5 * a_world * dt * dt;
-    odo_.v_world_m_s += a_world * dt;
-    // [position, velocity] through p += v dt, with the accelerometer's noise on v (as predict()).
-    Mat6 F = Mat6::Identity();
-    F.template block<3, 3>(0, 3) = Mat3::Identity() * dt;
-    odo_Ppv_ = F.lazyProduct(odo_Ppv_).lazyProduct(F.transpose());
-    odo_Ppv_.diagonal().template tail<3>().array() += (qa * dt) * (qa * dt);
-    odo_.pose_covariance.diagonal().template head<3>().array() += (qg * dt) * (qg * dt);
-    odo_.R_world_body = odo_.R_world_body * lio_detail::so3_exp((gyro - x_.gyro_bias) * dt);
-    odo_.w_body_rad_s = next.gyro_rad_s - x_.gyro_bias;
-    odo_t_s_ = t1;
-    odo_last_ = next;
-    odo_.stamp = next.stamp;
-  }
-  odo_.pose_covariance.template block<3, 3>(3, 3) = odo_Ppv_.template block<3, 3>(0, 0);
-  odo_.velocity_covariance = odo_Ppv_.template block<3, 3>(3, 3);
+  for (; odo_applied_ < imu_n_; ++odo_applied_) (void)odo_.advance(imu_[odo_applied_]);
 }
 
 }  // namespace aware::tasks

@@ -10,6 +10,8 @@
 #include <unistd.h>
 
 #include <cstring>
+#include <filesystem>
+#include <fstream>
 #include <random>
 #include <string>
 
@@ -81,6 +83,40 @@ TEST_CASE("UDP wire format: every kind of frame round-trips", "[unit]") {
   bad.len = 9;
   CHECK(udp_encode_frame(bad, 0, buf, sizeof(buf), &n) == Status::kInvalidArgument);
   CHECK(udp_encode_frame(fd_frame(0x10, 64), 0, buf, 20, &n) == Status::kOverflow);
+}
+
+TEST_CASE("UDP wire format: the id peeked before the decode is the decoded one", "[unit]") {
+  std::mt19937 rng(11);
+  for (const std::uint32_t id : {0x0u, 0x30u, 0x7Fu, 0x80u, 0xFFu, 0x100u, 0x7FFu, 0x1234u, 0x1FFFFFFFu}) {
+    for (int k = 0; k < 50; ++k) {
+      CanFrame f;
+      f.id = id;
+      f.extended = id > 0x7FF;
+      f.fd = true;
+      f.len = 64;
+      for (auto& b : f.data) b = static_cast<std::uint8_t>(rng());  // data may hold anything, the key too
+      std::uint8_t buf[512];
+      std::size_t n = 0;
+      REQUIRE(udp_encode_frame(f, 1234.5 + k, buf, sizeof(buf), &n) == Status::kOk);
+      std::uint32_t peeked = 0;
+      REQUIRE(udp_peek_id(buf, n, &peeked));
+      CHECK(peeked == id);
+    }
+  }
+  // The frames python-can packed (the fuzz corpus): where the peek finds an id it is the decoded one.
+  int checked = 0;
+  for (const auto& e : std::filesystem::directory_iterator(AWARE_SOURCE_DIR "/tests/fuzz/corpus/udp_frame")) {
+    std::ifstream in(e.path(), std::ios::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    CanFrame f;
+    std::uint32_t peeked = 0;
+    const auto* p = reinterpret_cast<const std::uint8_t*>(bytes.data());
+    if (udp_decode_frame(p, bytes.size(), &f, nullptr) == Status::kOk && udp_peek_id(p, bytes.size(), &peeked)) {
+      CHECK(peeked == f.id);
+      ++checked;
+    }
+  }
+  CHECK(checked > 0);
 }
 
 TEST_CASE("UDP wire format: truncated, corrupted and wrong-typed datagrams are refused", "[fault]") {
