@@ -60,13 +60,19 @@ struct RigClock {
   bool synced = false;
   std::int64_t offset_ns = 0;
   std::uint64_t corrections = 0;  // the minimum moved after the first sample
-  void observe(TimeNs now, std::uint64_t rig_us) {
+  std::uint64_t outliers = 0;     // stamps a second or more off the clock (a damaged frame): refused
+  bool observe(TimeNs now, std::uint64_t rig_us) {
     const std::int64_t o = now.ns - static_cast<std::int64_t>(rig_us) * 1000;
+    if (synced && (o < offset_ns - 1000000000 || o > offset_ns + 1000000000)) {
+      ++outliers;
+      return false;
+    }
     if (!synced || o < offset_ns) {
       if (synced) ++corrections;
       offset_ns = o;
       synced = true;
     }
+    return true;
   }
   TimeNs to_local(std::uint64_t rig_us) const { return TimeNs(static_cast<std::int64_t>(rig_us) * 1000 + offset_ns); }
 };
@@ -150,7 +156,10 @@ void HilBoard::on_imu(const hal::CanFrame& f, TimeNs now) {
     ++inputs_rejected_;
     return;
   }
-  g_rig.observe(now, m.stamp_us);
+  if (!g_rig.observe(now, m.stamp_us)) {  // a stamp far off the rig's clock: not a sample to integrate
+    ++inputs_rejected_;
+    return;
+  }
   msg::ImuSample x{g_rig.to_local(m.stamp_us), Vec3(m.gyro_rad_s[0], m.gyro_rad_s[1], m.gyro_rad_s[2]),
                    Vec3(m.accel_m_s2[0], m.accel_m_s2[1], m.accel_m_s2[2])};
   auto& in = s_.stack.in;
@@ -241,22 +250,9 @@ void HilBoard::send_odometry() {
   if (!odometry_sent_.take_new(topic)) return;
   const msg::ImuOdometry& o = topic.get();
   if (!o.valid) return;
-  mc::OdometryMsg m;
-  m.stamp_us = static_cast<std::uint64_t>((o.stamp.ns - g_rig.offset_ns) / 1000);  // back on the rig's clock
-  quat_xyzw_of(o.R_world_body, m.q_xyzw);
-  for (int i = 0; i < 3; ++i) {
-    m.p[i] = o.p_world_m[i];
-    m.v[i] = o.v_world_m_s[i];
-    m.w[i] = o.w_body_rad_s[i];
-    m.rot_sigma[i] = std::sqrt(std::max(0.0, o.pose_covariance(i, i)));
-    m.pos_sigma[i] = std::sqrt(std::max(0.0, o.pose_covariance(3 + i, 3 + i)));
-    m.vel_sigma[i] = std::sqrt(std::max(0.0, o.velocity_covariance(i, i)));
-  }
   const std::int64_t latency_us = (clock_.now() - o.stamp).ns / 1000;
-  m.latency_us = static_cast<std::uint16_t>(std::clamp<std::int64_t>(latency_us, 0, 65535));
-  m.quality = o.quality;
-  m.reset_counter = static_cast<std::uint8_t>(o.reset_counter & 0xffu);
-  m.seq = odo_seq_++;
+  const mc::OdometryMsg m =  // back on the rig's clock
+      mc::odometry_msg(o, static_cast<std::uint64_t>((o.stamp.ns - g_rig.offset_ns) / 1000), latency_us, odo_seq_++);
   std::uint8_t d[64];
   if (mc::encode(m, d)) {
     send(bus_, mc::kOdometry, d);

@@ -60,7 +60,8 @@ void OdometryPath::on_imu(const hal::CanFrame& f) {
   msg::ImuSample x{TimeNs(static_cast<std::int64_t>(m.stamp_us) * 1000 + offset),
                    Vec3(m.gyro_rad_s[0], m.gyro_rad_s[1], m.gyro_rad_s[2]),
                    Vec3(m.accel_m_s2[0], m.accel_m_s2[1], m.accel_m_s2[2])};
-  if (!x.gyro_rad_s.allFinite() || !x.accel_m_s2.allFinite()) {
+  const std::int64_t age_ns = (clock.now() - x.stamp).ns;  // a damaged stamp lands far from now
+  if (!x.gyro_rad_s.allFinite() || !x.accel_m_s2.allFinite() || age_ns < -1000000000 || age_ns > 1000000000) {
     ++rejected_;
     return;
   }
@@ -84,27 +85,10 @@ void OdometryPath::on_imu(const hal::CanFrame& f) {
   }
   const msg::ImuOdometry& o = prop_.odometry();
   if (!have_seed_ || !o.valid) return;
-  mc::OdometryMsg out;
-  out.stamp_us = static_cast<std::uint64_t>((o.stamp.ns - offset) / 1000);  // back on the rig's clock
-  const Eigen::Quaterniond q(o.R_world_body);
-  const double sgn = q.w() < 0 ? -1.0 : 1.0;
-  out.q_xyzw[0] = sgn * q.x();
-  out.q_xyzw[1] = sgn * q.y();
-  out.q_xyzw[2] = sgn * q.z();
-  out.q_xyzw[3] = sgn * q.w();
-  for (int i = 0; i < 3; ++i) {
-    out.p[i] = o.p_world_m[i];
-    out.v[i] = o.v_world_m_s[i];
-    out.w[i] = o.w_body_rad_s[i];
-    out.rot_sigma[i] = std::sqrt(std::max(0.0, o.pose_covariance(i, i)));
-    out.pos_sigma[i] = std::sqrt(std::max(0.0, o.pose_covariance(3 + i, 3 + i)));
-    out.vel_sigma[i] = std::sqrt(std::max(0.0, o.velocity_covariance(i, i)));
-  }
   const std::int64_t latency_us = (clock.now() - x.stamp).ns / 1000;
-  out.latency_us = static_cast<std::uint16_t>(std::clamp<std::int64_t>(latency_us, 0, 65535));
-  out.quality = o.quality;
-  out.reset_counter = static_cast<std::uint8_t>(o.reset_counter & 0xffu);
-  out.seq = seq_no_++;
+  // Back on the rig's clock.
+  const mc::OdometryMsg out =
+      mc::odometry_msg(o, static_cast<std::uint64_t>((o.stamp.ns - offset) / 1000), latency_us, seq_no_++);
   hal::CanFrame fr;
   fr.id = mc::kOdometry.id;
   fr.fd = fr.brs = true;

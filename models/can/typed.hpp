@@ -3,9 +3,12 @@
 // kCorrupt for a wrong length.
 #pragma once
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 
 #include "models/can/messages.hpp"
+#include "models/messages.hpp"
 
 namespace aware::models::can {
 
@@ -57,6 +60,33 @@ struct TimingMsg {
   std::uint32_t frame_us = 0, decision_us = 0, lio_us = 0;
   std::uint16_t overruns = 0, seq = 0;
 };
+
+// ODOMETRY from the odometry at IMU rate (stamp_us: its stamp on the sender's sensor clock). The
+// quaternion with w >= 0 (the sign the 16-bit fields carry), the covariances' diagonal as sigmas.
+inline OdometryMsg odometry_msg(const msg::ImuOdometry& o, std::uint64_t stamp_us, std::int64_t latency_us,
+                                std::uint8_t seq) {
+  OdometryMsg m;
+  m.stamp_us = stamp_us;
+  const Eigen::Quaterniond q(o.R_world_body);
+  const double sgn = q.w() < 0 ? -1.0 : 1.0;
+  m.q_xyzw[0] = sgn * q.x();
+  m.q_xyzw[1] = sgn * q.y();
+  m.q_xyzw[2] = sgn * q.z();
+  m.q_xyzw[3] = sgn * q.w();
+  for (int i = 0; i < 3; ++i) {
+    m.p[i] = o.p_world_m[i];
+    m.v[i] = o.v_world_m_s[i];
+    m.w[i] = o.w_body_rad_s[i];
+    m.rot_sigma[i] = std::sqrt(std::max(0.0, o.pose_covariance(i, i)));
+    m.pos_sigma[i] = std::sqrt(std::max(0.0, o.pose_covariance(3 + i, 3 + i)));
+    m.vel_sigma[i] = std::sqrt(std::max(0.0, o.velocity_covariance(i, i)));
+  }
+  m.latency_us = static_cast<std::uint16_t>(std::clamp<std::int64_t>(latency_us, 0, 65535));
+  m.quality = o.quality;
+  m.reset_counter = static_cast<std::uint8_t>(o.reset_counter & 0xffu);
+  m.seq = seq;
+  return m;
+}
 
 inline bool encode(const HeartbeatMsg& m, std::uint8_t* d) {
   const double v[] = {double(m.node_id), double(m.state), double(m.seq), double(m.uptime_ms)};

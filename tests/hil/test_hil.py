@@ -105,10 +105,12 @@ def main():
         print(f"ODOMETRY: {hil['odometry_rx']} frames ({ex['odometry_tx']} sent), velocity RMSE "
               f"{hil['odometry_vel_rmse_m_s']} m/s (body frame, against the truth at each IMU stamp), latency from the "
               f"IMU stamp p50 {hil['odometry_latency_us_p50']} us, p99 {hil['odometry_latency_us_p99']} us")
-        # ODOMETRY: one frame per minor frame that took in an IMU sample (a major frame's computation holds the
-        # minor frames back, so fewer than 200 per second), each one matched to the truth at its IMU stamp. Its
-        # latency is printed, not checked: it waits for the next minor frame and behind the major frame (the
-        # issue's 1 ms needs the IMU path to preempt the major frame; not built yet).
+        # ODOMETRY: the executive's ODOMETRY thread sends one frame per IMU frame as it arrives, each matched to
+        # the truth at its IMU stamp. Latencies are printed, not checked here: from the stamp they include how
+        # late the rig sent the sample (it falls behind real time while it renders a scan), and aware-hil runs
+        # without real-time priority (aware-fc gives the thread SCHED_FIFO above the executive).
+        print(f"ODOMETRY thread: from the IMU frame's arrival to the send p99 {ex['odometry_own_latency_p99_us']} us, "
+              f"max {ex['odometry_own_latency_max_us']} us; the rig lagged real time by up to {hil['rig_lag_max_ms']:.1f} ms")
         assert hil["odometry_rx"] == ex["odometry_tx"], "ODOMETRY frames lost on a clean loopback bus"
         assert hil["odometry_matched"] > 0.95 * hil["odometry_rx"], (hil["odometry_matched"], hil["odometry_rx"])
         # The transport: nothing lost or refused on a clean loopback bus.
@@ -121,8 +123,8 @@ def main():
                   "more about this host than the executive, so only the transport was checked")
             return 0
         assert hil["deadline_misses"] == 0
-        # In real time: an ODOMETRY frame in at least every other minor frame, its velocity close to the truth.
-        assert hil["odometry_rx"] > 0.5 * 200 * DURATION, hil["odometry_rx"]
+        # In real time: an ODOMETRY frame for (nearly) every IMU sample, its velocity close to the truth.
+        assert hil["odometry_rx"] > 0.9 * 200 * DURATION, hil["odometry_rx"]
         assert hil["odometry_vel_rmse_m_s"] < 0.1, hil["odometry_vel_rmse_m_s"]
         # The flight: the same as in-process SIL within the tolerance.
         assert hil["ape_rmse_m"] < 0.10 and sil["ape_rmse_m"] < 0.10, (hil["ape_rmse_m"], sil["ape_rmse_m"])

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <cmath>
 #include <cstdio>
+#include <deque>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -15,6 +16,7 @@
 
 #include "board/common/options.hpp"
 #include "core/parse.hpp"
+#include "models/can/typed.hpp"
 #include "board/sil/sil_board.hpp"
 #include "tools/eval/stats.hpp"
 #include "tools/eval/trajectory_eval.hpp"
@@ -141,6 +143,14 @@ class Flight {
   bool in_seen_collision_ = false;
   void record_seen(std::size_t stride);
   bool open_recording(const std::string& policy_file, std::string* error);
+  // What the boards' ODOMETRY thread computes for each IMU sample (board/hil/odometry_path), timed on
+  // the wall (timing.json odometry_path_us_*): a new seed carried through the recent samples, or one
+  // step, then the CAN frame encoded. The stack is not touched.
+  void time_odometry_path(const msg::ImuSample& x);
+  tasks::ImuOdometryPropagator shadow_;
+  std::uint64_t shadow_restarts_ = 0;
+  std::deque<msg::ImuSample> shadow_ring_;
+  std::vector<double> odometry_path_us_;
   bool seen_near(const Eigen::Vector3d& p_world_m) const;
   std::vector<double> heading_gap_deg_, obs_gain_;  // per frame with a sweep
   bool in_collision_ = false, recorded_now_ = false, have_scan_ = false;
@@ -240,6 +250,25 @@ int Flight::setup(std::string* error) {
   landscape_.open(cfg_.out_dir + "/landscape.csv");
   write_trace_headers(trace_, landscape_);
   return 0;
+}
+
+void Flight::time_odometry_path(const msg::ImuSample& x) {
+  const auto t0 = std::chrono::steady_clock::now();
+  shadow_ring_.push_back(x);
+  if (shadow_ring_.size() > 64) shadow_ring_.pop_front();
+  const auto& lio = stack().tasks.lio;
+  if (lio.imu_odometry_restarts() != shadow_restarts_) {
+    shadow_restarts_ = lio.imu_odometry_restarts();
+    shadow_.restart(lio.imu_odometry_seed());
+    for (const auto& s : shadow_ring_) (void)shadow_.advance(s);
+  } else {
+    (void)shadow_.advance(x);
+  }
+  const auto m = models::can::odometry_msg(shadow_.odometry(), static_cast<std::uint64_t>(x.stamp.ns / 1000), 0, 0);
+  std::uint8_t d[64];
+  const bool encoded = models::can::encode(m, d);
+  if (encoded && shadow_.odometry().valid)
+    odometry_path_us_.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
 }
 
 bool Flight::open_recording(const std::string& policy_file, std::string* error) {
@@ -481,6 +510,7 @@ bool Flight::step(int f) {
                        const msg::ImuSample x{to_ns(m.t_s), m.gyro_rps, m.accel_mps2};
                        board_.push_imu(x);
                        if (rec_) rec_->imu(x, board_t_);
+                       time_odometry_path(x);
                      });
   record_estimate();
   record_safety();
@@ -618,7 +648,10 @@ void Flight::write_timing() const {
     << ", \"wall_frame_ms_p50\": " << jnum(pct(wall_frame_ms_, 0.5))
     << ", \"wall_frame_ms_p99\": " << jnum(pct(wall_frame_ms_, 0.99))
     << ", \"wall_frame_ms_max\": " << jnum(pct(wall_frame_ms_, 1.0))
-    << ", \"decision_ms_p99\": " << jnum(pct(decision_ms_, 0.99)) << ", \"deadline_misses\": " << es.deadline_misses
+    << ", \"decision_ms_p99\": " << jnum(pct(decision_ms_, 0.99))
+    << ", \"odometry_path_us_p50\": " << jnum(pct(odometry_path_us_, 0.5))
+    << ", \"odometry_path_us_p99\": " << jnum(pct(odometry_path_us_, 0.99))
+    << ", \"odometry_path_us_max\": " << jnum(pct(odometry_path_us_, 1.0)) << ", \"deadline_misses\": " << es.deadline_misses
     << ", \"frame_slips\": " << es.frame_slips << ", \"clock\": \""
     << (cfg_.clock == SilClockKind::kWall ? "wall" : "sim") << "\", \"tasks\": {";
   for (std::size_t i = 0; i < board::kTaskTable.size(); ++i) {
