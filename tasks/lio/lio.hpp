@@ -155,7 +155,7 @@ struct LioStatus {
   std::uint64_t degenerate_scans = 0;              // scans with at least one
   std::uint64_t scans = 0, degraded_scans = 0, divergences = 0, empty_scans = 0, imu_gaps = 0;
   std::uint64_t resets = 0;                          // in-flight re-initialisations (ODOMETRY/STATUS reset counter)
-  LioDivergence last_divergence = LioDivergence::kNone;
+  LioDivergence first_divergence = LioDivergence::kNone, last_divergence = LioDivergence::kNone;
   double matched_frac = 0.0;                         // this scan's registration points with a plane
   int lost_streak = 0;                               // scans in a row with registration lost
   std::uint64_t imu_rejected = 0, points_rejected = 0, stale_imu = 0;

@@ -492,7 +492,7 @@ Status LioTask<S, V, K, I>::process_scan(TimeNs scan_start, DurationNs duration,
   LioDivergence why = check_divergence();
   if (why == LioDivergence::kNone && jumped) why = LioDivergence::kRegistrationJump;
   if (why != LioDivergence::kNone) {
-    ++status_.divergences;
+    if (status_.divergences++ == 0) status_.first_divergence = why;
     status_.last_divergence = why;
     if (why == LioDivergence::kNotFinite) {  // nothing of this scan can be kept: its points went through that state
       x_ = before;

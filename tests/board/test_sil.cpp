@@ -176,8 +176,8 @@ TEST_CASE("an odometry pushed metres away re-initialises in flight, holds, and f
   INFO(m);
   CHECK(field(m, "lio_resets") >= 1);
   // Lost (no plane near the pushed state) or, where a few scans match again onto a worse fit, a jump.
-  CHECK((m.find("\"lio_last_divergence\": \"lost_registration\"") != std::string::npos ||
-         m.find("\"lio_last_divergence\": \"registration_jump\"") != std::string::npos));
+  CHECK((m.find("\"lio_first_divergence\": \"lost_registration\"") != std::string::npos ||
+         m.find("\"lio_first_divergence\": \"registration_jump\"") != std::string::npos));
   const double kicked_s = 1.5 + c.duration_s / 2;  // the fault's time (after the 1.5 s hover)
   CHECK(field(m, "lio_first_reset_s") > kicked_s);
   CHECK(field(m, "lio_first_reset_s") < kicked_s + 1.0);
@@ -202,8 +202,10 @@ TEST_CASE("a push the registration pulls onto a wrong alignment is caught as a r
   REQUIRE(sil::run_sil(c, &error) == 0);
   const std::string m = slurp(c.out_dir + "/metrics.json");
   INFO(m);
-  CHECK(m.find("\"lio_last_divergence\": \"registration_jump\"") != std::string::npos);
-  CHECK(field(m, "lio_resets") == 1);
+  // The push is what the first divergence says; what happens later in the flight (a second reset on
+  // the biases here, on some machines) depends on the last bits of libm's results.
+  CHECK(m.find("\"lio_first_divergence\": \"registration_jump\"") != std::string::npos);
+  CHECK(field(m, "lio_resets") >= 1);
   CHECK(field(m, "lio_first_reset_s") < 1.5 + 15.0 + 1.0);
   CHECK(field(m, "lio_recovered_s") < field(m, "lio_first_reset_s") + 3.0);
   CHECK(field(m, "ape_after_recovery_m") < 0.3);

@@ -565,7 +565,8 @@ void Flight::write_metrics(const eval::ApeStats& a, bool ape_ok) const {
                                     static_cast<double>(obs_gain_.size()))
     << ", \"diverged\": " << (diverged ? "true" : "false") << ", \"lio_resets\": " << st.tasks.lio.status().resets
     << ", \"lio_divergences\": " << st.tasks.lio.status().divergences << ", \"lio_last_divergence\": \""
-    << tasks::to_string(st.tasks.lio.status().last_divergence) << "\", \"lio_first_reset_s\": "
+    << tasks::to_string(st.tasks.lio.status().last_divergence) << "\", \"lio_first_divergence\": \""
+    << tasks::to_string(st.tasks.lio.status().first_divergence) << "\", \"lio_first_reset_s\": "
     << jnum(first_reset_s_ >= 0.0 ? first_reset_s_ : NAN) << ", \"lio_recovered_s\": "
     << jnum(recovered_s_ >= 0.0 ? recovered_s_ : NAN) << ", \"ape_after_recovery_m\": " << jnum(ape_after_recovery())
     << ", \"sensor\": \"" << cfg_.sensor.name
