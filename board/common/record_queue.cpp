@@ -55,6 +55,7 @@ void AsyncRecorder::copy_in(std::size_t at, const void* p, std::size_t n) {
 }
 
 void AsyncRecorder::copy_out(std::size_t at, void* p, std::size_t n) const {
+  if (n == 0) return;
   const std::size_t o = at % cap_, first = std::min(n, cap_ - o);
   std::memcpy(p, ring_.get() + o, first);
   std::memcpy(static_cast<std::uint8_t*>(p) + first, ring_.get(), n - first);

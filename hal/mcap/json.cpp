@@ -198,6 +198,10 @@ bool Parser::string(std::string* s) {
   if (p_ >= end_ || *p_ != '"') return fail("a string expected");
   ++p_;
   while (p_ < end_ && *p_ != '"') {
+    const char* run = p_;  // a run without escapes (a point cloud's base64) goes in at once
+    while (p_ < end_ && *p_ != '"' && *p_ != '\\') ++p_;
+    s->append(run, p_);
+    if (p_ >= end_ || *p_ == '"') break;
     char c = *p_++;
     if (c == '\\') {
       if (p_ >= end_) return fail("an unterminated string");
