@@ -168,6 +168,7 @@ aware_add_fuzz(fuzz_policy policy 1000 aware_tasks)
 aware_add_fuzz(fuzz_files files 6000 aware_quantize aware_sim)
 aware_add_fuzz(fuzz_sector sector 120000 aware_models)
 aware_add_fuzz(fuzz_fc_config fc_config 20000 aware_fc_config)
+aware_add_fuzz(fuzz_mcap mcap 20000 aware_board_record)
 # The official MCAP implementation (npm @mcap/core, installed by tools/test) reads our recordings,
 # and writes one our replay must reproduce bit for bit.
 add_test(NAME "interop: @mcap/core reads aware sim --record, aware replay replays its copy"

@@ -135,5 +135,7 @@ struct ReadHandlers {
 // unreadable); a damaged or truncated file reads up to the damage and says so in the report.
 // Messages come in file order; a chunk whose CRC is wrong is skipped whole.
 bool read_file(const std::string& path, const ReadHandlers& h, ReadReport* report, std::string* error);
+// The same from an open stream of `size` bytes (the fuzz target reads from memory).
+bool read_stream(std::FILE* f, std::uint64_t size, const ReadHandlers& h, ReadReport* report, std::string* error);
 
 }  // namespace aware::mcap

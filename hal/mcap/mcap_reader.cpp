@@ -169,11 +169,19 @@ bool read_file(const std::string& path, const ReadHandlers& h, ReadReport* r, st
     *error = path + ": cannot read (not a regular file)";
     return false;
   }
-  const std::uint64_t size = static_cast<std::uint64_t>(st.st_size);
+  if (!read_stream(f.get(), static_cast<std::uint64_t>(st.st_size), h, r, error)) {
+    *error = path + ": " + *error;
+    return false;
+  }
+  return true;
+}
+
+bool read_stream(std::FILE* file, std::uint64_t size, const ReadHandlers& h, ReadReport* r, std::string* error) {
+  *r = ReadReport{};
   r->file_bytes = size;
   char magic[8];
-  if (size < 8 || std::fread(magic, 1, 8, f.get()) != 8 || std::memcmp(magic, kMagic, 8) != 0) {
-    *error = path + ": not an MCAP file (no MCAP magic at its start)";
+  if (size < 8 || std::fread(magic, 1, 8, file) != 8 || std::memcmp(magic, kMagic, 8) != 0) {
+    *error = "not an MCAP file (no MCAP magic at its start)";
     return false;
   }
   std::uint32_t data_crc = crc32(reinterpret_cast<const std::uint8_t*>(magic), 8);
@@ -190,7 +198,7 @@ bool read_file(const std::string& path, const ReadHandlers& h, ReadReport* r, st
       break;
     }
     std::uint8_t head[9];
-    if (std::fread(head, 1, 9, f.get()) != 9) {
+    if (std::fread(head, 1, 9, file) != 9) {
       r->truncated = true;
       r->problem = describe("a read error", pos);
       break;
@@ -212,7 +220,7 @@ bool read_file(const std::string& path, const ReadHandlers& h, ReadReport* r, st
       break;
     }
     body.resize(static_cast<std::size_t>(len));
-    if (len > 0 && std::fread(body.data(), 1, body.size(), f.get()) != body.size()) {
+    if (len > 0 && std::fread(body.data(), 1, body.size(), file) != body.size()) {
       r->truncated = true;
       r->problem = describe("a read error", pos);
       break;
@@ -236,7 +244,7 @@ bool read_file(const std::string& path, const ReadHandlers& h, ReadReport* r, st
       r->summary_crc_ok = !r->summary_crc_checked || want == summary_crc;
       if (!r->summary_crc_ok) r->problem = "the summary's CRC is wrong";
       char tail[8];
-      const bool magic_ok = size - (pos + 9 + len) >= 8 && std::fread(tail, 1, 8, f.get()) == 8 &&
+      const bool magic_ok = size - (pos + 9 + len) >= 8 && std::fread(tail, 1, 8, file) == 8 &&
                             std::memcmp(tail, kMagic, 8) == 0;
       if (!magic_ok) {
         r->problem = "the footer is not followed by the MCAP magic";
