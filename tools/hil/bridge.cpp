@@ -1,17 +1,21 @@
 #include "tools/hil/bridge.hpp"
 
 #include <poll.h>
+#include <sys/resource.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <random>
 #include <thread>
@@ -128,6 +132,16 @@ class Rig {
   const BridgeConfig& cfg_;
   hal::CanBusStorage storage_;
   hal::CanBus* raw_bus_ = nullptr;
+  // The LiDAR's own handle on the bus: its scans are rendered and sent by a worker while the main
+  // thread flies the next frame in real time (IMU and pilot never wait behind a render).
+  hal::CanBusStorage lidar_storage_;
+  hal::CanBus* lidar_raw_bus_ = nullptr;
+  std::optional<FaultyBus> lidar_bus_;
+  std::thread render_job_;
+  std::vector<sim::Pose> poses_, scan_poses_;
+  std::vector<sim::LidarPoint> scan_;
+  double scan_t0_s_ = 0.0;
+  std::mutex rec_mutex_;  // the recorder: main thread (IMU, pilot, truth) and the worker (scans)
   std::optional<FaultyBus> bus_;
   sim::Flight fl_;
   std::optional<sim::NearestIndex> index_;
@@ -225,6 +239,11 @@ int Rig::open(std::string* error) {
     return 2;
   }
   bus_.emplace(FaultyBus{raw_bus_, cfg_, std::mt19937(static_cast<unsigned>(cfg_.seed))});
+  if (hal::open_can_bus(cfg_.can.c_str(), &lidar_storage_, &lidar_raw_bus_, why, sizeof(why)) != Status::kOk) {
+    *error = why;
+    return 2;
+  }
+  lidar_bus_.emplace(FaultyBus{lidar_raw_bus_, cfg_, std::mt19937(static_cast<unsigned>(cfg_.seed) + 1u)});
   true_mount_ = sim::true_mount(cfg_.mount, cfg_.realism, cfg_.seed);
   stamps_.emplace(cfg_.realism, true_mount_, cfg_.seed);
   if (!sim::open_flight(cfg_.scene, cfg_.seed, cfg_.duration_s * 1.6 + 20.0, "", cfg_.sensor, &fl_, error,
@@ -356,6 +375,7 @@ void Rig::send_pilot_and_heartbeat(const sim::QuadState& s) {
     if (!lost && mc::encode(m, d)) {
       bus_->send(mc::kPilot, d);
       if (rec_) {
+        const std::lock_guard<std::mutex> lock(rec_mutex_);
         rec_->pilot_command({v, 0.0}, rig_ns(s.t_s));
         rec_->pilot_heard(rig_ns(s.t_s));
       }
@@ -407,7 +427,10 @@ void Rig::send_imu(const sim::ImuSample& m) {
   x.seq = imu_seq_++;
   std::uint8_t d[64];
   if (mc::encode(x, d)) bus_->send(mc::kImu, d);
-  if (rec_) rec_->imu({TimeNs(static_cast<std::int64_t>(x.stamp_us) * 1000), m.gyro_rps, m.accel_mps2}, rig_ns(m.t_s));
+  if (rec_) {
+    const std::lock_guard<std::mutex> lock(rec_mutex_);
+    rec_->imu({TimeNs(static_cast<std::int64_t>(x.stamp_us) * 1000), m.gyro_rps, m.accel_mps2}, rig_ns(m.t_s));
+  }
   const sim::QuadState& s = fl_.world->vehicle().state();
   v_body_by_imu_us_[x.stamp_us] = s.q_world_body.conjugate() * s.v_world_mps;
   while (!v_body_by_imu_us_.empty() && v_body_by_imu_us_.begin()->first + 2000000 < x.stamp_us) {
@@ -435,17 +458,17 @@ void Rig::on_odometry(const hal::CanFrame& f) {
 
 void Rig::send_scan() {  // decimated to the bus budget, in 5 ms sectors
   const double period_s = fl_.world->period_s();
-  const std::size_t n = frame_.scan.size();
+  const std::size_t n = scan_.size();
   const std::size_t stride = std::max<std::size_t>(1, (n + cfg_.lidar_points - 1) / std::max(1, cfg_.lidar_points));
   // The LiDAR's clock: the true time offset behind the IMU's (aware-hil knows the mount's), and jitter.
-  const double stamp_s = stamps_->scan_stamp_s(frame_.t0_s);
+  const double stamp_s = stamps_->scan_stamp_s(scan_t0_s_);
   constexpr int kSectors = 20;
   const double sector_s = period_s / kSectors;
   rec_points_.clear();
   for (int sct = 0; sct < kSectors; ++sct) {
     sector_.clear();
     for (std::size_t i = 0; i < n; i += stride) {
-      const auto& p = frame_.scan[i];
+      const auto& p = scan_[i];
       if (p.dt_s >= sct * sector_s && (p.dt_s < (sct + 1) * sector_s || sct == kSectors - 1))
         sector_.push_back({p.x_m, p.y_m, p.z_m, stamps_->point_dt_s(p.dt_s - sct * sector_s)});
     }
@@ -465,7 +488,7 @@ void Rig::send_scan() {  // decimated to the bus budget, in 5 ms sectors
       f.fd = f.brs = true;
       f.len = 64;
       f.data = frames_buf_[static_cast<std::size_t>(i)];
-      bus_->send(f);
+      lidar_bus_->send(f);
     }
     ++sectors_tx_;
     lidar_frames_tx_ += static_cast<std::uint64_t>(nf);
@@ -477,8 +500,9 @@ void Rig::send_scan() {  // decimated to the bus budget, in 5 ms sectors
   }
   ++scan_seq_;
   if (rec_) {
+    const std::lock_guard<std::mutex> lock(rec_mutex_);
     rec_->scan(TimeNs(static_cast<std::int64_t>(us_of(stamp_s)) * 1000), DurationNs::from_s(period_s),
-               rec_points_.data(), rec_points_.size(), rig_ns(frame_.t0_s + period_s));
+               rec_points_.data(), rec_points_.size(), rig_ns(scan_t0_s_ + period_s));
   }
 }
 
@@ -499,13 +523,14 @@ void Rig::fly() {
   sim::World& world = *fl_.world;
   const int total = static_cast<int>(std::ceil((cfg_.duration_s + kHover_s) * cfg_.sensor.rate_hz));
   for (int k = 0; k < total && !fc_lost_; ++k) {
-    world.advance([this](const sim::QuadState& s) { return on_step(s); }, &frame_,
-                  [this](const sim::ImuSample& m) { send_imu(m); });
+    world.advance_dynamics([this](const sim::QuadState& s) { return on_step(s); }, &frame_,
+                           [this](const sim::ImuSample& m) { send_imu(m); }, &poses_);
     const double t_end = frame_.t0_s + world.period_s();
     truth_by_stamp_[us_of(t_end)] = frame_.truth.back();
     apply_estimate();
     record_safety();
     if (rec_) {  // the previous scan's truth, now that the executive has had a frame for it
+      const std::lock_guard<std::mutex> lock(rec_mutex_);
       if (have_pending_truth_) rec_->truth(pending_truth_, rig_ns(t_end));
       const sim::StampedPose& tr = frame_.truth.back();
       pending_truth_.t_s = static_cast<double>(us_of(tr.t_s)) * 1e-6;  // on the rig's clock, as the estimates
@@ -517,12 +542,22 @@ void Rig::fly() {
       pending_truth_.clearance_m = index_->nearest(world.vehicle().state().p_world_m, 3.0);
       have_pending_truth_ = true;
     }
-    send_scan();
+    if (render_job_.joinable()) render_job_.join();  // the last scan is out (a render takes a tenth of a frame)
+    scan_poses_.swap(poses_);
+    scan_t0_s_ = frame_.t0_s;
+    render_job_ = std::thread([this] {
+      // Below the thread that keeps real time: a render that shares its core yields to the IMU.
+      (void)setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), 10);
+      scan_.clear();  // render() appends
+      fl_.world->render(scan_t0_s_, scan_poses_, &scan_);
+      send_scan();
+    });
     if (t_end > 3.0 && t_end - fc_last_seen_ > 3.0) fc_lost_ = true;
     if (cfg_.progress && k % 20 == 0) {
       std::fprintf(stderr, "\r%s: %5.1f / %.0f s", cfg_.scene.c_str(), t_end, cfg_.duration_s + kHover_s);
     }
   }
+  if (render_job_.joinable()) render_job_.join();
   if (cfg_.progress) std::fprintf(stderr, "\n");
   const auto drain_until = Clock::now() + std::chrono::milliseconds(300);  // let the last frames arrive
   while (Clock::now() < drain_until) {
@@ -564,8 +599,10 @@ void Rig::write_metrics(const eval::ApeStats& a, bool ape_ok) const {
     << ", \"status_hold_unseen_below\": " << status_hold_[4] << ", \"lio_resets\": " << static_cast<int>(last_status_.lio_resets)
     << ", \"malformed_rx\": " << malformed_ + bs.rx_malformed << ", \"sectors_tx\": " << sectors_tx_
     << ", \"lidar_frames_tx\": " << lidar_frames_tx_ << ", \"lidar_points_tx\": " << points_tx_
-    << ", \"frames_dropped\": " << bus_->dropped << ", \"frames_duplicated\": " << bus_->duplicated
-    << ", \"frames_corrupted\": " << bus_->corrupted << ", \"tx_dropped\": " << bs.tx_dropped
+    << ", \"frames_dropped\": " << bus_->dropped + lidar_bus_->dropped
+    << ", \"frames_duplicated\": " << bus_->duplicated + lidar_bus_->duplicated
+    << ", \"frames_corrupted\": " << bus_->corrupted + lidar_bus_->corrupted
+    << ", \"tx_dropped\": " << bs.tx_dropped + lidar_raw_bus_->stats().tx_dropped
     << ", \"rig_lag_max_ms\": " << jnum(lag_max_s_ * 1e3) << ", \"executive_lost\": " << (fc_lost_ ? "true" : "false")
     << ", \"last_safe_action\": " << static_cast<int>(last_status_.safe_action) << "}\n";
 }

@@ -41,12 +41,20 @@ void World::reset(const Eigen::Vector3d& p_world_m, double yaw_rad) {
 }
 
 void World::advance(const SetpointSource& setpoint, Frame* out, const std::function<void(const ImuSample&)>& on_imu) {
+  advance_dynamics(setpoint, out, on_imu, &poses_);
+  const auto t_render = std::chrono::steady_clock::now();
+  renderer_.render(out->t0_s, poses_, &out->scan);
+  out->render_us = us_since(t_render);
+}
+
+void World::advance_dynamics(const SetpointSource& setpoint, Frame* out,
+                             const std::function<void(const ImuSample&)>& on_imu, std::vector<Pose>* poses) {
   const double period = period_s(), dt = cfg_.quad.dt_s;
   out->t0_s = quad_.state().t_s;
   out->scan.clear();
   out->imu.clear();
   out->truth.clear();
-  poses_.clear();
+  poses->clear();
   const auto t_dyn = std::chrono::steady_clock::now();
   const int steps = static_cast<int>(std::lround(period / dt));
   const int pose_every = std::max(1, static_cast<int>(std::lround(cfg_.pose_sample_s / dt)));
@@ -55,9 +63,9 @@ void World::advance(const SetpointSource& setpoint, Frame* out, const std::funct
     if (k % pose_every == 0 || k == steps) {
       out->truth.push_back({s.t_s, s.p_world_m, s.q_world_body});
       if (lidar_mounted_) {  // the sensor's own pose: the scan is in its frame
-        poses_.push_back({s.q_world_body * q_body_lidar_, s.p_world_m + s.q_world_body * t_body_lidar_m_});
+        poses->push_back({s.q_world_body * q_body_lidar_, s.p_world_m + s.q_world_body * t_body_lidar_m_});
       } else {
-        poses_.push_back({s.q_world_body, s.p_world_m});
+        poses->push_back({s.q_world_body, s.p_world_m});
       }
     }
     if (k == steps) break;  // the end pose belongs to this scan; the next frame steps from here
@@ -73,9 +81,6 @@ void World::advance(const SetpointSource& setpoint, Frame* out, const std::funct
     quad_.step(setpoint(s));
   }
   out->dynamics_us = us_since(t_dyn);
-  const auto t_render = std::chrono::steady_clock::now();
-  renderer_.render(out->t0_s, poses_, &out->scan);
-  out->render_us = us_since(t_render);
 }
 
 bool open_flight(const std::string& spec, std::uint64_t seed, double length_m, const std::string& path_file,

@@ -63,6 +63,14 @@ class World {
   // Flies one LiDAR period (dynamics and IMU at their rates), then renders the scan of that period.
   // on_imu, if given, sees every IMU sample the moment it is taken (as a driver would deliver it).
   void advance(const SetpointSource& setpoint, Frame* out, const std::function<void(const ImuSample&)>& on_imu = nullptr);
+  // The same without the render: the frame's scan stays empty and its sensor poses go to *poses;
+  // render(t0_s, poses, scan) makes it later, on another thread if the caller likes (a real-time
+  // rig keeps flying the next frame meanwhile). Only one render may run at a time.
+  void advance_dynamics(const SetpointSource& setpoint, Frame* out, const std::function<void(const ImuSample&)>& on_imu,
+                        std::vector<Pose>* poses);
+  void render(double t0_s, const std::vector<Pose>& poses, std::vector<LidarPoint>* scan) {  // appends to *scan
+    renderer_.render(t0_s, poses, scan);
+  }
   const Quadrotor& vehicle() const { return quad_; }
   const Imu& imu() const { return imu_; }
   const RenderStats& render_stats() const { return renderer_.stats(); }
