@@ -61,7 +61,8 @@ void OdometryPath::on_imu(const hal::CanFrame& f) {
                    Vec3(m.gyro_rad_s[0], m.gyro_rad_s[1], m.gyro_rad_s[2]),
                    Vec3(m.accel_m_s2[0], m.accel_m_s2[1], m.accel_m_s2[2])};
   const std::int64_t age_ns = (clock.now() - x.stamp).ns;  // a damaged stamp lands far from now
-  if (!x.gyro_rad_s.allFinite() || !x.accel_m_s2.allFinite() || age_ns < -1000000000 || age_ns > 1000000000) {
+  const Status checked = ingest_.check_imu(x);
+  if ((checked != Status::kOk && checked != Status::kTimeout) || age_ns < -1000000000 || age_ns > 1000000000) {
     ++rejected_;
     return;
   }

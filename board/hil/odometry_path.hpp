@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "hal/can/open_bus.hpp"
+#include "tasks/ingest/ingest.hpp"
 #include "tasks/lio/imu_odometry.hpp"
 
 namespace aware::board {
@@ -58,6 +59,7 @@ class OdometryPath {
   std::array<msg::ImuSample, 64> ring_{};
   std::size_t ring_n_ = 0, ring_head_ = 0;
   tasks::ImuOdometryPropagator prop_{};
+  tasks::Ingest ingest_{};  // the same sample checks as the stack's (range, order, spikes)
   std::uint8_t seq_no_ = 0;
   std::uint64_t sent_ = 0, rejected_ = 0;
   std::array<std::uint32_t, 1000> hist_{};

@@ -20,12 +20,19 @@ struct IngestConfig {
   double max_gyro_rad_s = 35.0;      // BMI088 full scale is 2000 deg/s
   double max_accel_m_s2 = 24.0 * 9.81;
   DurationNs max_imu_gap = DurationNs::from_ms(50);
+  // A sample that jumps this far from the last accepted one within max_imu_gap is a damaged frame
+  // (a flipped high bit: 8 rad/s is 1600 rad/s^2 at 200 Hz, far beyond a multirotor's dynamics;
+  // 30 m/s^2 above any vibration a mounted IMU passes). Rejected, counted; after spike_accept_after
+  // such samples in a row the stream is believed again (a real step, e.g. an impact).
+  double spike_gyro_rad_s = 8.0, spike_accel_m_s2 = 30.0;
+  int spike_accept_after = 3;
   float range_min_m = 0.1f, range_max_m = 500.0f;
   float max_point_dt_s = 0.2f;
 };
 
 struct IngestStats {
   std::uint64_t imu_ok = 0, imu_not_finite = 0, imu_out_of_range = 0, imu_out_of_order = 0, imu_gaps = 0;
+  std::uint64_t imu_spikes = 0;
   std::uint64_t points_ok = 0, points_not_finite = 0, points_out_of_range = 0;
 };
 
@@ -42,6 +49,15 @@ class Ingest {
     }
     if (have_last_ && s.stamp <= last_imu_) return reject(&stats_.imu_out_of_order, Status::kOutOfOrder);
     const bool gap = have_last_ && s.stamp - last_imu_ > cfg_.max_imu_gap;
+    if (have_last_ && !gap &&
+        ((s.gyro_rad_s - last_gyro_).cwiseAbs().maxCoeff() > cfg_.spike_gyro_rad_s ||
+         (s.accel_m_s2 - last_accel_).cwiseAbs().maxCoeff() > cfg_.spike_accel_m_s2) &&
+        ++spikes_in_row_ <= cfg_.spike_accept_after) {
+      return reject(&stats_.imu_spikes, Status::kInvalidArgument);
+    }
+    spikes_in_row_ = 0;
+    last_gyro_ = s.gyro_rad_s;
+    last_accel_ = s.accel_m_s2;
     last_imu_ = s.stamp;
     have_last_ = true;
     ++stats_.imu_ok;
@@ -78,6 +94,8 @@ class Ingest {
   IngestConfig cfg_;
   IngestStats stats_{};
   TimeNs last_imu_{};
+  Vec3 last_gyro_ = Vec3::Zero(), last_accel_ = Vec3::Zero();
+  int spikes_in_row_ = 0;
   bool have_last_ = false;
 };
 

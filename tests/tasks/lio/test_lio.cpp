@@ -419,3 +419,19 @@ TEST_CASE("the odometry at IMU rate carries the last scan's state through every 
   CHECK(o.velocity_covariance.trace() > at_scan.velocity_covariance.trace());
   CHECK(o.pose_covariance.block<3, 3>(3, 3).trace() > at_scan.pose_covariance.block<3, 3>(3, 3).trace());
 }
+
+TEST_CASE("ingest: a sample with a flipped high bit is refused and a real step is believed after three", "[lio][fault]") {
+  tasks::Ingest in;
+  const auto sample = [](int k, double gz, double az) {
+    return msg::ImuSample{TimeNs(5000000LL * (k + 1)), Vec3(0.0, 0.0, gz), Vec3(0.0, 0.0, az)};
+  };
+  int k = 0;
+  for (; k < 10; ++k) REQUIRE(in.check_imu(sample(k, 0.5 + 0.01 * k, 9.81)) == Status::kOk);
+  CHECK(in.check_imu(sample(k++, 0.6 + 16.384, 9.81)) != Status::kOk);  // bit 14 of a 1 mrad/s field
+  CHECK(in.check_imu(sample(k++, 0.61, 9.81 + 32.768)) != Status::kOk);  // bit 14 of a 2 mm/s^2 field
+  CHECK(in.check_imu(sample(k++, 0.62, 9.81)) == Status::kOk);           // the stream goes on
+  CHECK(in.stats().imu_spikes == 2);
+  for (int i = 0; i < 3; ++i) CHECK(in.check_imu(sample(k++, 5.0 + 9.0, 9.81)) != Status::kOk);
+  CHECK(in.check_imu(sample(k++, 5.0 + 9.0, 9.81)) == Status::kOk);  // the fourth in a row: a real step
+  CHECK(in.check_imu(sample(k++, 5.0 + 9.01, 9.81)) == Status::kOk);
+}
