@@ -36,6 +36,11 @@ struct IngestStats {
   std::uint64_t points_ok = 0, points_not_finite = 0, points_out_of_range = 0;
 };
 
+// Every sample refused (not finite, out of range, out of order, a spike).
+inline std::uint64_t imu_rejected(const IngestStats& s) {
+  return s.imu_not_finite + s.imu_out_of_range + s.imu_out_of_order + s.imu_spikes;
+}
+
 class Ingest {
  public:
   explicit Ingest(const IngestConfig& cfg = {}) : cfg_(cfg) {}

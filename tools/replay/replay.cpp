@@ -387,6 +387,8 @@ int Replayer::finish(const mcap::ReadReport& report, std::string* error) {
     << ", \"path_length_m\": " << jnum(ape_ok ? a.path_length_m : NAN)
     << ", \"diverged\": " << (st.tasks.lio.status().phase == tasks::LioPhase::kDiverged ? "true" : "false")
     << ", \"lio_resets\": " << st.tasks.lio.status().resets << ", \"lio_divergences\": " << st.tasks.lio.status().divergences
+    << ", \"imu_rejected\": " << tasks::imu_rejected(st.tasks.ingest.stats())
+    << ", \"imu_spikes\": " << st.tasks.ingest.stats().imu_spikes
     << ", \"frames\": " << frame_ms_.size() << ", \"deadline_misses\": " << es.deadline_misses
     << ", \"wall_frame_ms_p50\": " << jnum(pct(wall_frame_ms_, 0.5))
     << ", \"wall_frame_ms_p99\": " << jnum(pct(wall_frame_ms_, 0.99)) << "}\n";

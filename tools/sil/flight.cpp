@@ -573,6 +573,8 @@ void Flight::write_metrics(const eval::ApeStats& a, bool ape_ok) const {
     << "\", \"pilot\": \"" << cfg_.pilot << "\", \"fault\": \"" << cfg_.fault << "\", \"safe_mode_entries\": "
     << es.safe_mode_entries << ", \"lio_degraded_scans\": " << st.tasks.lio.status().degraded_scans
     << ", \"points_rejected\": " << st.tasks.lio.status().points_rejected
+    << ", \"imu_rejected\": " << tasks::imu_rejected(st.tasks.ingest.stats())
+    << ", \"imu_spikes\": " << st.tasks.ingest.stats().imu_spikes
     << ", \"setpoints_rejected\": " << st.diag.output.rejected
     << ", \"policy_load_status\": \"" << to_string(st.tasks.policy.stats().load_status) << '"'
     << ", \"policy_fallback_frames\": " << st.tasks.policy.stats().fallback_frames
