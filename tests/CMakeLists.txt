@@ -172,7 +172,8 @@ aware_add_fuzz(fuzz_mcap mcap 20000 aware_board_record)
 # The official MCAP implementation (npm @mcap/core, installed by tools/test) reads our recordings,
 # and writes one our replay must reproduce bit for bit.
 add_test(NAME "interop: @mcap/core reads aware sim --record, aware replay replays its copy"
-         COMMAND node ${CMAKE_CURRENT_SOURCE_DIR}/interop/test_mcap_node.js $<TARGET_FILE:aware> ${CMAKE_CURRENT_BINARY_DIR}/mcap_interop)
+         COMMAND sh -c "command -v node >/dev/null || { echo 'SKIP: node is not installed (tools/test installs it)'; exit 77; }; exec node \"$0\" \"$1\" \"$2\""
+                 ${CMAKE_CURRENT_SOURCE_DIR}/interop/test_mcap_node.js $<TARGET_FILE:aware> ${CMAKE_CURRENT_BINARY_DIR}/mcap_interop)
 set_tests_properties("interop: @mcap/core reads aware sim --record, aware replay replays its copy" PROPERTIES
                      LABELS "interop" SKIP_RETURN_CODE 77 TIMEOUT 300
                      ENVIRONMENT "NODE_PATH=${CMAKE_CURRENT_SOURCE_DIR}/interop/node_modules")
