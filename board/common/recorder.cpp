@@ -143,6 +143,11 @@ bool decode_config(const mcap::KeyValues& kv, RecordConfig* c, std::string* why)
   char* end = nullptr;
   c->mount.lidar_time_offset_s = std::strtod(get("mount.lidar_time_offset_s")->c_str(), &end);
   c->obs_guide_ratio = std::strtod(get("obs_guide_ratio")->c_str(), &end);
+  for (const auto& [key, v] : kv) {  // what was recorded beside: scene, seed, realism, ...
+    bool known = key == "world_from_lio" || key == "policy" || key == "start_ns";
+    for (const char* k : required) known = known || key == k;
+    if (!known) c->extra.emplace_back(key, v);
+  }
   if (const std::string* wl = get("world_from_lio")) {
     const char* p = wl->c_str();
     for (int i = 0; i < 12; ++i) {

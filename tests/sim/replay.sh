@@ -25,6 +25,7 @@ done
 [ "$(key "$work/rep" lio_resets)" = "$(key "$work/sim" lio_resets)" ] || fail "resets differ"
 [ "$(key "$work/rep" recording_complete)" = true ] || fail "a closed recording reads as incomplete"
 echo "bit for bit: $(key "$work/rep" replay_outputs_compared) outputs, $(key "$work/rep" lio_resets) reset(s)"
+"$aware" plot flight "$work/rep" >/dev/null 2>&1 && [ -s "$work/rep/trajectory.png" ] || fail "aware plot flight cannot draw the replay"
 
 "$aware" sim --scene building --method aware --seed 3 --duration 3 --clock sim --out "$work/sim_aware" \
   --record "$work/aware.mcap" 2>/dev/null

@@ -368,7 +368,13 @@ int Replayer::finish(const mcap::ReadReport& report, std::string* error) {
   const bool same_stack = !method_changed_ && !policy_changed_;
   const bool must_match = same_stack && rc_.clock == "sim";
   std::ofstream m(cfg_.out_dir + "/metrics.json");
-  m << "{\"recording\": " << record::json::quoted(cfg_.file) << ", \"board\": " << record::json::quoted(rc_.board)
+  std::string scene = "recording", seed = "0";  // as the flight had them, for aware plot
+  for (const auto& [k, v] : rc_.extra) {
+    if (k == "scene") scene = v;
+    if (k == "seed" && !v.empty() && v.find_first_not_of("0123456789") == std::string::npos) seed = v;
+  }
+  m << "{\"recording\": " << record::json::quoted(cfg_.file) << ", \"scene\": " << record::json::quoted(scene)
+    << ", \"seed\": " << seed << ", \"board\": " << record::json::quoted(rc_.board)
     << ", \"method\": " << record::json::quoted(cfg_.method.empty() ? rc_.method : cfg_.method)
     << ", \"recorded_clock\": " << record::json::quoted(rc_.clock)
     << ", \"recording_complete\": " << (report.complete ? "true" : "false")
