@@ -24,7 +24,7 @@ const char* const kDefaults =
     "lidar_time_offset_ms = 0  # true scan time = its stamp + this\n"
     "imu_rpy_deg = 0,0,0       # IMU orientation in the body frame (deg)\n"
     "estimate_calibration = off  # or rotation,translation,time (any of them): refined online by the LIO\n"
-    "record = off              # or FILE.mcap: record the inputs and outputs (aware replay FILE.mcap)\n";
+    "record = off              # or FILE.mcap (strftime fields: /var/log/aware/%Y%m%d-%H%M%S.mcap): inputs and outputs\n";
 
 namespace {
 

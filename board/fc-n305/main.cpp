@@ -7,6 +7,7 @@
 //   aware-fc --jitter SECONDS [key=value ...]    cyclictest-style wake-up latency of the loop
 //   aware-fc --print-config [--config FILE] [key=value ...]   the configuration in effect, as a file
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -110,7 +111,20 @@ int main(int argc, char** argv) {
   cfg.duration_s = c.duration_s;
   cfg.rig_timeout_s = c.rig_timeout_s > 0 ? c.rig_timeout_s : 1e9;
   cfg.periodic = true;
-  cfg.record_file = c.record.empty() ? nullptr : c.record.c_str();
+  // A recording per flight: strftime's fields in the name take the start time (local).
+  std::string record = c.record;
+  if (record.find('%') != std::string::npos) {
+    char name[1024];
+    const std::time_t now = std::time(nullptr);
+    std::tm local{};
+    if (localtime_r(&now, &local) == nullptr || std::strftime(name, sizeof name, record.c_str(), &local) == 0) {
+      std::fprintf(stderr, "aware-fc: record = %s: cannot expand the time fields\n", record.c_str());
+      return 2;
+    }
+    record = name;
+    std::fprintf(stderr, "aware-fc: recording to %s\n", record.c_str());
+  }
+  cfg.record_file = record.empty() ? nullptr : record.c_str();
   aware::board::HilReport rep;
   char why[256] = "";
   const int rc = aware::board::run_hil(cfg, &rep, why, sizeof(why));
