@@ -183,7 +183,7 @@ set_tests_properties("interop: python3-can udp_multicast <-> aware can" PROPERTI
                      RUN_SERIAL TRUE)
 
 # HIL: aware-hil and aware hil-bridge as two processes over the UDP CAN backend (real time).
-foreach(mode clean faults mount)
+foreach(mode clean faults mount fc)
   add_test(NAME "hil: two processes over udp multicast (${mode})"
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/hil/test_hil.py ${CMAKE_BINARY_DIR}/bin ${mode})
   set_tests_properties("hil: two processes over udp multicast (${mode})" PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE
@@ -192,6 +192,7 @@ endforeach()
 set_tests_properties("hil: two processes over udp multicast (clean)" PROPERTIES LABELS "hil")
 set_tests_properties("hil: two processes over udp multicast (faults)" PROPERTIES LABELS "hil;fault")
 set_tests_properties("hil: two processes over udp multicast (mount)" PROPERTIES LABELS "hil")
+set_tests_properties("hil: two processes over udp multicast (fc)" PROPERTIES LABELS "hil;timing")
 
 # The flight board's configuration: bad keys, values and files are refused with one line (exit 2);
 # the printed defaults parse back; the jitter measurement runs (its figures are reported, not

@@ -12,6 +12,9 @@ mount  a 30 deg pitched-down LiDAR, offset from the body origin, told to both pr
 faults the rig drops, duplicates and corrupts a few per cent of its frames and withholds the pilot
        for 2 s: the executive survives, counts what it refused, and the flight ends without a
        collision or a divergence.
+fc     the flight board (aware-fc: SCHED_FIFO, pinned, memory locked) against the rig: ODOMETRY for every IMU
+       sample, the board's part (from the IMU frame's arrival to the send) p99 within 1 ms. Skipped where the system refuses
+       real-time scheduling (the latency is then not what a flight board has).
 Exit 77 (skipped) where this host cannot loop IPv4 multicast back to itself.
 """
 import json
@@ -23,7 +26,7 @@ import tempfile
 
 BIN = sys.argv[1]       # build/bin
 MODE = sys.argv[2]      # clean | faults | mount
-GROUP, PORT = "239.74.163.31", {"clean": 43231, "faults": 43232, "mount": 43233}[MODE]
+GROUP, PORT = "239.74.163.31", {"clean": 43231, "faults": 43232, "mount": 43233, "fc": 43234}[MODE]
 MOUNT = "lidar_rpy_deg=0,30,0 lidar_xyz_m=0.1,0,-0.05"
 SPEC = f"udp:{GROUP}:{PORT}"
 DURATION = 10.0
@@ -130,6 +133,39 @@ def main():
         assert hil["ape_rmse_m"] < 0.10 and sil["ape_rmse_m"] < 0.10, (hil["ape_rmse_m"], sil["ape_rmse_m"])
         assert abs(hil["ape_rmse_m"] - sil["ape_rmse_m"]) < 0.05
         assert abs(hil["path_length_m"] - sil["path_length_m"]) < 0.15 * sil["path_length_m"]
+    elif MODE == "fc":
+        fc = subprocess.Popen([f"{BIN}/aware-fc", f"can={SPEC}", "rig_timeout=2"], stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True)
+        bridge = subprocess.run([f"{BIN}/aware", "hil-bridge", "--can", SPEC, "--scene", "building", "--duration",
+                                 str(DURATION), "--out", f"{tmp}/fc"], capture_output=True, text=True, timeout=120)
+        try:
+            fc_out, fc_err = fc.communicate(timeout=20)
+        except subprocess.TimeoutExpired:
+            fc.kill()
+            raise AssertionError("aware-fc did not end after the rig stopped")
+        assert fc.returncode == 0, f"aware-fc failed: {fc_err}"
+        assert bridge.returncode == 0, f"hil-bridge failed: {bridge.stderr}"
+        hil = json.load(open(f"{tmp}/fc/metrics.json"))
+        ex = json.loads(fc_out.strip().splitlines()[-1])
+        print(next((l for l in fc_err.splitlines() if "SCHED_FIFO" in l), "aware-fc: no real-time set-up line"))
+        print(f"ODOMETRY: {hil['odometry_rx']} frames, from the IMU stamp p50 {hil['odometry_latency_us_p50']} us, "
+              f"p99 {hil['odometry_latency_us_p99']} us; from the frame's arrival p99 {ex['odometry_own_latency_p99_us']} "
+              f"us, max {ex['odometry_own_latency_max_us']} us; velocity RMSE {hil['odometry_vel_rmse_m_s']} m/s; "
+              f"the rig lagged up to {hil['rig_lag_max_ms']:.1f} ms")
+        assert not hil["diverged"] and hil["collisions"] == 0, flight_summary(hil)
+        assert hil["odometry_rx"] == ex["odometry_tx"], "ODOMETRY frames lost on a clean loopback bus"
+        if "SCHED_FIFO yes" not in fc_err:
+            print("SKIP: the system refuses SCHED_FIFO here, so the latency is not a flight board's")
+            return 77
+        if hil["rig_lag_max_ms"] > MAX_RIG_LAG_MS:
+            print(f"NOTE: the rig fell {hil['rig_lag_max_ms']:.0f} ms behind real time (a sanitizer build?): its "
+                  "IMU stamps are late, so only the transport was checked")
+            return 0
+        assert hil["odometry_rx"] > 0.9 * 200 * DURATION, hil["odometry_rx"]
+        # The board's part is checked; from the IMU stamp the figure also holds the rig's own lateness in sending
+        # (it shares the 2 cores with the board here), so it is printed, not checked.
+        assert ex["odometry_own_latency_p99_us"] <= 1000, ex
+        assert hil["odometry_vel_rmse_m_s"] < 0.1 and hil["ape_rmse_m"] < 0.10, flight_summary(hil)
     elif MODE == "mount":
         hil, ex = hil_flight(f"{tmp}/hil", ["--mount", MOUNT], ["--mount", MOUNT])
         print(f"HIL, LiDAR pitched 30 deg down: APE RMSE {hil['ape_rmse_m']:.4f} m, path {hil['path_length_m']:.2f} m")
