@@ -1,11 +1,13 @@
 add_library(aware_board_common STATIC common/stack.cpp common/options.cpp)
 target_link_libraries(aware_board_common PUBLIC aware_tasks aware_hal)
 
-# Flight recordings (MCAP): the stack's inputs and outputs as JSON channels; the boards' queue to a
-# writer thread keeps disk I/O and encoding out of the cycle.
-add_library(aware_board_record STATIC common/recorder.cpp common/record_queue.cpp)
+# Flight recordings (board/record): MCAP written from its specification, the stack's inputs and outputs
+# as JSON channels, and the boards' queue to a writer thread that keeps file I/O, encoding and their
+# allocations out of the cycle (the cycle only copies into a ring sized at start-up).
+add_library(aware_board_record STATIC record/mcap_writer.cpp record/mcap_reader.cpp record/json.cpp
+            record/recorder.cpp record/record_queue.cpp)
 find_package(Threads REQUIRED)
-target_link_libraries(aware_board_record PUBLIC aware_board_common aware_hal_mcap Threads::Threads)
+target_link_libraries(aware_board_record PUBLIC aware_board_common Threads::Threads)
 
 # SIL: the stack on a lockstep clock that a simulator sets (tools/sil flies it; board/ never
 # depends on tools/).

@@ -15,7 +15,3 @@ target_compile_definitions(aware_hal_can PRIVATE MSGPACK_NO_BOOST=1)
 set_source_files_properties(can/udp_multicast.cpp PROPERTIES COMPILE_OPTIONS "-fexceptions")
 target_link_libraries(aware_hal_can PUBLIC aware_core)
 
-# MCAP (written from its specification) and the JSON its recordings' channels carry; file I/O,
-# used outside the cycle (the board's recorder drains into it from its own thread).
-add_library(aware_hal_mcap STATIC mcap/mcap_writer.cpp mcap/mcap_reader.cpp mcap/json.cpp)
-target_link_libraries(aware_hal_mcap PUBLIC aware_core)

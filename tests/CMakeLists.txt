@@ -93,7 +93,7 @@ if(NOT AWARE_SANITIZE)  # the same bench code runs under the sanitizers in the t
 endif()
 aware_add_test(test_sil LABELS sim SOURCES board/test_sil.cpp LIBS aware_sil_flight aware_quantize)
 # Recording and replay: MCAP and its JSON, then a flight recorded and replayed through the command line.
-aware_add_test(test_mcap LABELS unit fault SOURCES hal/test_mcap.cpp LIBS aware_hal_mcap)
+aware_add_test(test_mcap LABELS unit fault SOURCES board/test_mcap.cpp LIBS aware_board_record)
 add_test(NAME "aware replay: a --clock sim recording replays bit for bit, a truncated one up to its last chunk"
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sim/replay.sh $<TARGET_FILE:aware> ${CMAKE_CURRENT_BINARY_DIR}/replay)
 set_tests_properties("aware replay: a --clock sim recording replays bit for bit, a truncated one up to its last chunk"

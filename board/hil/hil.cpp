@@ -10,7 +10,7 @@
 #include <cstring>
 
 #include "board/common/options.hpp"
-#include "board/common/record_queue.hpp"
+#include "board/record/record_queue.hpp"
 #include "board/hil/odometry_path.hpp"
 #include "board/common/stack.hpp"
 #include "hal/can/open_bus.hpp"
@@ -20,16 +20,6 @@
 
 namespace aware::board {
 namespace {
-
-// The attitude as a quaternion with w >= 0 (x, y, z, w): the sign the DBC's 16-bit fields carry.
-void quat_xyzw_of(const Mat3& R_world_body, double* q_xyzw) {
-  const Eigen::Quaterniond q(R_world_body);
-  const double sgn = q.w() < 0 ? -1.0 : 1.0;
-  q_xyzw[0] = sgn * q.x();
-  q_xyzw[1] = sgn * q.y();
-  q_xyzw[2] = sgn * q.z();
-  q_xyzw[3] = sgn * q.w();
-}
 
 namespace mc = models::can;
 
@@ -283,7 +273,7 @@ void HilBoard::send_frame_reports() {
     mc::EstimateMsg e;
     e.stamp_us = static_cast<std::uint64_t>((o.stamp.ns - g_rig.offset_ns) / 1000);  // back on the rig's clock
     for (int i = 0; i < 3; ++i) e.p[i] = o.p_world_m[i];
-    quat_xyzw_of(o.R_world_body, e.q_xyzw);
+    mc::quat_xyzw_of(o.R_world_body, e.q_xyzw);
     e.seq = est_seq_++;
     if (mc::encode(e, d)) send(bus_, mc::kEstimate, d);
   }

@@ -29,7 +29,7 @@ struct HilConfig {
   bool quiet = false;
   bool periodic = false;              // flight board: clock_nanosleep to each minor frame, no poll()
   bool odometry_thread = true;        // ODOMETRY from its own thread (false: from the loop, after minor frames)
-  const char* record_file = nullptr;  // --record FILE.mcap: inputs and outputs (board/common/record_queue.hpp)
+  const char* record_file = nullptr;  // --record FILE.mcap: inputs and outputs (board/record/record_queue.hpp)
 };
 
 struct HilReport {

@@ -61,18 +61,23 @@ struct TimingMsg {
   std::uint16_t overruns = 0, seq = 0;
 };
 
+// An attitude as a quaternion with w >= 0 (x, y, z, w): the sign the 16-bit fields carry.
+inline void quat_xyzw_of(const Mat3& R_world_body, double* q_xyzw) {
+  const Eigen::Quaterniond q(R_world_body);
+  const double sgn = q.w() < 0 ? -1.0 : 1.0;
+  q_xyzw[0] = sgn * q.x();
+  q_xyzw[1] = sgn * q.y();
+  q_xyzw[2] = sgn * q.z();
+  q_xyzw[3] = sgn * q.w();
+}
+
 // ODOMETRY from the odometry at IMU rate (stamp_us: its stamp on the sender's sensor clock). The
-// quaternion with w >= 0 (the sign the 16-bit fields carry), the covariances' diagonal as sigmas.
+// covariances' diagonal as sigmas.
 inline OdometryMsg odometry_msg(const msg::ImuOdometry& o, std::uint64_t stamp_us, std::int64_t latency_us,
                                 std::uint8_t seq) {
   OdometryMsg m;
   m.stamp_us = stamp_us;
-  const Eigen::Quaterniond q(o.R_world_body);
-  const double sgn = q.w() < 0 ? -1.0 : 1.0;
-  m.q_xyzw[0] = sgn * q.x();
-  m.q_xyzw[1] = sgn * q.y();
-  m.q_xyzw[2] = sgn * q.z();
-  m.q_xyzw[3] = sgn * q.w();
+  quat_xyzw_of(o.R_world_body, m.q_xyzw);
   for (int i = 0; i < 3; ++i) {
     m.p[i] = o.p_world_m[i];
     m.v[i] = o.v_world_m_s[i];

@@ -1,13 +1,13 @@
-// Fuzz target for the MCAP reader and the recordings' JSON (hal/mcap): any bytes read to an end
+// Fuzz target for the MCAP reader and the recordings' JSON (board/record/mcap.hpp): any bytes read to an end
 // with a report, never past what is there; every message's JSON parses or is refused with a reason,
 // and the configuration metadata decodes or is refused with one.
 #include <cstdint>
 #include <cstdio>
 #include <string>
 
-#include "board/common/recorder.hpp"
-#include "hal/mcap/json.hpp"
-#include "hal/mcap/mcap.hpp"
+#include "board/record/recorder.hpp"
+#include "board/record/json.hpp"
+#include "board/record/mcap.hpp"
 #include "tests/fuzz/fuzz_check.hpp"
 
 using namespace aware;

@@ -50,19 +50,20 @@ def multicast_loops():
         tx.close()
 
 
-def hil_flight(out, extra, exe_extra=()):
-    exe = subprocess.Popen([f"{BIN}/aware-hil", "--can", SPEC, "--rig-timeout", "2", "--quiet", *exe_extra],
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+def hil_flight(out, extra, exe_extra=(), executive=None):
+    """The rig against an executive (default aware-hil): the rig's metrics, the executive's summary and stderr."""
+    command = executive or [f"{BIN}/aware-hil", "--can", SPEC, "--rig-timeout", "2", "--quiet", *exe_extra]
+    exe = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     bridge = subprocess.run([f"{BIN}/aware", "hil-bridge", "--can", SPEC, "--scene", "building", "--duration",
                              str(DURATION), "--out", out] + extra, capture_output=True, text=True, timeout=120)
     try:
         ex_out, ex_err = exe.communicate(timeout=20)
     except subprocess.TimeoutExpired:
         exe.kill()
-        raise AssertionError("aware-hil did not end after the rig stopped")
-    assert exe.returncode == 0, f"aware-hil failed: {ex_err}"
+        raise AssertionError(f"{command[0]} did not end after the rig stopped")
+    assert exe.returncode == 0, f"{command[0]} failed: {ex_err}"
     assert bridge.returncode == 0, f"hil-bridge failed: {bridge.stderr}"
-    return json.load(open(f"{out}/metrics.json")), json.loads(ex_out.strip().splitlines()[-1])
+    return json.load(open(f"{out}/metrics.json")), json.loads(ex_out.strip().splitlines()[-1]), ex_err
 
 
 def flight_summary(m):
@@ -77,7 +78,7 @@ def main():
         return 77
     tmp = tempfile.mkdtemp(prefix="aware_hil_")
     if MODE == "clean":
-        hil, ex = hil_flight(f"{tmp}/hil", ["--record", f"{tmp}/rig.mcap"], ["--record", f"{tmp}/hil.mcap"])
+        hil, ex, _ = hil_flight(f"{tmp}/hil", ["--record", f"{tmp}/rig.mcap"], ["--record", f"{tmp}/hil.mcap"])
         # The rig's recording (what it sent, and the truth) flies a stack on a laptop, evaluated.
         rig = subprocess.run([f"{BIN}/aware", "replay", f"{tmp}/rig.mcap", "--method", "static:500", "--out",
                               f"{tmp}/rig_replay"], capture_output=True, text=True, timeout=120)
@@ -134,19 +135,7 @@ def main():
         assert abs(hil["ape_rmse_m"] - sil["ape_rmse_m"]) < 0.05
         assert abs(hil["path_length_m"] - sil["path_length_m"]) < 0.15 * sil["path_length_m"]
     elif MODE == "fc":
-        fc = subprocess.Popen([f"{BIN}/aware-fc", f"can={SPEC}", "rig_timeout=2"], stdout=subprocess.PIPE,
-                              stderr=subprocess.PIPE, text=True)
-        bridge = subprocess.run([f"{BIN}/aware", "hil-bridge", "--can", SPEC, "--scene", "building", "--duration",
-                                 str(DURATION), "--out", f"{tmp}/fc"], capture_output=True, text=True, timeout=120)
-        try:
-            fc_out, fc_err = fc.communicate(timeout=20)
-        except subprocess.TimeoutExpired:
-            fc.kill()
-            raise AssertionError("aware-fc did not end after the rig stopped")
-        assert fc.returncode == 0, f"aware-fc failed: {fc_err}"
-        assert bridge.returncode == 0, f"hil-bridge failed: {bridge.stderr}"
-        hil = json.load(open(f"{tmp}/fc/metrics.json"))
-        ex = json.loads(fc_out.strip().splitlines()[-1])
+        hil, ex, fc_err = hil_flight(f"{tmp}/fc", [], executive=[f"{BIN}/aware-fc", f"can={SPEC}", "rig_timeout=2"])
         print(next((l for l in fc_err.splitlines() if "SCHED_FIFO" in l), "aware-fc: no real-time set-up line"))
         print(f"ODOMETRY: {hil['odometry_rx']} frames, from the IMU stamp p50 {hil['odometry_latency_us_p50']} us, "
               f"p99 {hil['odometry_latency_us_p99']} us; from the frame's arrival p99 {ex['odometry_own_latency_p99_us']} "
@@ -167,14 +156,14 @@ def main():
         assert ex["odometry_own_latency_p99_us"] <= 1000, ex
         assert hil["odometry_vel_rmse_m_s"] < 0.1 and hil["ape_rmse_m"] < 0.10, flight_summary(hil)
     elif MODE == "mount":
-        hil, ex = hil_flight(f"{tmp}/hil", ["--mount", MOUNT], ["--mount", MOUNT])
+        hil, ex, _ = hil_flight(f"{tmp}/hil", ["--mount", MOUNT], ["--mount", MOUNT])
         print(f"HIL, LiDAR pitched 30 deg down: APE RMSE {hil['ape_rmse_m']:.4f} m, path {hil['path_length_m']:.2f} m")
         assert ex["sector_crc_failures"] == 0 and ex["frames_malformed"] == 0
         assert not hil["diverged"] and hil["collisions"] == 0, flight_summary(hil)
         if hil["rig_lag_max_ms"] <= MAX_RIG_LAG_MS:
             assert hil["ape_rmse_m"] < 0.10, hil["ape_rmse_m"]
     else:
-        hil, ex = hil_flight(f"{tmp}/hil", ["--drop", "0.01", "--duplicate", "0.02", "--corrupt", "0.01",
+        hil, ex, _ = hil_flight(f"{tmp}/hil", ["--drop", "0.01", "--duplicate", "0.02", "--corrupt", "0.01",
                                             "--pilot-loss"])
         print(f"HIL with faults: APE RMSE {hil['ape_rmse_m']:.4f} m, injected drop {hil['frames_dropped']} "
               f"dup {hil['frames_duplicated']} corrupt {hil['frames_corrupted']}")

@@ -21,7 +21,7 @@
 #include <thread>
 #include <vector>
 
-#include "board/common/recorder.hpp"
+#include "board/record/recorder.hpp"
 #include "core/math.hpp"
 #include "hal/can/open_bus.hpp"
 #include "models/can/typed.hpp"
@@ -211,11 +211,7 @@ bool Rig::open_recording(std::string* error) {
   rc.obs_guide_ratio = tasks::ObservabilityConfig{}.guide_ratio;
   rc.clock = "wall";
   rc.start_ns = rig_ns(0.0).ns;
-  rc.has_world_lio = true;
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) rc.world_lio[3 * r + c] = T_WL_.linear()(r, c);
-    rc.world_lio[9 + r] = T_WL_.translation()[r];
-  }
+  record::set_world_from_lio(&rc, T_WL_);
   rc.extra = {{"scene", cfg_.scene}, {"seed", std::to_string(cfg_.seed)}, {"realism", cfg_.realism.name},
               {"can", cfg_.can}, {"lidar_points", std::to_string(cfg_.lidar_points)}};
   rec_.emplace();

@@ -14,9 +14,9 @@
 #include "board/common/options.hpp"
 #include "board/sil/sil_board.hpp"
 #include "tools/eval/trajectory_eval.hpp"
-#include "hal/mcap/mcap.hpp"
-#include "hal/mcap/json.hpp"
-#include "board/common/recorder.hpp"
+#include "board/record/mcap.hpp"
+#include "board/record/json.hpp"
+#include "board/record/recorder.hpp"
 #include "tools/sil/trace.hpp"
 #include "tools/sim/world.hpp"
 

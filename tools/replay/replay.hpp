@@ -1,4 +1,4 @@
-// `aware replay FILE.mcap --out DIR`: the recorded inputs (board/common/recorder.hpp) fed into a SIL board with
+// `aware replay FILE.mcap --out DIR`: the recorded inputs (board/record/recorder.hpp) fed into a SIL board with
 // the recorded configuration, as fast as the CPU allows, writing the flight's files again and
 // comparing every output with the recorded one.
 #pragma once

@@ -21,7 +21,7 @@
 #include "tools/eval/stats.hpp"
 #include "tools/eval/trajectory_eval.hpp"
 #include "tools/quantize/states_io.hpp"
-#include "board/common/recorder.hpp"
+#include "board/record/recorder.hpp"
 #include "tools/sil/trace.hpp"
 #include "tools/sim/planner.hpp"
 #include "tools/sim/world.hpp"
@@ -144,8 +144,8 @@ class Flight {
   void record_seen(std::size_t stride);
   bool open_recording(const std::string& policy_file, std::string* error);
   // What the boards' ODOMETRY thread computes for each IMU sample (board/hil/odometry_path), timed on
-  // the wall (timing.json odometry_path_us_*): a new seed carried through the recent samples, or one
-  // step, then the CAN frame encoded. The stack is not touched.
+  // the wall in --clock wall flights (timing.json odometry_path_us_*): a new seed carried through the
+  // recent samples, or one step, then the CAN frame encoded. The stack is not touched.
   void time_odometry_path(const msg::ImuSample& x);
   tasks::ImuOdometryPropagator shadow_;
   std::uint64_t shadow_restarts_ = 0;
@@ -161,7 +161,7 @@ class Flight {
   sim::StampedPose truth_at(double t_s) const;
   Eigen::Vector3d v_true_at_scan_ = Eigen::Vector3d::Zero();
   TimeNs last_recorded_{-1};
-  // --record: every input the board takes and every output, in the board's order (board/common/recorder.hpp).
+  // --record: every input the board takes and every output, in the board's order (board/record/recorder.hpp).
   std::optional<record::Recorder> rec_;
   TimeNs board_t_{};  // the board clock's last setting: the recording's log time
   void set_board_time(TimeNs t) {
@@ -279,11 +279,7 @@ bool Flight::open_recording(const std::string& policy_file, std::string* error) 
   rc.mount = cfg_.mount;
   rc.obs_guide_ratio = cfg_.obs_guide_ratio;
   rc.clock = cfg_.clock == SilClockKind::kWall ? "wall" : "sim";
-  rc.has_world_lio = true;
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) rc.world_lio[3 * r + c] = T_WL_.linear()(r, c);
-    rc.world_lio[9 + r] = T_WL_.translation()[r];
-  }
+  record::set_world_from_lio(&rc, T_WL_);
   rc.extra = {{"scene", cfg_.scene},     {"seed", std::to_string(cfg_.seed)}, {"realism", cfg_.realism.name},
               {"pilot", cfg_.pilot},     {"fault", cfg_.fault},               {"duration_s", std::to_string(cfg_.duration_s)},
               {"lidar_points", std::to_string(cfg_.lidar_points)}};
@@ -510,7 +506,7 @@ bool Flight::step(int f) {
                        const msg::ImuSample x{to_ns(m.t_s), m.gyro_rps, m.accel_mps2};
                        board_.push_imu(x);
                        if (rec_) rec_->imu(x, board_t_);
-                       time_odometry_path(x);
+                       if (cfg_.clock == SilClockKind::kWall) time_odometry_path(x);  // a timing study
                      });
   record_estimate();
   record_safety();

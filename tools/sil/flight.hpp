@@ -55,7 +55,7 @@ struct SilConfig {
   std::string fault;              // "" or lidar-dropout, imu-gap, nan-points, clock-jump, overrun, pilot-loss
   std::string policy_file;        // for method aware
   int lidar_points = 0;           // 0: every return; else about this many per scan (every k-th)
-  std::string record_file;        // --record FILE.mcap: inputs and outputs (board/common/recorder.hpp)
+  std::string record_file;        // --record FILE.mcap: inputs and outputs (board/record/recorder.hpp)
   std::string record_states;      // write the policy's encoded state every major frame (tools/quantize)
   std::string path_file;          // expert path for a map (x y z per line) instead of planning one
   SilClockKind clock = SilClockKind::kWall;  // kSim: compute takes no simulated time (deterministic)

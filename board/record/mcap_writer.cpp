@@ -1,8 +1,8 @@
 #include <cstring>
 
 #include "core/crc.hpp"
-#include "hal/mcap/mcap.hpp"
-#include "hal/mcap/mcap_wire.hpp"
+#include "board/record/mcap.hpp"
+#include "board/record/mcap_wire.hpp"
 
 namespace aware::mcap {
 

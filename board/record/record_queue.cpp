@@ -1,4 +1,4 @@
-#include "board/common/record_queue.hpp"
+#include "board/record/record_queue.hpp"
 
 #include <pthread.h>
 #include <sched.h>
@@ -128,17 +128,17 @@ void AsyncRecorder::write_one(const Head& h, const std::uint8_t* p) {
       rec_.scan(TimeNs(start), DurationNs(duration), pts.data(), n, t);
       break;
     }
-    case kSetpoint: rec_.output(OutputKind::kOutSetpoint, record::encode_setpoint(read_as<msg::Setpoint>(p)), t); break;
+    case kSetpoint: rec_.output(OutputKind::kSetpointMsg, record::encode_setpoint(read_as<msg::Setpoint>(p)), t); break;
     case kOdometry: {
       const auto o = read_as<msg::Odometry>(p);
-      rec_.output(OutputKind::kOutOdometry, record::encode_odometry(o), t);
-      rec_.output(OutputKind::kOutPose, record::encode_pose(o), t);
+      rec_.output(OutputKind::kOdometryMsg, record::encode_odometry(o), t);
+      rec_.output(OutputKind::kPoseMsg, record::encode_pose(o), t);
       break;
     }
     case kImuOdometry:
-      rec_.output(OutputKind::kOutImuOdometry, record::encode_imu_odometry(read_as<msg::ImuOdometry>(p)), t);
+      rec_.output(OutputKind::kImuOdometryMsg, record::encode_imu_odometry(read_as<msg::ImuOdometry>(p)), t);
       break;
-    case kStatus: rec_.output(OutputKind::kOutStatus, record::encode_status(read_as<record::StatusSnapshot>(p)), t); break;
+    case kStatus: rec_.output(OutputKind::kStatusMsg, record::encode_status(read_as<record::StatusSnapshot>(p)), t); break;
     case kTiming: rec_.timing(read_as<double>(p), read_as<double>(p), t); break;
     default: break;
   }

@@ -1,4 +1,4 @@
-// Flight recordings in MCAP (hal/mcap): what went into the onboard stack (IMU samples, LiDAR scans,
+// Flight recordings in MCAP (board/record/mcap.hpp): what went into the onboard stack (IMU samples, LiDAR scans,
 // pilot commands, the board's minor-frame ticks and injected faults, in the order the board saw
 // them) and what came out (setpoints, odometry at scan and IMU rate, status, timing), as JSON
 // channels with JSON schemas that Foxglove shows, plus the stack's configuration (metadata
@@ -9,7 +9,7 @@
 #include <string>
 
 #include "board/common/stack.hpp"
-#include "hal/mcap/mcap.hpp"
+#include "board/record/mcap.hpp"
 
 namespace aware::record {
 
@@ -43,6 +43,15 @@ struct RecordConfig {
   double world_lio[12] = {1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0};  // rotation row-major, then translation (m)
   mcap::KeyValues extra;      // scene, seed, realism, ...: recorded, not needed to replay
 };
+// The simulator's world frame from the LIO's (rotation and translation as RecordConfig::world_lio keeps them).
+template <class Isometry>
+void set_world_from_lio(RecordConfig* c, const Isometry& T_world_lio) {
+  c->has_world_lio = true;
+  for (int r = 0; r < 3; ++r) {
+    for (int k = 0; k < 3; ++k) c->world_lio[3 * r + k] = T_world_lio.linear()(r, k);
+    c->world_lio[9 + r] = T_world_lio.translation()[r];
+  }
+}
 mcap::KeyValues encode_config(const RecordConfig& c);
 bool decode_config(const mcap::KeyValues& kv, RecordConfig* c, std::string* why);
 
@@ -70,23 +79,23 @@ std::string encode_status(const StatusSnapshot& s);
 struct OutputCursor {
   std::uint64_t setpoint = 0, odometry = 0, imu_odometry = 0, majors = 0;
 };
-enum class OutputKind { kOutSetpoint, kOutOdometry, kOutPose, kOutImuOdometry, kOutStatus };
+enum class OutputKind { kSetpointMsg, kOdometryMsg, kPoseMsg, kImuOdometryMsg, kStatusMsg };
 inline constexpr int kOutputKinds = 5;
 inline constexpr const char* kOutputTopics[kOutputKinds] = {kSetpoint, kOdometry, kPose, kImuOdometry, kStatus};
 template <class Emit>
 void collect_outputs(const board::Stack& s, std::uint64_t major_frames, OutputCursor* c, Emit&& emit) {
   const auto& t = s.topics;
-  if (t.setpoint.seq() != c->setpoint && t.setpoint.get().valid) emit(OutputKind::kOutSetpoint, encode_setpoint(t.setpoint.get()));
+  if (t.setpoint.seq() != c->setpoint && t.setpoint.get().valid) emit(OutputKind::kSetpointMsg, encode_setpoint(t.setpoint.get()));
   c->setpoint = t.setpoint.seq();
   if (t.odometry.seq() != c->odometry) {
-    emit(OutputKind::kOutOdometry, encode_odometry(t.odometry.get()));
-    emit(OutputKind::kOutPose, encode_pose(t.odometry.get()));
+    emit(OutputKind::kOdometryMsg, encode_odometry(t.odometry.get()));
+    emit(OutputKind::kPoseMsg, encode_pose(t.odometry.get()));
   }
   c->odometry = t.odometry.seq();
   if (t.imu_odometry.seq() != c->imu_odometry && t.imu_odometry.get().valid)
-    emit(OutputKind::kOutImuOdometry, encode_imu_odometry(t.imu_odometry.get()));
+    emit(OutputKind::kImuOdometryMsg, encode_imu_odometry(t.imu_odometry.get()));
   c->imu_odometry = t.imu_odometry.seq();
-  if (major_frames != c->majors) emit(OutputKind::kOutStatus, encode_status(status_of(s)));
+  if (major_frames != c->majors) emit(OutputKind::kStatusMsg, encode_status(status_of(s)));
   c->majors = major_frames;
 }
 
@@ -122,7 +131,7 @@ class Recorder {
   // Outputs after a poll; the major frame's length on the board's clock and the wall when one ran.
   void outputs(const board::Stack& s, std::uint64_t major_frames, TimeNs board_now, bool major_ran, double clock_ms,
                double wall_ms);
-  // The same, one by one (the boards' queue, board/common/record_queue.hpp).
+  // The same, one by one (the boards' queue, board/record/record_queue.hpp).
   void output(OutputKind k, const std::string& json, TimeNs board_now) { put(out_[static_cast<int>(k)], board_now, json); }
   void timing(double clock_ms, double wall_ms, TimeNs board_now);
   void truth(const TruthSample& t, TimeNs board_now);

@@ -1,4 +1,4 @@
-// The MCAP writer and reader (hal/mcap) and the recordings' JSON (hal/mcap/json): a round trip,
+// The MCAP writer and reader (board/record/mcap.hpp) and the recordings' JSON (board/record/json.hpp): a round trip,
 // every truncation of a file, a damaged chunk, and doubles that read back to the same bits.
 #include <catch2/catch.hpp>
 
@@ -11,8 +11,8 @@
 #include <random>
 #include <string>
 
-#include "hal/mcap/mcap.hpp"
-#include "hal/mcap/json.hpp"
+#include "board/record/mcap.hpp"
+#include "board/record/json.hpp"
 
 using namespace aware;
 

@@ -1,6 +1,6 @@
 // The boards' recorder (aware-hil --record, aware-fc record = FILE): the cycle copies each input and
 // output into a fixed byte ring, sized at start-up, and a writer thread (normal priority, off the
-// real-time CPU) encodes and writes them to MCAP (board/common/recorder.hpp). The cycle never
+// real-time CPU) encodes and writes them to MCAP (board/record/recorder.hpp). The cycle never
 // blocks, allocates or touches the disk; when the ring is full the record is dropped and counted.
 #pragma once
 
@@ -11,7 +11,7 @@
 #include <string>
 #include <thread>
 
-#include "board/common/recorder.hpp"
+#include "board/record/recorder.hpp"
 
 namespace aware::board {
 

@@ -1,11 +1,11 @@
-#include "board/common/recorder.hpp"
+#include "board/record/recorder.hpp"
 
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 
-#include "hal/mcap/json.hpp"
+#include "board/record/json.hpp"
 
 namespace aware::record {
 namespace {

@@ -7,7 +7,7 @@
 #include <cstring>
 #include <string>
 
-#include "hal/mcap/mcap.hpp"
+#include "board/record/mcap.hpp"
 
 namespace aware::mcap::wire {
 

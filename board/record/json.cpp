@@ -1,4 +1,4 @@
-#include "hal/mcap/json.hpp"
+#include "board/record/json.hpp"
 
 #include <cerrno>
 #include <cmath>
