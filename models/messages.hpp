@@ -62,6 +62,7 @@ struct ObservabilityResult {
   bool fit_valid = false;
   bool clamped = false;              // the landscape was concave here; h was clamped
   bool guided = false;               // h, g pull toward target_yaw_body_rad beyond the fit window
+  bool flat = false;                 // no heading in the fit window gains enough: h, g hold the heading
   double target_yaw_body_rad = 0.0;  // the quadratic's minimum (guided) or the local fit's vertex
   double best_yaw_body_rad = 0.0;    // global minimum of the sweep, wrapped to [-pi, pi)
   double best_j = 0.0;

@@ -85,4 +85,64 @@ bool parse_mount(const char* text, models::SensorMount* mount, char* why, std::s
   return true;
 }
 
+namespace {
+
+struct ObsKey {
+  const char* name;
+  double tasks::ObservabilityConfig::*field;
+  double lo, hi;
+};
+constexpr ObsKey kObsKeys[] = {
+    {"guide_ratio", &tasks::ObservabilityConfig::guide_ratio, 0.0, 0.95},
+    {"rotation_prior_rad", &tasks::ObservabilityConfig::rotation_prior_rad, 0.0, 1.0},
+    {"flat_gain", &tasks::ObservabilityConfig::flat_gain, 0.0, 0.9},
+    {"unknown_prior_scale", &tasks::ObservabilityConfig::unknown_prior_scale, 0.0, 10.0},
+    {"unknown_prior_isotropic", &tasks::ObservabilityConfig::unknown_prior_isotropic, 0.0, 1.0},
+};
+
+}  // namespace
+
+bool parse_observability(const char* text, tasks::ObservabilityConfig* cfg, char* why, std::size_t why_len) {
+  std::string v = text != nullptr ? text : "";
+  for (char& c : v) c = c == ',' ? ' ' : c;
+  std::stringstream ss(v);
+  int items = 0;
+  for (std::string item; ss >> item; ++items) {
+    const auto eq = item.find('=');
+    const std::string key = item.substr(0, eq);
+    if (key == "look_at_unseen_push" && eq != std::string::npos) {
+      const std::string b = item.substr(eq + 1);
+      if (b != "0" && b != "1") {
+        std::snprintf(why, why_len, "--obs look_at_unseen_push must be 0 or 1, got '%s'", b.c_str());
+        return false;
+      }
+      cfg->look_at_unseen_push = b == "1";
+      continue;
+    }
+    const ObsKey* k = nullptr;
+    for (const auto& o : kObsKeys) k = key == o.name ? &o : k;
+    if (eq == std::string::npos || k == nullptr) {
+      std::snprintf(why, why_len, "--obs: '%s' is not KEY=VALUE with KEY one of %s", item.c_str(), kObservabilityKeys);
+      return false;
+    }
+    const std::string name = "--obs " + key;
+    if (!parse_real(name.c_str(), item.c_str() + eq + 1, k->lo, k->hi, &(cfg->*(k->field)), why, why_len)) return false;
+  }
+  if (items == 0) {
+    std::snprintf(why, why_len, "--obs: expected KEY=VALUE[,KEY=VALUE...] with KEY one of %s", kObservabilityKeys);
+    return false;
+  }
+  return true;
+}
+
+std::string observability_json(const tasks::ObservabilityConfig& cfg) {
+  std::string out = "{";
+  for (const auto& o : kObsKeys) {
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "%s\"%s\": %.17g", out.size() > 1 ? ", " : "", o.name, cfg.*(o.field));
+    out += buf;
+  }
+  return out + ", \"look_at_unseen_push\": " + (cfg.look_at_unseen_push ? "true" : "false") + "}";
+}
+
 }  // namespace aware::board

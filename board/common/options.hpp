@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstddef>
+#include <string>
 
 #include "board/common/stack.hpp"
 
@@ -21,5 +22,13 @@ bool method_uses_policy(const char* method);
 // The sensors' mount (models/mount.hpp) from one argument: "key=value key=value ..." or the name
 // of a file of `key = value` lines ('#' comments). False with a one-line reason naming the input.
 bool parse_mount(const char* text, models::SensorMount* mount, char* why, std::size_t why_len);
+
+// The observability score's tunables (tasks/observability ObservabilityConfig) from
+// "KEY=VALUE[,KEY=VALUE...]" (aware sim --obs); false with a one-line reason. The JSON object
+// of the same keys (metrics.json "observability").
+inline constexpr const char* kObservabilityKeys =
+    "guide_ratio, rotation_prior_rad, flat_gain, unknown_prior_scale, unknown_prior_isotropic, look_at_unseen_push";
+bool parse_observability(const char* text, tasks::ObservabilityConfig* cfg, char* why, std::size_t why_len);
+std::string observability_json(const tasks::ObservabilityConfig& cfg);
 
 }  // namespace aware::board

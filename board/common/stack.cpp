@@ -223,6 +223,12 @@ Status mpc_row(Stack& s, const FrameInfo& f) {
     in.fixed_yaw_rate_rad_s = 0.0;
   }
   in.hold = t.health.get().action != msg::SafeAction::kNone || f.mode == Mode::kSafe;
+  const Vec3& push = s.in.pilot.get().vel_world_m_s;
+  if (s.cfg.observability.look_at_unseen_push && s.diag.hold_reason == msg::HoldReason::kUnseenAhead &&
+      push.head<2>().norm() > 0.05) {
+    in.look = true;  // a level push held at unseen space: turn to see it
+    in.look_yaw_body_rad = wrap_angle_rad(std::atan2(push.y(), push.x()) - in.state.yaw_rad);
+  }
   const Status st = s.tasks.mpc.step(in, &s.topics.plan.edit());
   s.topics.plan.publish(t.odometry.get().valid ? t.odometry.get().stamp : f.due);
   return st;

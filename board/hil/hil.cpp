@@ -388,7 +388,7 @@ bool start_recording(const HilConfig& cfg, TimeNs board_start, char* why, std::s
   rc.method = cfg.method;
   rc.sensor = cfg.sensor.name;
   rc.mount = cfg.mount;
-  rc.obs_guide_ratio = StackConfig{}.observability.guide_ratio;
+  rc.observability = StackConfig{}.observability;
   rc.clock = "wall";
   rc.start_ns = board_start.ns;
   rc.extra = {{"can", cfg.can}};

@@ -93,7 +93,12 @@ mcap::KeyValues encode_config(const RecordConfig& c) {
                         {"mount.lidar_time_offset_s", json::number(c.mount.lidar_time_offset_s)},
                         {"mount.imu_rpy_deg", three(c.mount.imu_rpy_deg)},
                         {"mount.estimate_calibration", models::calibration_list(c.mount).c_str()},
-                        {"obs_guide_ratio", json::number(c.obs_guide_ratio)},
+                        {"obs_guide_ratio", json::number(c.observability.guide_ratio)},
+                        {"obs.rotation_prior_rad", json::number(c.observability.rotation_prior_rad)},
+                        {"obs.flat_gain", json::number(c.observability.flat_gain)},
+                        {"obs.unknown_prior_scale", json::number(c.observability.unknown_prior_scale)},
+                        {"obs.unknown_prior_isotropic", json::number(c.observability.unknown_prior_isotropic)},
+                        {"obs.look_at_unseen_push", c.observability.look_at_unseen_push ? "1" : "0"},
                         {"clock", c.clock},
                         {"policy", c.policy_name},
                         {"start_ns", std::to_string(c.start_ns)}};
@@ -142,9 +147,18 @@ bool decode_config(const mcap::KeyValues& kv, RecordConfig* c, std::string* why)
   }
   char* end = nullptr;
   c->mount.lidar_time_offset_s = std::strtod(get("mount.lidar_time_offset_s")->c_str(), &end);
-  c->obs_guide_ratio = std::strtod(get("obs_guide_ratio")->c_str(), &end);
+  c->observability.guide_ratio = std::strtod(get("obs_guide_ratio")->c_str(), &end);
+  // Recordings before these keys flew the defaults.
+  const std::pair<const char*, double*> obs[] = {
+      {"obs.rotation_prior_rad", &c->observability.rotation_prior_rad},
+      {"obs.flat_gain", &c->observability.flat_gain},
+      {"obs.unknown_prior_scale", &c->observability.unknown_prior_scale},
+      {"obs.unknown_prior_isotropic", &c->observability.unknown_prior_isotropic}};
+  for (const auto& [k, field] : obs)
+    if (const std::string* p = get(k)) *field = std::strtod(p->c_str(), &end);
+  if (const std::string* p = get("obs.look_at_unseen_push")) c->observability.look_at_unseen_push = *p == "1";
   for (const auto& [key, v] : kv) {  // what was recorded beside: scene, seed, realism, ...
-    bool known = key == "world_from_lio" || key == "policy" || key == "start_ns";
+    bool known = key == "world_from_lio" || key == "policy" || key == "start_ns" || key.rfind("obs.", 0) == 0;
     for (const char* k : required) known = known || key == k;
     if (!known) c->extra.emplace_back(key, v);
   }

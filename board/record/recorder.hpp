@@ -34,7 +34,7 @@ struct RecordConfig {
   std::string method = "static:500";
   std::string sensor = "avia";
   models::SensorMount mount{};
-  double obs_guide_ratio = 0.0;
+  tasks::ObservabilityConfig observability{};  // the score's tunables (aware sim --obs-guide, --obs)
   std::string clock = "sim";  // sim: the flight is a function of its inputs; a replay reproduces it bit for bit
   std::string policy_name;    // the attachment's name, "" without a policy
   std::int64_t start_ns = 0;  // the board's clock when its executive started (its minor frames count from it)

@@ -63,6 +63,10 @@ struct MpcInput {
   YawMode yaw_mode = YawMode::kObservability;
   double fixed_yaw_rate_rad_s = 0.0;  // for YawMode::kFixedRate
   bool hold = false;                  // safe action: hold position, yaw rate to zero
+  // The corridor holds the pilot at space no scan has shown: yaw turns toward the push
+  // (look_yaw_body_rad, from the current heading) instead of following the observability term.
+  bool look = false;
+  double look_yaw_body_rad = 0.0;
 };
 
 struct MpcStatus {
@@ -104,6 +108,7 @@ struct MpcConfig {
   // follows the vehicle if it is kept farther than the leash (no wind-up against a ramp).
   double alt_hold_deadband_m_s = 0.05;  // 0 turns the hold off
   double alt_hold_leash_m = 0.5;
+  double look_weight = 5.0;  // MpcInput::look: the pull toward the push, as fixed_cost.yaw_track
 };
 
 template <int N, int NG>

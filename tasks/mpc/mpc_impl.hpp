@@ -188,7 +188,10 @@ void MpcTask<N, NG>::build_yaw(const MpcInput<NG>& in) {
   const bool track_angle = mode == YawMode::kFixedRate;
   if (mode == YawMode::kObservability) {
     // Paper: H' = H + lambda_obs h I_psi, g' = g + lambda_obs g e_psi (h clamped convex).
-    if (in.obs.valid) {
+    if (in.look && std::isfinite(in.look_yaw_body_rad)) {
+      q_yaw = 2.0 * cfg_.look_weight;
+      g_yaw = -2.0 * cfg_.look_weight * wrap_angle_rad(in.look_yaw_body_rad);
+    } else if (in.obs.valid) {
       q_yaw = w.lambda_obs * std::max(in.obs.h, 0.0);
       g_yaw = w.lambda_obs * in.obs.g;
     }

@@ -4,9 +4,10 @@
 
 namespace aware::tasks {
 
-double a_optimality(const InfoVec& fim, double eps) {
+double a_optimality(const InfoVec& fim, double eps, double rotation_prior) {
   Mat6 f = fim_of(fim);
   f.diagonal().array() += eps;
+  f.diagonal().head<3>().array() += rotation_prior;
   Mat6 linv;
   // FIM + eps I is positive definite unless the input was not finite: score that as a view that
   // constrains nothing rather than letting a NaN reach the fit.

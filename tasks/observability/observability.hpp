@@ -27,6 +27,11 @@ struct ObservabilityConfig {
   // eps in Tr((FIM + eps I)^-1): a view that constrains nothing scores 6 / eps, large but finite,
   // instead of an infinite or NaN trace that would break the fit and the MPC.
   double regularisation = 1.0;
+  // The LIO integrates the gyro between scans, so a scan's rotation is known far better than a
+  // view alone fixes it: its rotation sigma (rad) adds 1 / (rotation_scale_m * sigma)^2 to the
+  // rotation diagonal. The score then ranks views by the translation they fix, which is what
+  // drifts. 0: the LiDAR's information alone (the paper's Phi).
+  double rotation_prior_rad = 0.0;
   double fit_half_window_rad = 30.0 * kPi / 180.0;  // paper: samples around the current yaw
   double h_min = 1e-6;                              // the fitted curvature is clamped to this (convex)
   // An unknown pixel (the panorama's memory never covered it) is credited with this multiple of
@@ -34,12 +39,22 @@ struct ObservabilityConfig {
   // open space alike): a heading the vehicle has not looked at scores like an average one of the
   // scene, neither forbidden (no information) nor preferred blindly. 0: unknown constrains nothing.
   double unknown_prior_scale = 1.0;
+  double unknown_prior_isotropic = 0.0;
   // The fit sees +-fit_half_window only, and where the sensor sees one kind of surface the landscape
   // is flat there. When some heading beyond the window scores at most guide_ratio x J(current),
   // the MPC gets instead the quadratic through J(current) whose minimum is the nearest such basin
   // (paper: "guiding the UAV towards the global minimum of uncertainty"). 0 (default): the local
   // fit only; 0.5 flown in eight scenes did not lower APE (README, "How the predictor sees").
   double guide_ratio = 0.0;
+  // Hold the heading (h = h_min, g = 0) unless some heading within the fit window lowers J by
+  // at least this share of J(current): a nearly flat landscape's slope is noise, and under a
+  // real sensor's errors every turn costs accuracy. 0 (default): the paper's fit as it comes.
+  double flat_gain = 0.0;
+  // Where the corridor holds a level push because no scan has shown that space, yaw turns toward
+  // the push (MpcInput::look) instead of following this score, so that a vehicle that looks back
+  // at what constrains it is not left held in front of space it has not seen. Off by default: with
+  // the wall-push pilot it made the vehicle turn to and fro and lose the corridor's margin.
+  bool look_at_unseen_push = false;
 };
 
 using msg::kCobsSamples;
@@ -69,8 +84,9 @@ inline Mat6 fim_of(const InfoVec& v) {
   return f;
 }
 
-// A-optimality (paper: J_obs = Tr(Phi^-1)), regularised: Tr((Phi + eps I)^-1) = |L^-1|_F^2.
-double a_optimality(const InfoVec& fim, double eps);
+// A-optimality (paper: J_obs = Tr(Phi^-1)), regularised: Tr((Phi + eps I + P)^-1) = |L^-1|_F^2,
+// P = rotation_prior on the rotation diagonal (what the IMU already knows, ObservabilityConfig).
+double a_optimality(const InfoVec& fim, double eps, double rotation_prior = 0.0);
 
 template <int H, int W, int K>
 class ObservabilitySweep {
@@ -115,6 +131,8 @@ class ObservabilitySweep {
   static void window_sum(const std::array<T, W + 1>& prefix, double psi, double w, Acc* out);
   void fit();
   void guide();
+  void flatten();
+  InfoVec unknown_prior(const InfoVec& mean) const;
   void mounted_windows(const models::LidarModel& sensor, const Mat3& R_body_lidar);
 
   ObservabilityConfig cfg_{};

@@ -150,8 +150,7 @@ Status ObservabilitySweep<H, W, K>::sweep(const Pano& pano) {
   // sums' total, known after the loop; otherwise the pass above summed it.
   const bool any_unknown = cfg_.unknown_prior_scale > 0.0 && observed_w > 0.0 &&
                            std::any_of(unknown_w_.begin(), unknown_w_.end(), [](double u) { return u > 0.0; });
-  InfoVec prior = any_unknown && !uniform_ ? InfoVec(observed_info * (cfg_.unknown_prior_scale / observed_w))
-                                           : InfoVec(InfoVec::Zero());
+  InfoVec prior = any_unknown && !uniform_ ? unknown_prior(observed_info / observed_w) : InfoVec(InfoVec::Zero());
   double w_uniform = -1.0;
   for (int r = 0; r < H; ++r) {
     const double w = half_width_[static_cast<std::size_t>(r)];
@@ -180,7 +179,7 @@ Status ObservabilitySweep<H, W, K>::sweep(const Pano& pano) {
     if (any_unknown) {
       InfoVec total = InfoVec::Zero();
       for (const auto& v : colsum_) total += v;
-      prior = total * (cfg_.unknown_prior_scale / observed_w);
+      prior = unknown_prior(total / observed_w);
       for (int c = 0; c < W; ++c) colsum_[static_cast<std::size_t>(c)] += unknown_w_[static_cast<std::size_t>(c)] * prior;
     }
     prefix_[0].setZero();
@@ -201,8 +200,10 @@ Status ObservabilitySweep<H, W, K>::sweep(const Pano& pano) {
     window_sum(band_prefix_, psi, widest, &b);
     return b > 0.0 ? u / b : 0.0;
   };
+  const double arc = cfg_.rotation_scale_m * cfg_.rotation_prior_rad;
+  const double rotation_prior = arc > 0.0 ? 1.0 / (arc * arc) : 0.0;
   for (int k = 0; k < K; ++k) {
-    j_[static_cast<std::size_t>(k)] = a_optimality(fim_[static_cast<std::size_t>(k)], cfg_.regularisation);
+    j_[static_cast<std::size_t>(k)] = a_optimality(fim_[static_cast<std::size_t>(k)], cfg_.regularisation, rotation_prior);
   }
   res_ = ObservabilityResult{};
   res_.informative_pixels = informative;
@@ -214,6 +215,26 @@ Status ObservabilitySweep<H, W, K>::sweep(const Pano& pano) {
   }
   if (informative == 0) res_.status = Status::kEmpty;  // every heading scores 6/eps: nothing to prefer
   return res_.status;
+}
+
+// The information credited to an unknown pixel per unit solid angle, from the band's mean per
+// observed pixel: its rotation and translation blocks spread evenly over their three axes by the
+// share unknown_prior_isotropic (what an average surface of the scene would give facing any way).
+template <int H, int W, int K>
+InfoVec ObservabilitySweep<H, W, K>::unknown_prior(const InfoVec& mean) const {
+  const double b = std::clamp(cfg_.unknown_prior_isotropic, 0.0, 1.0);
+  Mat6 f = fim_of(mean) * (1.0 - b);
+  const Mat6 m = fim_of(mean);
+  const double rot = m.topLeftCorner<3, 3>().trace() / 3.0, trans = m.bottomRightCorner<3, 3>().trace() / 3.0;
+  for (int a = 0; a < 3; ++a) {
+    f(a, a) += b * rot;
+    f(a + 3, a + 3) += b * trans;
+  }
+  InfoVec v = InfoVec::Zero();
+  int n = 0;
+  for (int a = 0; a < 6; ++a)
+    for (int c = a; c < 6; ++c) v(n++) = cfg_.unknown_prior_scale * f(a, c);
+  return v;
 }
 
 // Least squares J(d) ~ 1/2 h d^2 + g d + c over the candidates within the fit window; h is
@@ -262,9 +283,27 @@ void ObservabilitySweep<H, W, K>::fit() {
     res_.c = gc(1);
   }
   res_.target_yaw_body_rad = std::clamp(-res_.g / res_.h, -kPi, kPi);
+  flatten();
   guide();
   res_.fit_valid = std::isfinite(res_.h) && std::isfinite(res_.g) && std::isfinite(res_.c);
   res_.status = res_.fit_valid ? Status::kOk : Status::kNumericalFailure;
+}
+
+template <int H, int W, int K>
+void ObservabilitySweep<H, W, K>::flatten() {
+  const double j0 = j_[0];
+  if (!(cfg_.flat_gain > 0.0) || !(j0 > 0.0)) return;
+  double best = j0;
+  for (int k = 0; k < K; ++k) {
+    if (std::abs(candidate_yaw(k)) <= cfg_.fit_half_window_rad + 1e-9) best = std::min(best, j_[static_cast<std::size_t>(k)]);
+  }
+  if (j0 - best > cfg_.flat_gain * j0) return;
+  res_.h = cfg_.h_min;
+  res_.g = 0.0;
+  res_.c = j0;
+  res_.clamped = false;
+  res_.flat = true;
+  res_.target_yaw_body_rad = 0.0;
 }
 
 template <int H, int W, int K>
@@ -294,6 +333,7 @@ void ObservabilitySweep<H, W, K>::guide() {
   res_.c = j0;
   res_.clamped = false;
   res_.guided = true;
+  res_.flat = false;
   res_.target_yaw_body_rad = d;
 }
 

@@ -284,9 +284,8 @@ class Panorama {
     return (d < 0 ? d + W : d) < fov_cols_[i];
   }
   static constexpr std::size_t kMemPadded = (kPixels + kBatch - 1) / kBatch * kBatch;  // whole batches
-  std::array<float, kMemPadded> mem_x_{}, mem_y_{}, mem_z_{}, mem_nx_{}, mem_ny_{}, mem_nz_{};
+  std::array<float, kMemPadded> mem_x_{}, mem_y_{}, mem_z_{};
   std::array<std::uint16_t, kPixels> mem_age_{};
-  std::array<std::uint8_t, kPixels> mem_normal_{};
   std::size_t mem_n_ = 0;
   std::array<std::uint64_t, kPixels> carried_{};  // per pixel: range bits << 32 | memory index
   std::array<std::uint8_t, kPixels> remembered_{};

@@ -365,8 +365,8 @@ Status Panorama<H, W, HL, WL>::build_impl(const float* x, const float* y, const 
       pz_[k] = z[i];
     }
   }
-  compute_normals();
   if (cfg_.memory_frames > 0) merge_memory();
+  compute_normals();
   // Low resolution: minimum range over the covered high-resolution pixels (a low row or column
   // covers the high ones with r * HL / H equal to it): rows first on whole rows, then columns.
   constexpr auto kColBegin = [] {

@@ -39,17 +39,11 @@ void Panorama<H, W, HL, WL>::move_memory(const Mat3& R_curr_prev, const Vec3& t_
   // Whole batches on the padded arrays (what lies past mem_n_ is never read back).
   for (std::size_t base = 0; base < mem_n_; base += kBatch) {
     Eigen::Map<BatchF> x(&mem_x_[base]), y(&mem_y_[base]), z(&mem_z_[base]);
-    Eigen::Map<BatchF> nx(&mem_nx_[base]), ny(&mem_ny_[base]), nz(&mem_nz_[base]);
     bx_ = R(0, 0) * x + R(0, 1) * y + R(0, 2) * z + t.x();
     by_ = R(1, 0) * x + R(1, 1) * y + R(1, 2) * z + t.y();
     z = R(2, 0) * x + R(2, 1) * y + R(2, 2) * z + t.z();
     x = bx_;
     y = by_;
-    bx_ = R(0, 0) * nx + R(0, 1) * ny + R(0, 2) * nz;
-    by_ = R(1, 0) * nx + R(1, 1) * ny + R(1, 2) * nz;
-    nz = R(2, 0) * nx + R(2, 1) * ny + R(2, 2) * nz;
-    nx = bx_;
-    ny = by_;
   }
   // A direction at azimuth a before is at a + dpsi now: the coverage frame turns the other way.
   const double dpsi = std::atan2(R_curr_prev(1, 0), R_curr_prev(0, 0));
@@ -59,7 +53,9 @@ void Panorama<H, W, HL, WL>::move_memory(const Mat3& R_curr_prev, const Vec3& t_
 
 // Pixels this frame's points left empty take the memory's nearest point in them, unless the
 // sensor looks there now (it would have seen the surface: what was there is gone or was a
-// return it no longer gets, and the pixel is open). Marks what the field of view covers.
+// return it no longer gets, and the pixel is open). Marks what the field of view covers. Normals
+// are computed afterwards on the merged panorama: a surface seen once sparsely (a fast turn) gets
+// its normals from the memory's points around it, as the view ahead does from the ScanBlock's.
 template <int H, int W, int HL, int WL>
 void Panorama<H, W, HL, WL>::merge_memory() {
   ++frame_;
@@ -90,7 +86,7 @@ void Panorama<H, W, HL, WL>::merge_memory() {
       carried_[k] = std::min(carried_[k], (std::uint64_t{bits} << 32) | static_cast<std::uint32_t>(base + j));
     }
   }
-  std::uint32_t remembered = 0, with_normal = 0, unknown_count = 0;
+  std::uint32_t remembered = 0, unknown_count = 0;
   // Outside the rows with normals nothing is remembered and nothing counts as unknown (the sweep
   // reads no other rows); those flags stay zero.
   for (int r = band_first_row(); r <= band_last_row(); ++r) {
@@ -108,14 +104,9 @@ void Panorama<H, W, HL, WL>::merge_memory() {
         px_[k] = mem_x_[i];
         py_[k] = mem_y_[i];
         pz_[k] = mem_z_[i];
-        has_normal_[k] = mem_normal_[i];
-        nx_[k] = mem_nx_[i];
-        ny_[k] = mem_ny_[i];
-        nz_[k] = mem_nz_[i];
         remembered_[k] = 1;
         pix_age_[k] = static_cast<std::uint16_t>(mem_age_[i] + 1);
         ++remembered;
-        with_normal += mem_normal_[i];
       } else {
         const std::uint32_t seen = seen_[static_cast<std::size_t>(r * W + seen_col(c))];  // 0: never
         unknown_[k] = seen == 0 || frame_ - seen > static_cast<std::uint32_t>(cfg_.memory_frames) ? 1 : 0;
@@ -123,8 +114,6 @@ void Panorama<H, W, HL, WL>::merge_memory() {
       }
     }
   }
-  stats_.valid_pixels += remembered;
-  stats_.normal_pixels += with_normal;
   stats_.remembered_pixels = remembered;
   stats_.unknown_pixels = unknown_count;
 }
@@ -139,10 +128,6 @@ void Panorama<H, W, HL, WL>::store_memory() {
     mem_x_[n] = px_[k];
     mem_y_[n] = py_[k];
     mem_z_[n] = pz_[k];
-    mem_normal_[n] = has_normal_[k];
-    mem_nx_[n] = nx_[k];
-    mem_ny_[n] = ny_[k];
-    mem_nz_[n] = nz_[k];
     mem_age_[n] = pix_age_[k];
     ++n;
   }

@@ -346,3 +346,61 @@ TEST_CASE("shaft: a level sensor holds the climb at the bottom and says it would
   CHECK(m.find("\"stop_reason\": \"unseen_above\"") != std::string::npos);
   CHECK(field(m, "path_progress") < 0.8);
 }
+
+namespace {
+// Share of the trace's frames from t0 on whose heading faces back down the adit (|yaw| > 135 deg:
+// the end wall), and the first such frame's time (-1: none).
+std::pair<double, double> facing_back(const std::string& trace_csv, double t0) {
+  std::istringstream in(slurp(trace_csv));
+  std::string line;
+  std::getline(in, line);  // header: t_s,yaw_rad,...
+  int frames = 0, back = 0;
+  double first = -1.0;
+  while (std::getline(in, line)) {
+    const double t = std::strtod(line.c_str(), nullptr);
+    const double yaw = std::strtod(line.c_str() + line.find(',') + 1, nullptr);
+    const bool b = std::fabs(yaw) > 135.0 * kPi / 180.0;
+    if (b && first < 0.0) first = t;
+    if (t < t0) continue;
+    ++frames;
+    back += b ? 1 : 0;
+  }
+  return {frames > 0 ? static_cast<double>(back) / frames : 0.0, first};
+}
+}  // namespace
+
+#ifndef AWARE_SANITIZE  // behaviour of one chaotic flight: the Release build's
+TEST_CASE("adit: the IMU-aware score turns toward the only wall across the axis (behind) and fixed-slow does not",
+          "[sim][sil][perception]") {
+  // The adit runs on past the sensor's range ahead and is closed 4 m behind the start: the only
+  // geometry that fixes the position along it lies behind the direction of travel.
+  sil::SilConfig c = flight("static:500", "", 40.0);
+  c.scene = "adit";
+  c.seed = 2;
+  std::string error;
+  REQUIRE(sim::load_realism("nominal", &c.realism, &error));
+  c.observability.rotation_prior_rad = 0.002;
+  c.observability.unknown_prior_isotropic = 0.5;
+  c.observability.look_at_unseen_push = true;  // it flies away from what it looks at
+  c.out_dir = "/tmp/aware_test_sil_adit";
+  REQUIRE(sil::run_sil(c, &error) == 0);
+  const auto [back, first] = facing_back(c.out_dir + "/trace.csv", 5.0);
+  const std::string m = slurp(c.out_dir + "/metrics.json");
+  INFO(m << "\nfacing the end wall " << back << " of the frames after 5 s, first at " << first << " s");
+  CHECK(first > 0.0);
+  CHECK(first < 10.0);
+  CHECK(back > 0.5);
+  CHECK(field(m, "collisions") == 0);
+  CHECK(field(m, "path_progress") > 0.8);
+
+  sil::SilConfig f = c;
+  f.method = "fixed-slow";
+  f.observability = tasks::ObservabilityConfig{};
+  f.out_dir = "/tmp/aware_test_sil_adit_fixed";
+  REQUIRE(sil::run_sil(f, &error) == 0);
+  const auto [back_fixed, first_fixed] = facing_back(f.out_dir + "/trace.csv", 5.0);
+  INFO("fixed-slow faces it " << back_fixed << " of the frames (a uniform turn: a quarter)");
+  CHECK(back_fixed < 0.35);
+  CHECK(back > 1.5 * back_fixed);
+}
+#endif

@@ -66,7 +66,7 @@ TEST_CASE("every scene family lists, describes and generates deterministically",
 }
 
 TEST_CASE("the shaft climbs a narrow passage and comes back, vertical or steep by seed", "[sim][scenes]") {
-  REQUIRE(extra_scene_names() == std::vector<std::string>{"shaft"});
+  REQUIRE(extra_scene_names() == std::vector<std::string>{"shaft", "adit"});
   CHECK(paper_length_m("shaft") == 0.0);
   CHECK(is_scene_family("shaft"));
   for (std::uint64_t seed : {1u, 2u, 3u, 4u}) {
@@ -101,6 +101,28 @@ TEST_CASE("the shaft climbs a narrow passage and comes back, vertical or steep b
     for (double h = 0.5; h < 5.0 && !capped; h += 0.25) capped = index.nearest(high + Eigen::Vector3d(0, 0, h), 6.0) < 0.15;
     CHECK(capped);
   }
+}
+
+TEST_CASE("the adit is closed behind the start and smooth and open ahead past the sensor's range", "[sim][scenes]") {
+  CHECK(paper_length_m("adit") == 0.0);
+  Scene s;
+  std::string error;
+  SceneOptions o;
+  o.seed = 1;
+  REQUIRE(make_scene("adit", o, &s, &error));
+  CHECK(s.path_length_m == Approx(default_length_m("adit") - 4.0).epsilon(0.01));
+  CHECK(s.path.front().x() == Approx(4.0));
+  const NearestIndex index(s.points, 0.5);
+  // The end wall 4 m behind the start; ahead, nothing across the axis within 120 m of the path's end.
+  CHECK(index.nearest(Eigen::Vector3d(0.0, 0.0, 1.8), 1.0) < 0.1);
+  CHECK(index.nearest(Eigen::Vector3d(default_length_m("adit") + 120.0, 0.0, 1.8), 2.0) > 1.0);
+  // Every normal but the end wall's lies across the axis (walls and floor along it).
+  int along = 0;
+  for (std::size_t i = 0; i < s.points.size(); ++i) {
+    if (s.points[i].x() > 0.5 && std::fabs(s.normals[i].x()) > 0.1f) ++along;
+  }
+  CHECK(along == 0);
+  CHECK(min_clearance(s) > 1.0);
 }
 
 TEST_CASE("default scene lengths are the paper's", "[sim][scenes]") {

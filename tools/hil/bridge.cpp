@@ -208,7 +208,7 @@ bool Rig::open_recording(std::string* error) {
   rc.method.clear();  // the rig does not know what the executive flies: aware replay --method says
   rc.sensor = cfg_.sensor.name;
   rc.mount = cfg_.mount;
-  rc.obs_guide_ratio = tasks::ObservabilityConfig{}.guide_ratio;
+  rc.observability = tasks::ObservabilityConfig{};
   rc.clock = "wall";
   rc.start_ns = rig_ns(0.0).ns;
   record::set_world_from_lio(&rc, T_WL_);

@@ -131,7 +131,7 @@ bool Replayer::start() {
   }
   sc.sensor = *sensor;
   sc.mount = rc_.mount;
-  sc.observability.guide_ratio = rc_.obs_guide_ratio;
+  sc.observability = rc_.observability;
   if (rc_.method.empty() && cfg_.method.empty()) {
     fatal_ = "the recording (board " + rc_.board + ") does not say which method the executive flew: pass --method METHOD";
     return false;

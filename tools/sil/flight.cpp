@@ -175,7 +175,7 @@ int Flight::setup(std::string* error) {
   board::StackConfig sc;
   sc.sensor = cfg_.sensor;
   sc.mount = cfg_.mount;
-  sc.observability.guide_ratio = cfg_.obs_guide_ratio;
+  sc.observability = cfg_.observability;
   char why[512] = "";
   if (!board::configure_method(cfg_.method.c_str(), &sc, why, sizeof why)) {
     *error = why;
@@ -277,7 +277,7 @@ bool Flight::open_recording(const std::string& policy_file, std::string* error) 
   rc.method = cfg_.method;
   rc.sensor = cfg_.sensor.name;
   rc.mount = cfg_.mount;
-  rc.obs_guide_ratio = cfg_.obs_guide_ratio;
+  rc.observability = cfg_.observability;
   rc.clock = cfg_.clock == SilClockKind::kWall ? "wall" : "sim";
   record::set_world_from_lio(&rc, T_WL_);
   rc.extra = {{"scene", cfg_.scene},     {"seed", std::to_string(cfg_.seed)}, {"realism", cfg_.realism.name},
@@ -597,6 +597,7 @@ void Flight::write_metrics(const eval::ApeStats& a, bool ape_ok) const {
       << ls.calibration_sigma[6] * 1e3 << "}";
   }
   m << ", \"realism\": " << sim::realism_json(cfg_.realism);
+  m << ", \"observability\": " << board::observability_json(cfg_.observability);
   if (!cfg_.realism.is_ideal()) {
     const models::SensorMount& tm = true_mount_;
     m << ", \"mount_true\": {\"lidar_rpy_deg\": [" << tm.lidar_rpy_deg[0] << ", " << tm.lidar_rpy_deg[1] << ", "
@@ -704,7 +705,8 @@ const char* sil_usage() {
          "                 [--sensor avia|mid70|mid360] [--pilot expert|wall-push] [--fault NAME]\n"
          "                 [--policy FILE] [--path FILE] [--record-states FILE] [--lidar-points N]\n"
          "                 [--clock wall|sim] [--whole-path] [--mount KEYS|FILE]\n"
-         "                 [--realism ideal|nominal|harsh|FILE] [--obs-guide RATIO] [--record FILE.mcap] [--progress]\n"
+         "                 [--realism ideal|nominal|harsh|FILE] [--obs-guide RATIO] [--obs KEY=V,...]\n"
+         "                 [--record FILE.mcap] [--progress]\n"
          "  Flies the onboard stack (LIO, perception, observability, corridor, MPC, output) in lockstep\n"
          "  with the simulator and writes DIR/metrics.json, gt.tum, est.tum, trace.csv, landscape.csv, timing.json.\n"
          "  METHOD: fixed-slow (1 rad/s), fixed-fast (8 rad/s), static:LAMBDA (lambda_obs fixed, e.g.\n"
@@ -733,6 +735,13 @@ const char* sil_usage() {
          "  pilot_timeout, corridor_held, slow).\n"
          "  --obs-guide RATIO (default 0): where a heading beyond the +-30 deg fit window scores at most\n"
          "  RATIO x J_obs(current), the MPC's yaw term pulls toward it; 0: the paper's local fit only.\n"
+         "  --obs KEY=V,...: the observability score's tunables (defaults: the paper's score):\n"
+         "  rotation_prior_rad (0; e.g. 0.002: the gyro fixes a scan's rotation to this, so views are\n"
+         "  ranked by the translation they fix), flat_gain (0; e.g. 0.1: hold the heading unless a\n"
+         "  heading within +-30 deg lowers J_obs by this share), guide_ratio (as --obs-guide),\n"
+         "  unknown_prior_scale (1), unknown_prior_isotropic (0..1, 0; the unknown pixels' prior\n"
+         "  spread over every direction), look_at_unseen_push (0|1, 0: where the corridor holds a level\n"
+         "  push at unseen space, turn toward the push). metrics.json \"observability\" echoes them.\n"
          "  --fault: lidar-dropout, imu-gap, nan-points, clock-jump, overrun, pilot-loss, lio-kick (the\n"
          "  odometry's state pushed 3 m, 0.7 m/s and 29 deg of yaw away) at mid-flight.\n"
          "  Scenes: aware scenes. The flight starts with 1.5 s of hover for the LIO's static initialisation.\n";
@@ -823,7 +832,9 @@ bool parse_sil_args(const std::vector<std::string>& args, SilConfig* cfg, std::s
       cfg->path_file = v;
     } else if (a == "--obs-guide") {
       if (!parse_real("--obs-guide", v.c_str(), 0.0, 0.95, &x, why, sizeof why)) return (*error = why, false);
-      cfg->obs_guide_ratio = x;
+      cfg->observability.guide_ratio = x;
+    } else if (a == "--obs") {
+      if (!board::parse_observability(v.c_str(), &cfg->observability, why, sizeof why)) return (*error = why, false);
     } else {
       *error = "unknown option '" + a + "'";
       return false;

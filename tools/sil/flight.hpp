@@ -60,7 +60,7 @@ struct SilConfig {
   std::string path_file;          // expert path for a map (x y z per line) instead of planning one
   SilClockKind clock = SilClockKind::kWall;  // kSim: compute takes no simulated time (deterministic)
   bool progress = false;          // a progress line on stderr
-  double obs_guide_ratio = tasks::ObservabilityConfig{}.guide_ratio;  // --obs-guide (0: the local fit only)
+  tasks::ObservabilityConfig observability{};  // --obs-guide, --obs KEY=VALUE,...
   SilHooks* hooks = nullptr;      // training (tools/train); method aware then needs no policy file
 };
 

@@ -30,6 +30,7 @@ const Family kFamilies[] = {
     // Not in the paper: the narrow vertical passages its level sensor cannot look along.
     {"shaft", "vertical: a steep or vertical shaft 3-5 m across, rough walls, side pockets; climb and descend", 70.0,
      false},
+    {"adit", "test: a straight smooth adit closed behind the start, open ahead past the sensor's range", 200.0, false},
 };
 
 // Smooth seeded value noise in [-1, 1] (cosine-interpolated lattice values).
@@ -340,16 +341,22 @@ void make_building(Scene* s, Builder* b, double L, std::uint64_t seed) {
   s->path = p;
 }
 
-void make_tunnel(Scene* s, Builder* b, double L, std::uint64_t seed, bool long_tunnel) {
-  // The tube runs on past both ends of the path beyond the renderer's range, so no end wall gives
-  // away the position along the axis.
-  const double r = long_tunnel ? 4.0 : 4.5, zc = 1.5, x0 = -130.0, x1 = L + 130.0;
+// A straight, smooth horseshoe tube along x from x0 to x1 (radius r about z = zc, a flat floor at
+// z = 0), closed by a wall at x0.
+void add_horseshoe(Builder* b, double r, double zc, double x0, double x1) {
   Tube t;
   for (double x = x0; x <= x1; x += b->step()) t.centre.emplace_back(x, 0.0, zc);
   t.radius = [r](std::size_t, double) { return r; };
   t.floor_z = [](std::size_t, const V3&) { return 0.0; };
   add_tube(b, t);
   b->rect({x0, -r, 0}, {0, 2 * r, 0}, {0, 0, zc + r});
+}
+
+void make_tunnel(Scene* s, Builder* b, double L, std::uint64_t seed, bool long_tunnel) {
+  // The tube runs on past both ends of the path beyond the renderer's range, so no end wall gives
+  // away the position along the axis.
+  const double r = long_tunnel ? 4.0 : 4.5, zc = 1.5, x0 = -130.0, x1 = L + 130.0;
+  add_horseshoe(b, r, zc, x0, x1);
   b->rect({x1, -r, 0}, {0, 2 * r, 0}, {0, 0, zc + r});
   std::mt19937_64 rng(seed * 31 + 7);
   std::uniform_real_distribution<double> u(0.0, 1.0);
@@ -598,6 +605,16 @@ void make_shaft(Scene* s, Builder* b, double L, std::uint64_t seed, std::uint64_
   s->path = p;
 }
 
+
+// The active-yaw test scene (issue 23): a straight, smooth horseshoe adit whose only wall across the
+// axis is the closed end behind the start; ahead it runs on past the renderer's range. Looking
+// ahead the sensor sees walls along the axis only (the position along it unobservable); the end
+// wall constrains it, so a heading that pays lies behind the direction of travel.
+void make_adit(Scene* s, Builder* b, double L) {
+  add_horseshoe(b, 3.0, 1.5, 0.0, L + 130.0);
+  s->path = straight_path(4.0, L, [](double) { return 0.0; }, [](double) { return 1.8; });
+}
+
 }  // namespace
 
 const std::vector<std::string>& scene_names() {
@@ -679,6 +696,7 @@ bool make_scene(const std::string& name, const SceneOptions& options, Scene* out
   else if (name == "lava-tube") make_lava_tube(out, &b, L, seed);
   else if (name == "forest") make_forest(out, &b, L, seed);
   else if (name == "shaft") make_shaft(out, &b, L, seed, options.seed);
+  else if (name == "adit") make_adit(out, &b, L);
   else make_karst(out, &b, L, seed);
   out->path_length_m = path_length(out->path);
   return true;

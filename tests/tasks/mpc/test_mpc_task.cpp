@@ -2,6 +2,7 @@
 // changing weights, fallbacks.
 #include <catch2/catch.hpp>
 
+#include <limits>
 #include <random>
 
 #include "tasks/mpc/mpc.hpp"
@@ -86,6 +87,31 @@ TEST_CASE("observability term: yaw moves to the quadratic's minimum, the short w
   in.obs.valid = false;
   REQUIRE(task.step(in, &plan) == Status::kOk);
   CHECK(std::abs(plan.yaw[kN]) < 1e-6);
+}
+
+TEST_CASE("look: a push held at unseen space turns yaw toward it whatever the observability term says", "[mpc]") {
+  static Task task;
+  static MpcPlan<kN> plan;
+  MpcInput<kNg> in;
+  in.weights.lambda_obs = 500.0;
+  in.obs = ObsQuadratic{4.0, 2.0, 0.0, true};  // the observability term pulls to -0.5 rad
+  in.state.yaw_rad = 1.0;
+  in.look = true;
+  in.look_yaw_body_rad = 2.5;  // the push lies behind-left: world yaw 3.5, across +pi
+  REQUIRE(task.step(in, &plan) == Status::kOk);
+  CHECK(plan.yaw_rate[0] > 0.0);
+  CHECK(wrap_angle_rad(plan.yaw[kN] - 3.5) == Approx(0.0).margin(0.3));
+  // A non-finite target is ignored: the observability term is back.
+  in.look_yaw_body_rad = std::numeric_limits<double>::quiet_NaN();
+  REQUIRE(task.step(in, &plan) == Status::kOk);
+  CHECK(plan.yaw_rate[0] < 0.0);
+  CHECK(finite_plan(plan));
+  // Only the observability mode looks: a fixed-rate baseline keeps its rate.
+  in.look_yaw_body_rad = 2.5;
+  in.yaw_mode = YawMode::kFixedRate;
+  in.fixed_yaw_rate_rad_s = -1.0;
+  REQUIRE(task.step(in, &plan) == Status::kOk);
+  CHECK(plan.yaw_rate[0] == Approx(-1.0).margin(0.1));
 }
 
 TEST_CASE("fixed-yaw-rate mode turns at the commanded rate, manual mode follows the stick", "[mpc]") {

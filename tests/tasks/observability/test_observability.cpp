@@ -352,3 +352,92 @@ TEST_CASE("the memory carries the surroundings: a wall seen before stays behind 
   }
   CHECK(behind > 20);
 }
+
+TEST_CASE("a surface remembered from sparse views gets its normals from the memory around it", "[perception]") {
+  // A wall behind the sensor's field of view, seen in two earlier frames, each with every second
+  // column only (a fast turn sweeps a direction past the sensor in a scan or two): neither frame
+  // alone has the neighbours a normal needs; their memories together do.
+  static Pano pano;
+  static Sweep sweep;
+  remember_like_the_board(&pano, sweep);
+  auto wall_columns = [](int parity) {
+    Points pts;
+    for (int c = 0; c < 360; ++c) {
+      const double az = -kPi + (c + 0.5) * 2.0 * kPi / 360.0;
+      if (c % 2 != parity || std::cos(az) > -0.6) continue;  // the wall x = -5, behind
+      for (double z = -2.0; z <= 2.0; z += 0.04) {
+        const double y = -5.0 * std::tan(az);
+        pts.push_back({-5.0f, static_cast<float>(y), static_cast<float>(z)});
+      }
+    }
+    return pts;
+  };
+  build(&pano, wall_columns(0));
+  build(&pano, wall_columns(1));
+  build(&pano, Points{});
+  int remembered = 0, with_normal = 0;
+  for (int r = 70; r < 110; ++r) {
+    for (int c = 0; c < 360; ++c) {
+      if (!pano.remembered(r, c)) continue;
+      ++remembered;
+      with_normal += pano.has_normal(r, c) ? 1 : 0;
+      if (pano.has_normal(r, c)) CHECK(pano.normal(r, c).x() > 0.99f);  // faces the sensor: +x
+    }
+  }
+  INFO("remembered " << remembered << ", with a normal " << with_normal);
+  REQUIRE(remembered > 2000);
+  CHECK(with_normal > 0.8 * remembered);
+  REQUIRE(sweep.sweep(pano) == Status::kOk);
+  CHECK(std::abs(sweep.result().best_yaw_body_rad) > models::deg(150));  // the wall is what constrains
+}
+
+TEST_CASE("with the gyro's rotation prior the end wall behind beats the long view down a tube", "[perception]") {
+  // An adit: a smooth tube ahead past 60 m, closed 5 m behind. Looking down it, far points fix the
+  // rotation well and the axis not at all; the end wall fixes the axis. The LiDAR-only score
+  // weighs the rotation (which the LIO's gyro already knows) and keeps the long view.
+  Points adit;
+  aware::tools::add_tunnel(&adit, -5.0, 60.0, 3.0, 2.4, 0.05);
+  aware::tools::add_rect(&adit, Vec3(-5.0, -3.0, -2.4), Vec3(0, 6.0, 0), Vec3(0, 0, 4.8), 0.05);
+  static Pano pano;
+  build(&pano, adit);
+  static Sweep lidar_only, with_gyro;
+  ObservabilityConfig cfg;
+  cfg.rotation_prior_rad = 0.002;
+  with_gyro.configure(models::kAvia, cfg);
+  REQUIRE(lidar_only.sweep(pano) == Status::kOk);
+  REQUIRE(with_gyro.sweep(pano) == Status::kOk);
+  INFO("LiDAR only: ahead " << lidar_only.j(cand(0)) << ", behind " << lidar_only.j(cand(180)) << "; with the prior: "
+                            << with_gyro.j(cand(0)) << ", " << with_gyro.j(cand(180)));
+  CHECK(with_gyro.j(cand(180)) < 0.5 * with_gyro.j(cand(0)));
+  CHECK(std::abs(with_gyro.result().best_yaw_body_rad) > models::deg(150));
+  CHECK(with_gyro.j(cand(180)) / with_gyro.j(cand(0)) < 0.5 * lidar_only.j(cand(180)) / lidar_only.j(cand(0)));
+  // The prior adds information: no heading scores worse with it.
+  for (int k = 0; k < 360; k += 15) CHECK(with_gyro.j(k) <= lidar_only.j(k));
+}
+
+TEST_CASE("flat_gain: the heading is held unless a heading in the fit window gains that share", "[perception]") {
+  static Sweep sweep;
+  ObservabilityConfig cfg;
+  cfg.flat_gain = 0.1;
+  sweep.configure(models::kAvia, cfg);
+  // A dip of 5 % at +20 deg: below the threshold, the fit is replaced by a flat bowl at zero.
+  auto dip = [](double depth) {
+    std::array<double, 360> j{};
+    for (int k = 0; k < 360; ++k) {
+      const double d = Sweep::candidate_yaw(k) * 180.0 / kPi;
+      j[static_cast<std::size_t>(k)] = 1.0 - depth * std::exp(-0.5 * (d - 20.0) * (d - 20.0) / 64.0);
+    }
+    return j;
+  };
+  REQUIRE(sweep.fit_landscape(dip(0.05)) == Status::kOk);
+  CHECK(sweep.result().flat);
+  CHECK(sweep.result().g == 0.0);
+  CHECK(sweep.result().h == Approx(cfg.h_min));
+  REQUIRE(sweep.fit_landscape(dip(0.3)) == Status::kOk);
+  CHECK_FALSE(sweep.result().flat);
+  CHECK(sweep.result().g < 0.0);  // pulls toward +20 deg
+  sweep.configure(models::kAvia, ObservabilityConfig{});
+  REQUIRE(sweep.fit_landscape(dip(0.05)) == Status::kOk);  // the default keeps the paper's fit
+  CHECK_FALSE(sweep.result().flat);
+  CHECK(sweep.result().g < 0.0);
+}
