@@ -109,6 +109,7 @@ struct MpcConfig {
   double alt_hold_deadband_m_s = 0.05;  // 0 turns the hold off
   double alt_hold_leash_m = 0.5;
   double look_weight = 5.0;  // MpcInput::look: the pull toward the push, as fixed_cost.yaw_track
+  double look_yaw_rate_max_rad_s = 2.0;
 };
 
 template <int N, int NG>

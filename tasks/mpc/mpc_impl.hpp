@@ -185,10 +185,15 @@ void MpcTask<N, NG>::build_yaw(const MpcInput<NG>& in) {
   if (!in.hold && mode == YawMode::kManual) rate_ref = std::clamp(in.pilot.yaw_rate_rad_s, -rmax, rmax);
 
   double q_yaw = 0.0, g_yaw = 0.0, r_rate = 2.0 * w.lambda_yaw_rate, r_lin = 0.0;
+  const bool look = mode == YawMode::kObservability && in.look && std::isfinite(in.look_yaw_body_rad);
+  // A look turns at a bounded rate: a spin at the vehicle's limit costs the odometry more than it shows.
+  const double rate_bound = look ? std::min(rmax, cfg_.look_yaw_rate_max_rad_s) : rmax;
+  yaw_.lbu.setConstant(-rate_bound);
+  yaw_.ubu.setConstant(rate_bound);
   const bool track_angle = mode == YawMode::kFixedRate;
   if (mode == YawMode::kObservability) {
     // Paper: H' = H + lambda_obs h I_psi, g' = g + lambda_obs g e_psi (h clamped convex).
-    if (in.look && std::isfinite(in.look_yaw_body_rad)) {
+    if (look) {
       q_yaw = 2.0 * cfg_.look_weight;
       g_yaw = -2.0 * cfg_.look_weight * wrap_angle_rad(in.look_yaw_body_rad);
     } else if (in.obs.valid) {

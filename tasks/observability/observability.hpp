@@ -51,10 +51,10 @@ struct ObservabilityConfig {
   // real sensor's errors every turn costs accuracy. 0 (default): the paper's fit as it comes.
   double flat_gain = 0.0;
   // Where the corridor holds a level push because no scan has shown that space, yaw turns toward
-  // the push (MpcInput::look) instead of following this score, so that a vehicle that looks back
-  // at what constrains it is not left held in front of space it has not seen. Off by default: with
-  // the wall-push pilot it made the vehicle turn to and fro and lose the corridor's margin.
-  bool look_at_unseen_push = false;
+  // the push (MpcInput::look, at MpcConfig::look_yaw_rate_max_rad_s at most) instead of following
+  // this score, so that a vehicle that looks back at what constrains it is not left held in front
+  // of space it has not seen.
+  bool look_at_unseen_push = true;
 };
 
 using msg::kCobsSamples;

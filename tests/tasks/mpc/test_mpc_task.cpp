@@ -101,11 +101,16 @@ TEST_CASE("look: a push held at unseen space turns yaw toward it whatever the ob
   REQUIRE(task.step(in, &plan) == Status::kOk);
   CHECK(plan.yaw_rate[0] > 0.0);
   CHECK(wrap_angle_rad(plan.yaw[kN] - 3.5) == Approx(0.0).margin(0.3));
+  const double bound = MpcConfig{}.look_yaw_rate_max_rad_s;
+  for (int k = 0; k < kN; ++k) CHECK(std::abs(plan.yaw_rate[k]) <= bound + 1e-6);  // a look turns at a bounded rate
   // A non-finite target is ignored: the observability term is back.
   in.look_yaw_body_rad = std::numeric_limits<double>::quiet_NaN();
   REQUIRE(task.step(in, &plan) == Status::kOk);
   CHECK(plan.yaw_rate[0] < 0.0);
   CHECK(finite_plan(plan));
+  in.obs = ObsQuadratic{400.0, -400.0 * 3.0, 0.0, true};  // without a look the vehicle's own limit applies
+  REQUIRE(task.step(in, &plan) == Status::kOk);
+  CHECK(plan.yaw_rate[0] > bound);
   // Only the observability mode looks: a fixed-rate baseline keeps its rate.
   in.look_yaw_body_rad = 2.5;
   in.yaw_mode = YawMode::kFixedRate;
