@@ -53,8 +53,9 @@ struct ObservabilityConfig {
   // Where the corridor holds a level push because no scan has shown that space, yaw turns toward
   // the push (MpcInput::look, at MpcConfig::look_yaw_rate_max_rad_s at most) instead of following
   // this score, so that a vehicle that looks back at what constrains it is not left held in front
-  // of space it has not seen.
-  bool look_at_unseen_push = true;
+  // of space it has not seen. Off by default: with the wall-push pilot it made the vehicle turn
+  // toward the walls it was pushed at, and the turns cost the odometry and then contacts (README).
+  bool look_at_unseen_push = false;
 };
 
 using msg::kCobsSamples;

@@ -381,6 +381,7 @@ TEST_CASE("adit: the IMU-aware score turns toward the only wall across the axis 
   REQUIRE(sim::load_realism("nominal", &c.realism, &error));
   c.observability.rotation_prior_rad = 0.002;
   c.observability.unknown_prior_isotropic = 0.5;
+  c.observability.look_at_unseen_push = true;  // it flies away from what it looks at
   c.out_dir = "/tmp/aware_test_sil_adit";
   REQUIRE(sil::run_sil(c, &error) == 0);
   const auto [back, first] = facing_back(c.out_dir + "/trace.csv", 5.0);

@@ -740,7 +740,7 @@ const char* sil_usage() {
          "  ranked by the translation they fix), flat_gain (0; e.g. 0.1: hold the heading unless a\n"
          "  heading within +-30 deg lowers J_obs by this share), guide_ratio (as --obs-guide),\n"
          "  unknown_prior_scale (1), unknown_prior_isotropic (0..1, 0; the unknown pixels' prior\n"
-         "  spread over every direction), look_at_unseen_push (0|1, 1: where the corridor holds a level\n"
+         "  spread over every direction), look_at_unseen_push (0|1, 0; 1: where the corridor holds a level\n"
          "  push at unseen space, turn toward the push at up to 2 rad/s). metrics.json \"observability\" echoes them.\n"
          "  --fault: lidar-dropout, imu-gap, nan-points, clock-jump, overrun, pilot-loss, lio-kick (the\n"
          "  odometry's state pushed 3 m, 0.7 m/s and 29 deg of yaw away) at mid-flight.\n"
