@@ -27,6 +27,14 @@ done
 echo "bit for bit: $(key "$work/rep" replay_outputs_compared) outputs, $(key "$work/rep" lio_resets) reset(s)"
 "$aware" plot flight "$work/rep" >/dev/null 2>&1 && [ -s "$work/rep/trajectory.png" ] || fail "aware plot flight cannot draw the replay"
 
+# The observability score's options travel with the recording.
+"$aware" sim --scene adit --method static:500 --seed 2 --duration 6 --clock sim --realism nominal --out "$work/sim_obs" \
+  --obs rotation_prior_rad=0.002,unknown_prior_isotropic=0.5,look_at_unseen_push=1 --record "$work/obs.mcap" 2>/dev/null
+"$aware" replay "$work/obs.mcap" --out "$work/rep_obs" 2>/dev/null || fail "the --obs flight's replay exited $?"
+cmp -s "$work/sim_obs/est.tum" "$work/rep_obs/est.tum" || fail "the --obs flight's replay differs"
+"$aware" sim --scene adit --method static:500 --seed 2 --duration 6 --clock sim --realism nominal --out "$work/sim_plain" 2>/dev/null
+cmp -s "$work/sim_obs/est.tum" "$work/sim_plain/est.tum" && fail "the --obs options changed nothing"
+
 "$aware" sim --scene building --method aware --seed 3 --duration 3 --clock sim --out "$work/sim_aware" \
   --record "$work/aware.mcap" 2>/dev/null
 "$aware" replay "$work/aware.mcap" --out "$work/rep_aware" 2>/dev/null || fail "policy replay exited $?"
