@@ -24,6 +24,7 @@ const char* const kDefaults =
     "lidar_time_offset_ms = 0  # true scan time = its stamp + this\n"
     "imu_rpy_deg = 0,0,0       # IMU orientation in the body frame (deg)\n"
     "estimate_calibration = off  # or rotation,translation,time (any of them): refined online by the LIO\n"
+    "observability = default   # or KEY=V,... as aware sim --obs (rotation_prior_rad=0.002,...): the score's options\n"
     "record = off              # or FILE.mcap (strftime fields: /var/log/aware/%Y%m%d-%H%M%S.mcap): inputs and outputs\n";
 
 namespace {
@@ -32,7 +33,7 @@ namespace {
 const char* const kKeyOrder[] = {"can",         "method",        "policy",        "sensor",
                                  "cpu",         "priority",      "lock_memory",   "duration",
                                  "rig_timeout", "lidar_rpy_deg", "lidar_xyz_m",   "lidar_time_offset_ms",
-                                 "imu_rpy_deg", "estimate_calibration", "record"};
+                                 "imu_rpy_deg", "estimate_calibration", "observability", "record"};
 
 std::string trim(const std::string& t) {
   const auto a = t.find_first_not_of(" \t\r"), b = t.find_last_not_of(" \t\r");
@@ -150,6 +151,13 @@ bool resolve(const FcKeys& keys, FcConfig* out, std::string* error) {
     char why[256];
     if (!configure_method(c.method.c_str(), &probe, why, sizeof why)) {
       *error = origin_of(keys, "method") + ": " + why;
+      return false;
+    }
+  }
+  if (const std::string& o = value_of(keys, "observability"); o != "default") {
+    char why[320];
+    if (!parse_observability(o.c_str(), &c.observability, why, sizeof why)) {
+      *error = origin_of(keys, "observability") + ": " + why;
       return false;
     }
   }

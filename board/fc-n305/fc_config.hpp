@@ -9,6 +9,7 @@
 
 #include "models/mount.hpp"
 #include "models/sensor.hpp"
+#include "tasks/observability/observability.hpp"
 
 namespace aware::board::fc {
 
@@ -32,6 +33,7 @@ struct FcConfig {
   bool lock_memory = true;
   double duration_s = 0.0, rig_timeout_s = 3.0;
   models::SensorMount mount{};
+  tasks::ObservabilityConfig observability{};  // observability = KEY=V,... (default: the paper's score)
   std::string effective;  // every key in order, as a file that parses back to this configuration
 };
 

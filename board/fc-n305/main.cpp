@@ -108,6 +108,7 @@ int main(int argc, char** argv) {
   cfg.policy_file = c.policy.c_str();
   cfg.sensor = *c.sensor;
   cfg.mount = c.mount;
+  cfg.observability = c.observability;
   cfg.duration_s = c.duration_s;
   cfg.rig_timeout_s = c.rig_timeout_s > 0 ? c.rig_timeout_s : 1e9;
   cfg.periodic = true;

@@ -388,7 +388,7 @@ bool start_recording(const HilConfig& cfg, TimeNs board_start, char* why, std::s
   rc.method = cfg.method;
   rc.sensor = cfg.sensor.name;
   rc.mount = cfg.mount;
-  rc.observability = StackConfig{}.observability;
+  rc.observability = cfg.observability;
   rc.clock = "wall";
   rc.start_ns = board_start.ns;
   rc.extra = {{"can", cfg.can}};
@@ -425,6 +425,7 @@ int run_hil(const HilConfig& cfg, HilReport* rep, char* why, std::size_t why_len
   StackConfig sc;
   sc.sensor = cfg.sensor;
   sc.mount = cfg.mount;
+  sc.observability = cfg.observability;
   if (!configure_method(cfg.method, &sc, why, why_len)) return 2;
   s.stack.configure(sc);
   if (method_uses_policy(cfg.method)) {

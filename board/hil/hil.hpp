@@ -14,6 +14,7 @@
 
 #include "core/status.hpp"
 #include "models/mount.hpp"
+#include "tasks/observability/observability.hpp"
 #include "models/sensor.hpp"
 
 namespace aware::board {
@@ -24,6 +25,7 @@ struct HilConfig {
   const char* policy_file = nullptr;  // for method aware (default models/policy/aware.int8)
   models::LidarModel sensor = models::kAvia;
   models::SensorMount mount{};  // as the stack believes it (--mount)
+  tasks::ObservabilityConfig observability{};  // the score's options (--obs, aware-fc observability =)
   double duration_s = 0.0;            // 0: until the rig's heartbeat stops (or SIGINT/SIGTERM)
   double rig_timeout_s = 3.0;         // the rig is gone after this long without its heartbeat
   bool quiet = false;

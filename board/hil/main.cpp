@@ -11,7 +11,7 @@
 namespace {
 const char* kUsage =
     "usage: aware-hil [--can udp[:GROUP[:PORT[:TTL]]]|socketcan:IFACE] [--method METHOD] [--policy FILE]\n"
-    "                 [--sensor avia|mid70|mid360] [--mount KEYS|FILE] [--duration SECONDS]\n"
+    "                 [--sensor avia|mid70|mid360] [--mount KEYS|FILE] [--obs KEY=V,...] [--duration SECONDS]\n"
     "                 [--rig-timeout SECONDS] [--record FILE.mcap] [--odometry-thread on|off] [--quiet]\n"
     "  --odometry-thread: ODOMETRY from its own thread as each IMU frame arrives (on, default), or from\n"
     "  the executive's loop after the minor frame that took the sample in (off).\n"
@@ -20,6 +20,7 @@ const char* kUsage =
     "  --mount: the sensors' mount (lidar_rpy_deg=R,P,Y lidar_xyz_m=X,Y,Z lidar_time_offset_ms=T\n"
     "  imu_rpy_deg=R,P,Y estimate_calibration=LIST, or a file of key = value lines), as in aware sim\n"
     "  and aware-fc; LIST: off or any of rotation, translation, time, refined online by the LIO.\n"
+    "  --obs KEY=V,...: the observability score's options, as in aware sim.\n"
     "  Runs the AWARE-RT executive on the monotonic clock with every input and output over CAN\n"
     "  (models/can/aware.dbc): IMU, pilot and LiDAR sectors in; setpoints, status, estimate, timing\n"
     "  and a heartbeat out. Pair it with `aware hil-bridge` (the simulated rig) or real hardware.\n"
@@ -55,6 +56,12 @@ int main(int argc, char** argv) {
     } else if (v && a == "--mount") {
       char why[320];
       if (!aware::board::parse_mount(argv[++i], &cfg.mount, why, sizeof why)) {
+        std::fprintf(stderr, "aware-hil: %s\n", why);
+        return 2;
+      }
+    } else if (v && a == "--obs") {
+      char why[320];
+      if (!aware::board::parse_observability(argv[++i], &cfg.observability, why, sizeof why)) {
         std::fprintf(stderr, "aware-hil: %s\n", why);
         return 2;
       }
