@@ -209,6 +209,10 @@ TEST_CASE("expert paths are planned through the three real maps", "[sim][planner
     CHECK(report.length_m > m.min_length_m);
     CHECK(report.min_clearance_m > 0.3);
     CHECK(s.normals.size() == s.points.size());
+    // What the planner flies passes the check a --path file must pass (aware bench accuracy hands
+    // the planned path to every flight as one).
+    CHECK(check_path(s.points, s.path, {}, m.file, &error));
+    INFO(error);
   }
 }
 #endif

@@ -265,10 +265,38 @@ bool plan_free_path(const Points& map, const PlannerConfig& cfg, Path* out, Plan
     const double keep = std::min(cfg.clearance_m, index.nearest(raw[i], 3.0));
     if (index.nearest(smooth[i], 3.0) < keep) smooth[i] = raw[i];
   }
+  // The grid ignores stray returns (an occupied voxel without occupied neighbours) but a path file
+  // must clear every map point (check_path): step each point away from any closer than that.
+  const double clear_m = kPathClearance_m + 0.07;
+  for (auto& p : smooth) {
+    for (int it = 0; it < 10; ++it) {
+      Eigen::Vector3d q;
+      const double c = index.nearest(p, clear_m, &q);
+      if (c >= clear_m) break;
+      const Eigen::Vector3d away = p - q;
+      if (away.norm() < 1e-6) break;
+      p += away.normalized() * (clear_m - c + 0.01);
+    }
+  }
+  // Resample about every metre; a chord that would pass closer to the map than a path file may
+  // (check_path) keeps the dense point before it as a waypoint instead.
+  auto chord_clear = [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+    const Eigen::Vector3d d = b - a;
+    const int steps = std::max(1, static_cast<int>(std::ceil(d.norm() / 0.05)));
+    for (int k = 0; k <= steps; ++k) {
+      if (index.nearest(a + d * (static_cast<double>(k) / steps), kPathClearance_m + 0.05) < kPathClearance_m + 0.05) return false;
+    }
+    return true;
+  };
   out->push_back(smooth.front());
   double carry = 0.0;
   for (std::size_t i = 1; i < smooth.size(); ++i) {
-    carry += (smooth[i] - smooth[i - 1]).norm();
+    if (!chord_clear(out->back(), smooth[i]) && (out->back() - smooth[i - 1]).norm() > 1e-9) {
+      out->push_back(smooth[i - 1]);
+      carry = (smooth[i] - smooth[i - 1]).norm();
+    } else {
+      carry += (smooth[i] - smooth[i - 1]).norm();
+    }
     if (carry >= 1.0) {
       out->push_back(smooth[i]);
       carry = 0.0;
