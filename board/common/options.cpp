@@ -135,14 +135,24 @@ bool parse_observability(const char* text, tasks::ObservabilityConfig* cfg, char
   return true;
 }
 
+std::vector<std::pair<std::string, std::string>> observability_items(const tasks::ObservabilityConfig& cfg) {
+  std::vector<std::pair<std::string, std::string>> items;
+  for (const auto& o : kObsKeys) {
+    char buf[40];
+    std::snprintf(buf, sizeof buf, "%.17g", cfg.*(o.field));  // reads back to the same bits
+    items.emplace_back(o.name, buf);
+  }
+  items.emplace_back("look_at_unseen_push", cfg.look_at_unseen_push ? "1" : "0");
+  return items;
+}
+
 std::string observability_json(const tasks::ObservabilityConfig& cfg) {
   std::string out = "{";
-  for (const auto& o : kObsKeys) {
-    char buf[96];
-    std::snprintf(buf, sizeof buf, "%s\"%s\": %.17g", out.size() > 1 ? ", " : "", o.name, cfg.*(o.field));
-    out += buf;
+  for (const auto& [key, value] : observability_items(cfg)) {
+    const bool flag = key == "look_at_unseen_push";
+    out += (out.size() > 1 ? ", \"" : "\"") + key + "\": " + (flag ? (value == "1" ? "true" : "false") : value);
   }
-  return out + ", \"look_at_unseen_push\": " + (cfg.look_at_unseen_push ? "true" : "false") + "}";
+  return out + "}";
 }
 
 }  // namespace aware::board

@@ -4,6 +4,8 @@
 
 #include <cstddef>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "board/common/stack.hpp"
 
@@ -29,6 +31,8 @@ bool parse_mount(const char* text, models::SensorMount* mount, char* why, std::s
 inline constexpr const char* kObservabilityKeys =
     "guide_ratio, rotation_prior_rad, flat_gain, unknown_prior_scale, unknown_prior_isotropic, look_at_unseen_push";
 bool parse_observability(const char* text, tasks::ObservabilityConfig* cfg, char* why, std::size_t why_len);
+// Every key with its value as parse_observability reads it back (the recordings' obs.* metadata).
+std::vector<std::pair<std::string, std::string>> observability_items(const tasks::ObservabilityConfig& cfg);
 std::string observability_json(const tasks::ObservabilityConfig& cfg);
 
 }  // namespace aware::board

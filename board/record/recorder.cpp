@@ -1,10 +1,12 @@
 #include "board/record/recorder.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 
+#include "board/common/options.hpp"
 #include "board/record/json.hpp"
 
 namespace aware::record {
@@ -94,14 +96,13 @@ mcap::KeyValues encode_config(const RecordConfig& c) {
                         {"mount.imu_rpy_deg", three(c.mount.imu_rpy_deg)},
                         {"mount.estimate_calibration", models::calibration_list(c.mount).c_str()},
                         {"obs_guide_ratio", json::number(c.observability.guide_ratio)},
-                        {"obs.rotation_prior_rad", json::number(c.observability.rotation_prior_rad)},
-                        {"obs.flat_gain", json::number(c.observability.flat_gain)},
-                        {"obs.unknown_prior_scale", json::number(c.observability.unknown_prior_scale)},
-                        {"obs.unknown_prior_isotropic", json::number(c.observability.unknown_prior_isotropic)},
-                        {"obs.look_at_unseen_push", c.observability.look_at_unseen_push ? "1" : "0"},
                         {"clock", c.clock},
                         {"policy", c.policy_name},
                         {"start_ns", std::to_string(c.start_ns)}};
+  auto at = std::find_if(kv.begin(), kv.end(), [](const auto& e) { return e.first == "obs_guide_ratio"; }) + 1;
+  for (const auto& [key, value] : board::observability_items(c.observability)) {
+    if (key != "guide_ratio") at = kv.emplace(at, "obs." + key, value) + 1;  // guide_ratio: obs_guide_ratio
+  }
   if (c.has_world_lio) {
     std::string w;
     for (int i = 0; i < 12; ++i) {
@@ -148,15 +149,15 @@ bool decode_config(const mcap::KeyValues& kv, RecordConfig* c, std::string* why)
   char* end = nullptr;
   c->mount.lidar_time_offset_s = std::strtod(get("mount.lidar_time_offset_s")->c_str(), &end);
   c->observability.guide_ratio = std::strtod(get("obs_guide_ratio")->c_str(), &end);
-  // Recordings before these keys flew the defaults.
-  const std::pair<const char*, double*> obs[] = {
-      {"obs.rotation_prior_rad", &c->observability.rotation_prior_rad},
-      {"obs.flat_gain", &c->observability.flat_gain},
-      {"obs.unknown_prior_scale", &c->observability.unknown_prior_scale},
-      {"obs.unknown_prior_isotropic", &c->observability.unknown_prior_isotropic}};
-  for (const auto& [k, field] : obs)
-    if (const std::string* p = get(k)) *field = std::strtod(p->c_str(), &end);
-  if (const std::string* p = get("obs.look_at_unseen_push")) c->observability.look_at_unseen_push = *p == "1";
+  // The score's other options (recordings before them flew the defaults).
+  for (const auto& [key, v] : kv) {
+    if (key.rfind("obs.", 0) != 0) continue;
+    char w2[320];
+    if (!board::parse_observability((key.substr(4) + "=" + v).c_str(), &c->observability, w2, sizeof w2)) {
+      *why = std::string("its aware.config metadata: ") + w2;
+      return false;
+    }
+  }
   for (const auto& [key, v] : kv) {  // what was recorded beside: scene, seed, realism, ...
     bool known = key == "world_from_lio" || key == "policy" || key == "start_ns" || key.rfind("obs.", 0) == 0;
     for (const char* k : required) known = known || key == k;

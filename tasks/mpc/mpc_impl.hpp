@@ -23,8 +23,6 @@ void MpcTask<N, NG>::configure(const MpcConfig& cfg) {
   }
   trans_.lbu.setConstant(-lim.jerk_max_m_s3);
   trans_.ubu.setConstant(lim.jerk_max_m_s3);
-  yaw_.lbu.setConstant(-lim.yaw_rate_max_rad_s);
-  yaw_.ubu.setConstant(lim.yaw_rate_max_rad_s);
   trans_.soft_linear = cfg.soft_linear;
   trans_.soft_quadratic = cfg.soft_quadratic;
   terminal_for_ = models::MpcWeights{-1, -1, -1, -1, -1};

@@ -85,6 +85,15 @@ inline Mat6 fim_of(const InfoVec& v) {
   return f;
 }
 
+// The upper triangle of a symmetric f (fim_of's inverse).
+inline InfoVec info_vec_of(const Mat6& f) {
+  InfoVec v = InfoVec::Zero();
+  int m = 0;
+  for (int a = 0; a < 6; ++a)
+    for (int b = a; b < 6; ++b) v(m++) = f(a, b);
+  return v;
+}
+
 // A-optimality (paper: J_obs = Tr(Phi^-1)), regularised: Tr((Phi + eps I + P)^-1) = |L^-1|_F^2,
 // P = rotation_prior on the rotation diagonal (what the IMU already knows, ObservabilityConfig).
 double a_optimality(const InfoVec& fim, double eps, double rotation_prior = 0.0);

@@ -223,18 +223,11 @@ Status ObservabilitySweep<H, W, K>::sweep(const Pano& pano) {
 template <int H, int W, int K>
 InfoVec ObservabilitySweep<H, W, K>::unknown_prior(const InfoVec& mean) const {
   const double b = std::clamp(cfg_.unknown_prior_isotropic, 0.0, 1.0);
-  Mat6 f = fim_of(mean) * (1.0 - b);
   const Mat6 m = fim_of(mean);
-  const double rot = m.topLeftCorner<3, 3>().trace() / 3.0, trans = m.bottomRightCorner<3, 3>().trace() / 3.0;
-  for (int a = 0; a < 3; ++a) {
-    f(a, a) += b * rot;
-    f(a + 3, a + 3) += b * trans;
-  }
-  InfoVec v = InfoVec::Zero();
-  int n = 0;
-  for (int a = 0; a < 6; ++a)
-    for (int c = a; c < 6; ++c) v(n++) = cfg_.unknown_prior_scale * f(a, c);
-  return v;
+  Mat6 f = m * (1.0 - b);
+  f.diagonal().head<3>().array() += b * (m.topLeftCorner<3, 3>().trace() / 3.0);
+  f.diagonal().tail<3>().array() += b * (m.bottomRightCorner<3, 3>().trace() / 3.0);
+  return info_vec_of(f * cfg_.unknown_prior_scale);
 }
 
 // Least squares J(d) ~ 1/2 h d^2 + g d + c over the candidates within the fit window; h is
