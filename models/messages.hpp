@@ -83,6 +83,17 @@ struct PilotCommand {
   double yaw_rate_rad_s = 0.0;        // used in manual yaw
 };
 
+// A registered scan's matched points and their map planes (lio -> observability): a view of the
+// LIO's own arrays, valid until its next scan.
+struct RegistrationPlanes {
+  const Vec3f* p_body = nullptr;   // body frame at the scan end
+  const Vec3f* n_world = nullptr;  // the plane's unit normal
+  const std::uint8_t* ok = nullptr;  // point i found a plane
+  std::size_t n = 0;
+  Mat3 R_world_body = Mat3::Identity();
+  double stamp_s = 0.0;
+};
+
 // The LIO's estimate at a scan's end (lio -> sfc, mpc, board). valid is false while the filter
 // initialises or after it stopped on a divergence; the pose is then the last one it had.
 // reset_counter counts in-flight re-initialisations (as MAVLink ODOMETRY's): what was kept in the

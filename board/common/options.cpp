@@ -98,6 +98,15 @@ constexpr ObsKey kObsKeys[] = {
     {"flat_gain", &tasks::ObservabilityConfig::flat_gain, 0.0, 0.9},
     {"unknown_prior_scale", &tasks::ObservabilityConfig::unknown_prior_scale, 0.0, 10.0},
     {"unknown_prior_isotropic", &tasks::ObservabilityConfig::unknown_prior_isotropic, 0.0, 1.0},
+    {"lio_view_memory_s", &tasks::ObservabilityConfig::lio_view_memory_s, 0.1, 60.0},
+};
+struct ObsFlag {
+  const char* name;
+  bool tasks::ObservabilityConfig::*field;
+};
+constexpr ObsFlag kObsFlags[] = {
+    {"look_at_unseen_push", &tasks::ObservabilityConfig::look_at_unseen_push},
+    {"lio_view_information", &tasks::ObservabilityConfig::lio_view_information},
 };
 
 }  // namespace
@@ -110,13 +119,15 @@ bool parse_observability(const char* text, tasks::ObservabilityConfig* cfg, char
   for (std::string item; ss >> item; ++items) {
     const auto eq = item.find('=');
     const std::string key = item.substr(0, eq);
-    if (key == "look_at_unseen_push" && eq != std::string::npos) {
+    const ObsFlag* f = nullptr;
+    for (const auto& o : kObsFlags) f = key == o.name ? &o : f;
+    if (f != nullptr && eq != std::string::npos) {
       const std::string b = item.substr(eq + 1);
       if (b != "0" && b != "1") {
-        std::snprintf(why, why_len, "--obs look_at_unseen_push must be 0 or 1, got '%s'", b.c_str());
+        std::snprintf(why, why_len, "--obs %s must be 0 or 1, got '%s'", f->name, b.c_str());
         return false;
       }
-      cfg->look_at_unseen_push = b == "1";
+      cfg->*(f->field) = b == "1";
       continue;
     }
     const ObsKey* k = nullptr;
@@ -142,14 +153,15 @@ std::vector<std::pair<std::string, std::string>> observability_items(const tasks
     std::snprintf(buf, sizeof buf, "%.17g", cfg.*(o.field));  // reads back to the same bits
     items.emplace_back(o.name, buf);
   }
-  items.emplace_back("look_at_unseen_push", cfg.look_at_unseen_push ? "1" : "0");
+  for (const auto& f : kObsFlags) items.emplace_back(f.name, cfg.*(f.field) ? "1" : "0");
   return items;
 }
 
 std::string observability_json(const tasks::ObservabilityConfig& cfg) {
   std::string out = "{";
   for (const auto& [key, value] : observability_items(cfg)) {
-    const bool flag = key == "look_at_unseen_push";
+    bool flag = false;
+    for (const auto& f : kObsFlags) flag = flag || key == f.name;
     out += (out.size() > 1 ? ", \"" : "\"") + key + "\": " + (flag ? (value == "1" ? "true" : "false") : value);
   }
   return out + "}";

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdio>
 
 namespace aware::board {
@@ -34,6 +35,17 @@ void Stack::configure(const StackConfig& c) {
       centre[static_cast<std::size_t>(r)] = tasks.sweep.window_centre(r);
     }
     tasks.pano.set_field_of_view(half.data(), centre.data());
+  }
+  {  // the view memory's field of view and weight: the sweep's (rectangular) window
+    double widest = -1.0, fov_weight = 0.0;
+    for (int r = 0; r < Capacity::kPanoRows; ++r) {
+      const double w = tasks.sweep.half_width(r);
+      if (w < 0.0) continue;
+      widest = std::max(widest, w);
+      fov_weight += std::cos(tasks::PanoramaGrid<Capacity::kPanoRows, Capacity::kPanoCols>::elevation_of_row(r)) *
+                    (2.0 * w / tasks::PanoramaGrid<Capacity::kPanoRows, Capacity::kPanoCols>::kDAz);
+    }
+    tasks.view.configure(widest, fov_weight, c.observability.rotation_scale_m, c.observability.lio_view_memory_s);
   }
   tasks.mpc.configure(c.mpc);
   tasks.sfc.configure(c.sfc);
@@ -72,6 +84,10 @@ Status lio_row(Stack& s, const FrameInfo&) {
   tasks::update_vehicle_state(t.odometry.get(), t.setpoint.get(), &t.state.edit());
   t.state.publish(o.stamp);
   t.lio_map.publish(o.stamp);
+  msg::RegistrationPlanes& planes = t.lio_planes.edit();
+  planes = s.tasks.lio.registration_planes();
+  planes.stamp_s = o.stamp.to_s();
+  t.lio_planes.publish(o.stamp);
   return st == Status::kEmpty || st == Status::kDegraded ? Status::kDegraded : Status::kOk;
 }
 
@@ -114,7 +130,18 @@ Status panorama_row(Stack& s, const FrameInfo&) {
 
 Status observability_row(Stack& s, const FrameInfo& f) {
   auto& t = s.topics;
-  const Status st = s.tasks.sweep.sweep(*t.panorama.get());
+  const tasks::ViewColumns<Capacity::kPanoCols>* view = nullptr;
+  if (s.cfg.observability.lio_view_information) {
+    auto& vi = s.tasks.view;
+    if (const std::uint32_t n = t.odometry.get().reset_counter; n != s.tasks.view_resets) {
+      vi.forget();  // what it holds is in the old odometry frame
+      s.tasks.view_resets = n;
+    }
+    if (s.tasks.view_scans.take_new(t.lio_planes)) vi.add_scan(t.lio_planes.get());
+    vi.body_columns(t.odometry.get().R_world_body, t.odometry.stamp().to_s(), &s.tasks.view_columns);
+    view = &s.tasks.view_columns;
+  }
+  const Status st = s.tasks.sweep.sweep(*t.panorama.get(), view);
   const auto& r = s.tasks.sweep.result();
   t.observability.publish(r, f.start);
   t.obs.publish(msg::ObsQuadratic{r.h, r.g, r.c, r.fit_valid && st != Status::kEmpty}, f.start);

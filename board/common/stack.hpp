@@ -21,6 +21,7 @@
 #include "tasks/lio/lio.hpp"
 #include "tasks/mpc/mpc.hpp"
 #include "tasks/observability/observability.hpp"
+#include "tasks/observability/view_information.hpp"
 #include "tasks/output/output.hpp"
 #include "tasks/panorama/panorama.hpp"
 #include "tasks/policy/policy.hpp"
@@ -79,6 +80,7 @@ struct StackTopics {
   Topic<msg::ImuOdometry> imu_odometry;               // ingest (the LIO's state through each IMU sample) -> board
   Topic<msg::VehicleState> state;                     // lio -> policy, sfc, mpc
   Topic<View<LioMap>> lio_map;                        // lio -> sfc
+  Topic<msg::RegistrationPlanes> lio_planes;          // lio -> observability (a view of the LIO's arrays)
   Topic<View<Block>> scan_block;                      // panorama -> sfc
   Topic<View<Pano>> panorama;                         // panorama -> observability, policy, sfc
   Topic<msg::ObservabilityResult> observability;      // observability -> policy, board
@@ -101,6 +103,10 @@ struct StackTasks {
   Reader panorama_scans;  // scan
   std::uint32_t panorama_resets = 0, sfc_resets = 0;  // the odometry's reset_counter each has followed
   Sweep sweep{};
+  tasks::ViewInformation<Capacity::kPanoCols> view{};     // ObservabilityConfig::lio_view_information
+  tasks::ViewColumns<Capacity::kPanoCols> view_columns{};
+  Reader view_scans;  // lio_planes
+  std::uint32_t view_resets = 0;
   tasks::PolicyTask policy{};
   tasks::ActionSource action_source{};  // training only: actions from the trainer (tools/train)
   Sfc sfc{};
@@ -132,7 +138,7 @@ struct Stack {
 };
 
 // Every topic, its producer and its consumers by row name (a test checks them against kTaskTable).
-inline constexpr std::array<TopicSpec, 19> kTopicTable{{
+inline constexpr std::array<TopicSpec, 20> kTopicTable{{
     {"imu", "board", "ingest"},
     {"imu_checked", "ingest", "lio"},  // accepted samples, into the LIO's own IMU buffer (add_checked_imu)
     {"raw_scan", "board", "lio"},
@@ -143,6 +149,7 @@ inline constexpr std::array<TopicSpec, 19> kTopicTable{{
     {"imu_odometry", "ingest", "board"},  // every minor frame with new IMU samples (ODOMETRY on CAN)
     {"state", "lio", "policy,sfc,mpc"},
     {"lio_map", "lio", "sfc"},
+    {"lio_planes", "lio", "observability"},
     {"scan_block", "panorama", "sfc"},
     {"panorama", "panorama", "observability,policy,sfc"},
     {"observability", "observability", "policy,board"},

@@ -149,7 +149,9 @@ bool decode_config(const mcap::KeyValues& kv, RecordConfig* c, std::string* why)
   char* end = nullptr;
   c->mount.lidar_time_offset_s = std::strtod(get("mount.lidar_time_offset_s")->c_str(), &end);
   c->observability.guide_ratio = std::strtod(get("obs_guide_ratio")->c_str(), &end);
-  // The score's other options (recordings before them flew the defaults).
+  // The score's other options (recordings before them flew the defaults of their day: the
+  // panorama's score before obs.lio_view_information was recorded).
+  c->observability.lio_view_information = false;
   for (const auto& [key, v] : kv) {
     if (key.rfind("obs.", 0) != 0) continue;
     char w2[320];

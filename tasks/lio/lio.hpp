@@ -244,6 +244,17 @@ class LioTask {
   const LioState& state() const { return x_; }
   const Mat<18, 18>& covariance() const { return P_; }
   const VoxelMap<MapVoxels, PerVoxel>& map() const { return map_; }
+  // The last scan's registration points (body frame at its end) and their map planes, for the
+  // observability task's view memory; valid until the next scan.
+  msg::RegistrationPlanes registration_planes() const {
+    msg::RegistrationPlanes r;
+    r.p_body = reg_.data();
+    r.n_world = plane_n_.data();
+    r.ok = plane_ok_.data();
+    r.n = reg_n_;
+    r.R_world_body = x_.R_world_body;
+    return r;
+  }
 
  private:
   struct Node {  // the propagated state at one IMU time (for deskew)

@@ -56,6 +56,14 @@ struct ObservabilityConfig {
   // of space it has not seen. Off by default: with the wall-push pilot it made the vehicle turn
   // toward the walls it was pushed at, and the turns cost the odometry and then contacts (README).
   bool look_at_unseen_push = false;
+  // Score each heading by what the LIO's registration got when the sensor last looked that way
+  // (ViewInformation: matched points and their map planes per world azimuth) instead of the
+  // panorama's normals, which a 1-degree pixel grid cannot give to small surfaces (a tunnel's
+  // lights); a direction not looked at within lio_view_memory_s is unknown (the prior above).
+  // On by default (README, "How the predictor sees": the road tunnel's static flights went from
+  // tens of metres to centimetres); false: the paper's panorama score.
+  bool lio_view_information = true;
+  double lio_view_memory_s = 10.0;
 };
 
 using msg::kCobsSamples;
@@ -98,6 +106,15 @@ inline InfoVec info_vec_of(const Mat6& f) {
 // P = rotation_prior on the rotation diagonal (what the IMU already knows, ObservabilityConfig).
 double a_optimality(const InfoVec& fim, double eps, double rotation_prior = 0.0);
 
+// Per panorama column (body azimuth) what the LIO registered from that direction, and whether it
+// was looked at within the memory (view_information.hpp).
+template <int W>
+struct ViewColumns {
+  std::array<InfoVec, W> info{};
+  std::array<std::uint8_t, W> known{};
+  bool valid = false;  // at least one scan was added
+};
+
 template <int H, int W, int K>
 class ObservabilitySweep {
  public:
@@ -113,8 +130,10 @@ class ObservabilitySweep {
   // Candidate k looks at body-frame yaw k * 2 pi / K (wrapped): candidate 0 is the current heading.
   static double candidate_yaw(int k) { return wrap_angle_rad(2.0 * kPi * k / K); }
 
+  // view: the LIO's registered information per column, used instead of the panorama's normals
+  // when ObservabilityConfig::lio_view_information is set (a rectangular field of view).
   template <class Pano>
-  Status sweep(const Pano& pano);
+  Status sweep(const Pano& pano, const ViewColumns<W>* view = nullptr);
   // Fits the quadratic (and best heading, c_obs) to a given landscape, e.g. a recorded one.
   Status fit_landscape(const std::array<double, K>& j) {
     j_ = j;

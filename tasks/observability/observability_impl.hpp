@@ -113,7 +113,7 @@ void ObservabilitySweep<H, W, K>::window_sum(const std::array<T, W + 1>& prefix,
 
 template <int H, int W, int K>
 template <class Pano>
-Status ObservabilitySweep<H, W, K>::sweep(const Pano& pano) {
+Status ObservabilitySweep<H, W, K>::sweep(const Pano& pano, const ViewColumns<W>* view) {
   using Grid = PanoramaGrid<H, W>;
   static_assert(Pano::Grid::kRows == H && Pano::Grid::kCols == W, "panorama size must match the sweep");
   const double inv_l = 1.0 / cfg_.rotation_scale_m;
@@ -148,7 +148,7 @@ Status ObservabilitySweep<H, W, K>::sweep(const Pano& pano) {
   }
   // The prior per unit solid angle. With a rectangular FoV the observed information is the column
   // sums' total, known after the loop; otherwise the pass above summed it.
-  const bool any_unknown = cfg_.unknown_prior_scale > 0.0 && observed_w > 0.0 &&
+  bool any_unknown = cfg_.unknown_prior_scale > 0.0 && observed_w > 0.0 &&
                            std::any_of(unknown_w_.begin(), unknown_w_.end(), [](double u) { return u > 0.0; });
   InfoVec prior = any_unknown && !uniform_ ? unknown_prior(observed_info / observed_w) : InfoVec(InfoVec::Zero());
   double w_uniform = -1.0;
@@ -174,6 +174,26 @@ Status ObservabilitySweep<H, W, K>::sweep(const Pano& pano) {
       const double c = centre_[static_cast<std::size_t>(r)];
       for (int k = 0; k < K; ++k) window_sum(prefix_, wrap_angle_rad(candidate_yaw(k) + c), w, &fim_[static_cast<std::size_t>(k)]);
     }
+  }
+  // What the LIO registered per direction replaces the panorama's normals (a rectangular field
+  // of view: the columns' sums are all the sweep needs); unknown is then a column not looked at
+  // within the view memory.
+  if (uniform_ && w_uniform >= 0.0 && view != nullptr && view->valid && cfg_.lio_view_information) {
+    observed_w = 0.0;
+    informative = 0;
+    for (int c = 0; c < W; ++c) {
+      const auto i = static_cast<std::size_t>(c);
+      colsum_[i] = view->info[i];
+      if (view->known[i]) {
+        observed_w += band_w_[i];
+        unknown_w_[i] = 0.0;
+        if (colsum_[i](0) + colsum_[i](6) + colsum_[i](11) + colsum_[i](15) + colsum_[i](18) + colsum_[i](20) > 0.0) ++informative;  // the diagonal
+      } else {
+        unknown_w_[i] = band_w_[i];
+      }
+    }
+    any_unknown = cfg_.unknown_prior_scale > 0.0 && observed_w > 0.0 &&
+                  std::any_of(unknown_w_.begin(), unknown_w_.end(), [](double u) { return u > 0.0; });
   }
   if (uniform_ && w_uniform >= 0.0) {
     if (any_unknown) {

@@ -382,6 +382,7 @@ TEST_CASE("adit: the IMU-aware score turns toward the only wall across the axis 
   c.observability.rotation_prior_rad = 0.002;
   c.observability.unknown_prior_isotropic = 0.5;
   c.observability.look_at_unseen_push = true;  // it flies away from what it looks at
+  c.observability.lio_view_information = false;  // the panorama predicts the wall behind; the LIO never saw it
   c.out_dir = "/tmp/aware_test_sil_adit";
   REQUIRE(sil::run_sil(c, &error) == 0);
   const auto [back, first] = facing_back(c.out_dir + "/trace.csv", 5.0);
@@ -402,5 +403,32 @@ TEST_CASE("adit: the IMU-aware score turns toward the only wall across the axis 
   INFO("fixed-slow faces it " << back_fixed << " of the frames (a uniform turn: a quarter)");
   CHECK(back_fixed < 0.35);
   CHECK(back > 1.5 * back_fixed);
+}
+
+TEST_CASE("tunnel: scored by what the LIO registered static:500 keeps the view that fixes the axis and the panorama's score drifts",
+          "[sim][sil][perception]") {
+  // The road tunnel's position along the axis comes from its ceiling lights, 0.2 m faces that
+  // the panorama's 1 degree pixels give no normal; the LIO registers them (ViewInformation).
+  sil::SilConfig c = flight("static:500", "", 60.0);
+  c.scene = "tunnel";
+  c.seed = 2;
+  std::string error;
+  REQUIRE(sim::load_realism("nominal", &c.realism, &error));
+  c.observability.lio_view_information = true;
+  c.out_dir = "/tmp/aware_test_sil_tunnel_view";
+  REQUIRE(sil::run_sil(c, &error) == 0);
+  const std::string m = slurp(c.out_dir + "/metrics.json");
+  INFO(m);
+  CHECK(field(m, "ape_rmse_m") < 0.2);
+  CHECK(field(m, "path_progress") > 0.8);
+  CHECK(field(m, "collisions") == 0);
+
+  sil::SilConfig p = c;
+  p.observability.lio_view_information = false;  // the paper's panorama score
+  p.out_dir = "/tmp/aware_test_sil_tunnel_panorama";
+  REQUIRE(sil::run_sil(p, &error) == 0);
+  const std::string mp = slurp(p.out_dir + "/metrics.json");
+  INFO(mp);
+  CHECK(field(mp, "ape_rmse_m") > 1.0);  // the panorama's score turns toward a wall, and the axis is lost
 }
 #endif

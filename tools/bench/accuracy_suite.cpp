@@ -137,6 +137,7 @@ std::string suite_text(const Suite& s) {
     << "\nskipped = " << join(s.skipped) << '\n';
   if (s.suite == "quick") t << "duration_s = " << s.duration_s << '\n';
   t << "realism = " << s.realism << '\n';
+  if (!s.obs.empty()) t << "obs = " << s.obs << '\n';  // absent: the defaults (suites before the key)
   return t.str();
 }
 
@@ -193,6 +194,7 @@ bool read_suite(const std::string& out_dir, Suite* s, std::string* error) {
     else if (k == "reference") s->reference = v;
     else if (k == "skipped") s->skipped = split_list(v);
     else if (k == "realism") s->realism = v;
+    else if (k == "obs") { s->obs = v; --keys; }  // optional: not one of the seven required keys
     else --keys;
   }
   if (keys < 7 || s->seeds < 1 || s->seeds > 100 || s->methods.empty() || (s->suite != "quick" && s->suite != "paper")) {
@@ -230,6 +232,10 @@ FlyResult fly(const Suite& s, const std::vector<Run>& runs, int jobs, bool progr
       if (s.realism != "ideal") {
         a.push_back("--realism");
         a.push_back(s.realism);
+      }
+      if (!s.obs.empty()) {
+        a.push_back("--obs");
+        a.push_back(s.obs);
       }
       if (s.suite == "paper") {
         a.push_back("--whole-path");

@@ -16,6 +16,7 @@ struct Suite {
   std::string clock = "sim";
   std::string realism = "nominal";  // aware sim --realism (profile or file); suites fly nominal by default
   std::string reference = "static:500";  // the paired comparison's reference method
+  std::string obs;                        // aware sim --obs for every flight (empty: the defaults)
   int seeds = 2;
   std::vector<std::string> methods;
   std::vector<std::string> scenes;  // families or map:PATH

@@ -31,7 +31,7 @@ void usage() {
   std::printf(
       "usage: aware bench accuracy --suite quick|paper [--seeds K] [--methods LIST] [--scenes LIST]\n"
       "                            [--no-maps] [--reference METHOD] [--realism ideal|nominal|harsh|FILE]\n"
-      "                            [--jobs J] [--clock sim|wall] --out DIR\n"
+      "                            [--obs KEY=V,...] [--jobs J] [--clock sim|wall] --out DIR\n"
       "       aware bench accuracy ... --out DIR --shard I/N       fly one slice of the run list\n"
       "       aware bench accuracy ... --out DIR --slurm [--shards N] [--partition P] [--time T]\n"
       "                            [--cpus-per-task C] [--wait]    submit it as a Slurm job array\n"
@@ -46,6 +46,7 @@ void usage() {
       "  machine and with any --jobs; --clock wall for timing studies.\n"
       "  --realism (default nominal: a well-calibrated real vehicle; see aware sim --help): what the\n"
       "  vehicles do that their stacks are not told; every flight draws its own from its seed.\n"
+      "  --obs KEY=V,...: the observability score's options for every flight (as aware sim --obs).\n"
       "  Writes DIR/ape_table.md (mean [95 %% bootstrap interval] ~median per cell; best bold, second\n"
       "  underlined, (≈) where they are not separated; flights under 0.8 of their plan flagged and\n"
       "  not ranked; a paired comparison with --reference, default static:500: wins, median APE\n"
@@ -129,6 +130,15 @@ bool parse(const std::vector<std::string>& args, Options* o, bool* help) {
       const bool profile = val == "ideal" || val == "nominal" || val == "harsh";
       std::error_code ec;
       o->suite.realism = profile ? val : std::filesystem::absolute(val, ec).string();
+      o->suite_flags = true;
+    } else if (a == "--obs") {
+      tasks::ObservabilityConfig oc;
+      char why[256] = "";
+      if (!board::parse_observability(val.c_str(), &oc, why, sizeof why)) {
+        std::fprintf(stderr, "%s: %s\n", kCmd, why);
+        return false;
+      }
+      o->suite.obs = val;
       o->suite_flags = true;
     } else if (a == "--reference") {
       o->suite.reference = val;

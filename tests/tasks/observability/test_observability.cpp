@@ -7,6 +7,7 @@
 #include "tools/bench/synthetic_scenes.hpp"
 #include "models/mount.hpp"
 #include "tasks/observability/observability.hpp"
+#include "tasks/observability/view_information.hpp"
 #include "tools/bench/observability_reference.hpp"
 
 using namespace aware;
@@ -440,4 +441,110 @@ TEST_CASE("flat_gain: the heading is held unless a heading in the fit window gai
   REQUIRE(sweep.fit_landscape(dip(0.05)) == Status::kOk);  // the default keeps the paper's fit
   CHECK_FALSE(sweep.result().flat);
   CHECK(sweep.result().g < 0.0);
+}
+
+namespace {
+Mat3 yaw_rotation(double yaw_rad) { return Eigen::AngleAxisd(yaw_rad, Vec3::UnitZ()).toRotationMatrix(); }
+
+// A registered scan of planes: points at body azimuth az_deg, 8 m away, each with normal n_world.
+struct PlaneScan {
+  std::vector<Vec3f> p, n;
+  std::vector<std::uint8_t> ok;
+  void add(double az_deg, const Vec3& n_world, int count) {
+    for (int i = 0; i < count; ++i) {
+      const double az = models::deg(az_deg) + 0.002 * (i % 10), el = 0.01 * (i / 10) - 0.2;
+      p.push_back(Vec3f(8.0f * static_cast<float>(std::cos(el) * std::cos(az)),
+                        8.0f * static_cast<float>(std::cos(el) * std::sin(az)), 8.0f * static_cast<float>(std::sin(el))));
+      n.push_back(n_world.cast<float>());
+      ok.push_back(1);
+    }
+  }
+  msg::RegistrationPlanes view(const Mat3& R_world_body, double t_s) const {
+    msg::RegistrationPlanes r;
+    r.p_body = p.data();
+    r.n_world = n.data();
+    r.ok = ok.data();
+    r.n = p.size();
+    r.R_world_body = R_world_body;
+    r.stamp_s = t_s;
+    return r;
+  }
+};
+}  // namespace
+
+TEST_CASE("the LIO's view memory: a direction keeps what registration got from it, turns with the vehicle and expires",
+          "[perception]") {
+  static ViewInformation<360> vi;
+  static ViewColumns<360> cols;
+  vi.configure(models::deg(35.2), 1000.0, 10.0, 5.0);
+  vi.body_columns(Mat3::Identity(), 0.0, &cols);
+  CHECK_FALSE(cols.valid);
+  PlaneScan scan;
+  scan.add(0.0, Vec3::UnitX(), 400);  // a wall across the view: the position along x
+  vi.add_scan(scan.view(Mat3::Identity(), 0.0));
+  auto col = [](double az_deg) { return ViewInformation<360>::col_of(models::deg(az_deg)); };
+  vi.body_columns(Mat3::Identity(), 0.1, &cols);
+  REQUIRE(cols.valid);
+  CHECK(cols.known[col(0)]);
+  CHECK(cols.known[col(30)]);
+  CHECK_FALSE(cols.known[col(40)]);   // outside the field of view: never looked at
+  CHECK_FALSE(cols.known[col(180)]);
+  CHECK(fim_of(cols.info[col(0.1)])(3, 3) > 100.0);  // 400 points x 1000 / 400 in x
+  CHECK(fim_of(cols.info[col(20)])(3, 3) == 0.0);     // looked at, nothing registered: known and empty
+  // Turned 90 deg left: the wall is now at body azimuth -90 deg, what is ahead was never seen.
+  vi.body_columns(yaw_rotation(models::deg(90)), 0.2, &cols);
+  CHECK(cols.known[col(-90)]);
+  CHECK(fim_of(cols.info[col(-89.9)])(3, 3) > 100.0);
+  CHECK_FALSE(cols.known[col(0)]);
+  // Past the memory every column is unknown again; a reset forgets at once.
+  vi.body_columns(Mat3::Identity(), 5.5, &cols);
+  CHECK_FALSE(cols.known[col(0)]);
+  vi.forget();
+  vi.body_columns(Mat3::Identity(), 0.2, &cols);
+  CHECK_FALSE(cols.valid);
+}
+
+TEST_CASE("with lio_view_information the sweep ranks headings by what the LIO registered, not by the panorama",
+          "[perception]") {
+  // The panorama: a straight tube, the same to every side. The LIO registered, all around, only
+  // the walls (lateral and vertical normals); 90 deg left, also planes across the axis (a
+  // tunnel's lights, too small for the panorama's 1 degree pixels).
+  Points tube;
+  aware::tools::add_tunnel(&tube, -40.0, 40.0, 3.0, 2.4, 0.05);
+  static Pano pano;
+  build(&pano, tube);
+  static ViewInformation<360> vi;
+  static ViewColumns<360> cols;
+  vi.configure(models::deg(35.2), 1000.0, 10.0, 10.0);
+  const double headings[] = {0.0, 45.0, 135.0, 180.0, 225.0, 270.0, 315.0, 90.0};  // every direction, left last
+  for (int i = 0; i < 8; ++i) {
+    PlaneScan scan;
+    scan.add(-20.0, Vec3::UnitY(), 300);
+    scan.add(20.0, -Vec3::UnitY(), 300);
+    scan.add(0.0, Vec3::UnitZ(), 200);
+    if (headings[i] == 90.0) scan.add(0.0, Vec3::UnitX(), 100);
+    vi.add_scan(scan.view(yaw_rotation(models::deg(headings[i])), 0.1 * i));
+  }
+  vi.body_columns(Mat3::Identity(), 0.9, &cols);
+  static Sweep panorama_score, lio_score, reference;
+  ObservabilityConfig cfg;
+  cfg.lio_view_information = false;
+  panorama_score.configure(models::kAvia, cfg);
+  reference.configure(models::kAvia, cfg);
+  cfg.lio_view_information = true;
+  lio_score.configure(models::kAvia, cfg);
+  REQUIRE(panorama_score.sweep(pano, &cols) == Status::kOk);  // the option off: the view is ignored
+  REQUIRE(reference.sweep(pano) == Status::kOk);
+  for (int k = 0; k < 360; k += 10) CHECK(panorama_score.j(k) == reference.j(k));
+  REQUIRE(lio_score.sweep(pano, &cols) == Status::kOk);
+  INFO("J ahead " << lio_score.j(cand(0)) << ", left " << lio_score.j(cand(90)) << ", right " << lio_score.j(cand(270)));
+  CHECK(lio_score.j(cand(90)) < 0.5 * lio_score.j(cand(0)));
+  CHECK(lio_score.j(cand(90)) < 0.7 * lio_score.j(cand(270)));
+  CHECK(std::abs(lio_score.result().best_yaw_body_rad - models::deg(90)) < models::deg(20));  // within the axial planes' 70 deg
+  CHECK(lio_score.result().unknown_current == 0.0);
+  // Without any scan the view is not valid and the panorama's score stands.
+  vi.forget();
+  vi.body_columns(Mat3::Identity(), 0.5, &cols);
+  REQUIRE(lio_score.sweep(pano, &cols) == Status::kOk);
+  for (int k = 0; k < 360; k += 10) CHECK(lio_score.j(k) == reference.j(k));
 }
