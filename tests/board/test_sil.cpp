@@ -367,6 +367,17 @@ std::pair<double, double> facing_back(const std::string& trace_csv, double t0) {
   }
   return {frames > 0 ? static_cast<double>(back) / frames : 0.0, first};
 }
+
+// A static:500 flight of one seed under the nominal realism profile.
+sil::SilConfig nominal_flight(const char* scene, std::uint64_t seed, double duration_s, const char* out_dir) {
+  sil::SilConfig c = flight("static:500", "", duration_s);
+  c.scene = scene;
+  c.seed = seed;
+  std::string error;
+  REQUIRE(sim::load_realism("nominal", &c.realism, &error));
+  c.out_dir = out_dir;
+  return c;
+}
 }  // namespace
 
 #ifndef AWARE_SANITIZE  // behaviour of one chaotic flight: the Release build's
@@ -374,16 +385,12 @@ TEST_CASE("adit: the IMU-aware score turns toward the only wall across the axis 
           "[sim][sil][perception]") {
   // The adit runs on past the sensor's range ahead and is closed 4 m behind the start: the only
   // geometry that fixes the position along it lies behind the direction of travel.
-  sil::SilConfig c = flight("static:500", "", 40.0);
-  c.scene = "adit";
-  c.seed = 2;
+  sil::SilConfig c = nominal_flight("adit", 2, 40.0, "/tmp/aware_test_sil_adit");
   std::string error;
-  REQUIRE(sim::load_realism("nominal", &c.realism, &error));
   c.observability.rotation_prior_rad = 0.002;
   c.observability.unknown_prior_isotropic = 0.5;
   c.observability.look_at_unseen_push = true;  // it flies away from what it looks at
   c.observability.lio_view_information = false;  // the panorama predicts the wall behind; the LIO never saw it
-  c.out_dir = "/tmp/aware_test_sil_adit";
   REQUIRE(sil::run_sil(c, &error) == 0);
   const auto [back, first] = facing_back(c.out_dir + "/trace.csv", 5.0);
   const std::string m = slurp(c.out_dir + "/metrics.json");
@@ -409,13 +416,9 @@ TEST_CASE("tunnel: scored by what the LIO registered static:500 keeps the view t
           "[sim][sil][perception]") {
   // The road tunnel's position along the axis comes from its ceiling lights, 0.2 m faces that
   // the panorama's 1 degree pixels give no normal; the LIO registers them (ViewInformation).
-  sil::SilConfig c = flight("static:500", "", 60.0);
-  c.scene = "tunnel";
-  c.seed = 2;
+  sil::SilConfig c = nominal_flight("tunnel", 2, 60.0, "/tmp/aware_test_sil_tunnel_view");
   std::string error;
-  REQUIRE(sim::load_realism("nominal", &c.realism, &error));
   c.observability.lio_view_information = true;
-  c.out_dir = "/tmp/aware_test_sil_tunnel_view";
   REQUIRE(sil::run_sil(c, &error) == 0);
   const std::string m = slurp(c.out_dir + "/metrics.json");
   INFO(m);
