@@ -99,6 +99,7 @@ constexpr ObsKey kObsKeys[] = {
     {"unknown_prior_scale", &tasks::ObservabilityConfig::unknown_prior_scale, 0.0, 10.0},
     {"unknown_prior_isotropic", &tasks::ObservabilityConfig::unknown_prior_isotropic, 0.0, 1.0},
     {"lio_view_memory_s", &tasks::ObservabilityConfig::lio_view_memory_s, 0.1, 60.0},
+    {"yaw_rate_max_rad_s", &tasks::ObservabilityConfig::yaw_rate_max_rad_s, 0.0, 100.0},
 };
 struct ObsFlag {
   const char* name;

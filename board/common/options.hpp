@@ -30,7 +30,7 @@ bool parse_mount(const char* text, models::SensorMount* mount, char* why, std::s
 // of the same keys (metrics.json "observability").
 inline constexpr const char* kObservabilityKeys =
     "guide_ratio, rotation_prior_rad, flat_gain, unknown_prior_scale, unknown_prior_isotropic, look_at_unseen_push, "
-    "lio_view_information, lio_view_memory_s";
+    "lio_view_information, lio_view_memory_s, yaw_rate_max_rad_s";
 bool parse_observability(const char* text, tasks::ObservabilityConfig* cfg, char* why, std::size_t why_len);
 // Every key with its value as parse_observability reads it back (the recordings' obs.* metadata).
 std::vector<std::pair<std::string, std::string>> observability_items(const tasks::ObservabilityConfig& cfg);

@@ -242,6 +242,7 @@ Status mpc_row(Stack& s, const FrameInfo& f) {
   in.corridor = t.corridor.get().faces;
   in.yaw_mode = s.cfg.yaw_mode;
   in.fixed_yaw_rate_rad_s = s.cfg.fixed_yaw_rate_rad_s;
+  in.obs_yaw_rate_max_rad_s = s.cfg.observability.yaw_rate_max_rad_s;
   if (f.mode != Mode::kNominal && in.yaw_mode != tasks::YawMode::kManual) {
     // Overrunning: the plan reaches the vehicle a frame late or more, and at a fast automatic
     // yaw rate the vehicle is then far from the yaw it is told to hold; stop turning until

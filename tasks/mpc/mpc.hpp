@@ -67,6 +67,8 @@ struct MpcInput {
   // (look_yaw_body_rad, from the current heading) instead of following the observability term.
   bool look = false;
   double look_yaw_body_rad = 0.0;
+  // YawMode::kObservability turns at most this fast (0: the vehicle's limit).
+  double obs_yaw_rate_max_rad_s = 0.0;
 };
 
 struct MpcStatus {

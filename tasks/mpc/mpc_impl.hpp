@@ -185,7 +185,9 @@ void MpcTask<N, NG>::build_yaw(const MpcInput<NG>& in) {
   double q_yaw = 0.0, g_yaw = 0.0, r_rate = 2.0 * w.lambda_yaw_rate, r_lin = 0.0;
   const bool look = mode == YawMode::kObservability && in.look && std::isfinite(in.look_yaw_body_rad);
   // A look turns at a bounded rate: a spin at the vehicle's limit costs the odometry more than it shows.
-  const double rate_bound = look ? std::min(rmax, cfg_.look_yaw_rate_max_rad_s) : rmax;
+  double rate_bound = look ? std::min(rmax, cfg_.look_yaw_rate_max_rad_s) : rmax;
+  if (mode == YawMode::kObservability && in.obs_yaw_rate_max_rad_s > 0.0)
+    rate_bound = std::min(rate_bound, in.obs_yaw_rate_max_rad_s);
   yaw_.lbu.setConstant(-rate_bound);
   yaw_.ubu.setConstant(rate_bound);
   const bool track_angle = mode == YawMode::kFixedRate;

@@ -64,6 +64,8 @@ struct ObservabilityConfig {
   // tens of metres to centimetres); false: the paper's panorama score.
   bool lio_view_information = true;
   double lio_view_memory_s = 10.0;
+  // The MPC turns for this score at most this fast (rad/s; 0: the vehicle's limit, 8 rad/s).
+  double yaw_rate_max_rad_s = 0.0;
 };
 
 using msg::kCobsSamples;

@@ -151,11 +151,16 @@ Status ObservabilitySweep<H, W, K>::sweep(const Pano& pano, const ViewColumns<W>
   bool any_unknown = cfg_.unknown_prior_scale > 0.0 && observed_w > 0.0 &&
                            std::any_of(unknown_w_.begin(), unknown_w_.end(), [](double u) { return u > 0.0; });
   InfoVec prior = any_unknown && !uniform_ ? unknown_prior(observed_info / observed_w) : InfoVec(InfoVec::Zero());
+  // What the LIO registered per direction replaces the panorama's normals (a rectangular field
+  // of view: the columns' sums are all the sweep needs); unknown is then a column not looked at
+  // within the view memory.
+  const bool use_view = uniform_ && view != nullptr && view->valid && cfg_.lio_view_information;
   double w_uniform = -1.0;
   for (int r = 0; r < H; ++r) {
     const double w = half_width_[static_cast<std::size_t>(r)];
     if (w < 0.0) continue;
     w_uniform = w;
+    if (use_view) continue;
     const double weight = std::cos(Grid::elevation_of_row(r));
     if (!uniform_) {
       for (auto& v : colsum_) v.setZero();
@@ -175,10 +180,7 @@ Status ObservabilitySweep<H, W, K>::sweep(const Pano& pano, const ViewColumns<W>
       for (int k = 0; k < K; ++k) window_sum(prefix_, wrap_angle_rad(candidate_yaw(k) + c), w, &fim_[static_cast<std::size_t>(k)]);
     }
   }
-  // What the LIO registered per direction replaces the panorama's normals (a rectangular field
-  // of view: the columns' sums are all the sweep needs); unknown is then a column not looked at
-  // within the view memory.
-  if (uniform_ && w_uniform >= 0.0 && view != nullptr && view->valid && cfg_.lio_view_information) {
+  if (use_view && w_uniform >= 0.0) {
     observed_w = 0.0;
     informative = 0;
     for (int c = 0; c < W; ++c) {

@@ -10,6 +10,7 @@
 
 #include <unistd.h>
 
+#include "board/common/options.hpp"
 #include "tools/sil/flight.hpp"
 #include "tools/alloc/alloc_counter.hpp"
 #include "tools/aware/cli.hpp"
@@ -29,12 +30,12 @@ int bench_timing(const std::vector<std::string>& args) {
     if (a == "--help" || a == "-h") {
       std::printf(
           "usage: aware bench timing [--frames N] [--scene NAME|map:PATH] [--method METHOD] [--sensor S]\n"
-          "                          [--policy FILE] [--seed K] [--json]\n"
+          "                          [--policy FILE] [--seed K] [--obs KEY=V,...] [--json]\n"
           "  Runs the whole executive for N LiDAR frames (default 600, after the 1.5 s hover) on simulated\n"
           "  inputs (default: tunnel, static:500, Avia) and reports per-task p50/p99/max against budget,\n"
           "  the frame (all major tasks) and the decision loop (everything but LIO), heap allocations\n"
           "  made inside cycles and deadline misses. Targets: decision p99 <= 3 ms, frame p99 <= 15 ms,\n"
-          "  max <= 25 ms, no allocations, no misses.\n");
+          "  max <= 25 ms, no allocations, no misses. --obs: the observability score's options (aware sim --obs).\n");
       return 0;
     } else if (a == "--json") {
       json = true;
@@ -48,6 +49,12 @@ int bench_timing(const std::vector<std::string>& args) {
       cfg.policy_file = args[++i];
     } else if (v && a == "--seed") {
       if (!parse_integer("aware bench timing", a, args[++i], 0, INT64_MAX, &cfg.seed)) return 2;
+    } else if (v && a == "--obs") {
+      char why[256] = "";
+      if (!board::parse_observability(args[++i].c_str(), &cfg.observability, why, sizeof why)) {
+        std::fprintf(stderr, "aware bench timing: %s\n", why);
+        return 2;
+      }
     } else if (v && a == "--sensor") {
       const models::LidarModel* s = sensor_by_name(args[++i]);
       if (s == nullptr) {

@@ -743,7 +743,8 @@ const char* sil_usage() {
          "  spread over every direction), look_at_unseen_push (0|1, 0; 1: where the corridor holds a level\n"
          "  push at unseen space, turn toward the push at up to 2 rad/s), lio_view_information (0|1, 0;\n"
          "  1: score headings by what the LIO registered when it last looked that way, not by the\n"
-         "  panorama's normals), lio_view_memory_s (10). metrics.json \"observability\" echoes them.\n"
+         "  panorama's normals), lio_view_memory_s (10), yaw_rate_max_rad_s (0: the vehicle's 8 rad/s;\n"
+         "  the fastest the MPC turns for the score). metrics.json \"observability\" echoes them.\n"
          "  --fault: lidar-dropout, imu-gap, nan-points, clock-jump, overrun, pilot-loss, lio-kick (the\n"
          "  odometry's state pushed 3 m, 0.7 m/s and 29 deg of yaw away) at mid-flight.\n"
          "  Scenes: aware scenes. The flight starts with 1.5 s of hover for the LIO's static initialisation.\n";

@@ -119,6 +119,24 @@ TEST_CASE("look: a push held at unseen space turns yaw toward it whatever the ob
   CHECK(plan.yaw_rate[0] == Approx(-1.0).margin(0.1));
 }
 
+TEST_CASE("obs_yaw_rate_max bounds the turns the observability term asks for and no other yaw mode", "[mpc]") {
+  static Task task;
+  static MpcPlan<kN> plan;
+  MpcInput<kNg> in;
+  in.weights.lambda_obs = 500.0;
+  in.obs = ObsQuadratic{400.0, -400.0 * 3.0, 0.0, true};  // a strong pull to +3 rad
+  REQUIRE(task.step(in, &plan) == Status::kOk);
+  CHECK(plan.yaw_rate[0] > 2.0);  // unbounded: up to the vehicle's limit
+  in.obs_yaw_rate_max_rad_s = 1.5;
+  REQUIRE(task.step(in, &plan) == Status::kOk);
+  CHECK(plan.yaw_rate[0] > 1.0);
+  for (int k = 0; k < kN; ++k) CHECK(std::abs(plan.yaw_rate[k]) <= 1.5 + 1e-6);
+  in.yaw_mode = YawMode::kFixedRate;  // the baselines keep their rate
+  in.fixed_yaw_rate_rad_s = 8.0;
+  REQUIRE(task.step(in, &plan) == Status::kOk);
+  CHECK(plan.yaw_rate[kN / 2] == Approx(8.0).margin(0.2));
+}
+
 TEST_CASE("fixed-yaw-rate mode turns at the commanded rate, manual mode follows the stick", "[mpc]") {
   static Task task;
   static MpcPlan<kN> plan;
