@@ -251,7 +251,7 @@ class LioTask {
     r.p_body = reg_.data();
     r.n_world = plane_n_.data();
     r.ok = plane_ok_.data();
-    r.n = reg_n_;
+    r.n = planes_fresh_ ? reg_n_ : 0;  // no search this scan: the flags are an older scan's
     r.R_world_body = x_.R_world_body;
     return r;
   }
@@ -372,6 +372,7 @@ class LioTask {
   std::array<Vec3f, MaxScan> plane_n_{};
   std::array<float, MaxScan> plane_d_{};
   std::array<std::uint8_t, MaxScan> plane_ok_{};
+  bool planes_fresh_ = false;  // plane_ok_ is this scan's (a correspondence search ran)
   Mat3 R_prev_ = Mat3::Identity();
   Vec3 p_prev_ = Vec3::Zero();
   // The IMU-rate odometry: its state, the last sample it used, and how many buffered samples it

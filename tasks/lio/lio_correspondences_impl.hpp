@@ -49,6 +49,7 @@ void LioTask<S, V, K, I>::search_correspondences(const Mat3f& Rf, const Vec3f& p
   typename VoxelMap<V, K>::Probe probes[kRing];
   Vec3f pws[kRing];
   const std::size_t n = reg_n_;
+  planes_fresh_ = true;
   for (std::size_t j = 0; j < std::min(kAhead, n); ++j) {
     pws[j] = Rf * reg_[j] + pf;
     map_.prefetch(pws[j]);

@@ -462,6 +462,7 @@ Status LioTask<S, V, K, I>::process_scan(TimeNs scan_start, DurationNs duration,
   status_.registration_points = static_cast<int>(reg_n_);
   Status st = Status::kOk;
   status_.correspondences = 0;
+  planes_fresh_ = false;
   if (reg_n_ == 0) {
     ++status_.empty_scans;
     st = Status::kEmpty;

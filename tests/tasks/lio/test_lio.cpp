@@ -210,6 +210,23 @@ TEST_CASE("LIO initialises from still IMU, then holds still against a static roo
   CHECK(b.lio->status().info_eigenvalues[0] > 0.0);
 }
 
+TEST_CASE("the registration planes are this scan's: none before the map exists, then the matched points", "[lio]") {
+  Bench b;
+  b.imu_until(1200000000);
+  REQUIRE(b.scan(b.room) == Status::kOk);  // the first scan builds the map: no search, so no planes to report
+  CHECK(b.lio->registration_planes().n == 0);
+  REQUIRE(b.scan(b.room) == Status::kOk);
+  const msg::RegistrationPlanes p = b.lio->registration_planes();
+  REQUIRE(p.n > 0);
+  std::size_t ok = 0;
+  for (std::size_t i = 0; i < p.n; ++i) {
+    if (!p.ok[i]) continue;
+    ++ok;
+    CHECK(p.n_world[i].norm() == Approx(1.0f).margin(1e-4));
+  }
+  CHECK(static_cast<int>(ok) >= b.lio->status().correspondences);  // the gate drops some matched points
+}
+
 TEST_CASE("LIO survives bad input with a status and never a NaN", "[lio][fault]") {
   Bench b;
   b.imu_until(1200000000);
