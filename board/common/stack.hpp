@@ -21,7 +21,6 @@
 #include "tasks/lio/lio.hpp"
 #include "tasks/mpc/mpc.hpp"
 #include "tasks/observability/observability.hpp"
-#include "tasks/observability/view_information.hpp"
 #include "tasks/output/output.hpp"
 #include "tasks/panorama/panorama.hpp"
 #include "tasks/policy/policy.hpp"

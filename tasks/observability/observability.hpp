@@ -183,3 +183,4 @@ class ObservabilitySweep {
 }  // namespace aware::tasks
 
 #include "tasks/observability/observability_impl.hpp"
+#include "tasks/observability/view_information.hpp"

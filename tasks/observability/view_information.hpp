@@ -1,11 +1,12 @@
-// What the LIO's registration got from each direction, remembered per world azimuth: the scoring
-// alternative to the panorama's normals (ObservabilityConfig::lio_view_information). A panorama
-// pixel of 1 degree gets no normal on a surface smaller than a few pixels (a tunnel's ceiling
-// lights, 0.2 m faces that fix the position along the axis), while the LIO fits planes to its own
-// map at 0.5 m and registers every matched point. So each registered scan's matched points and
-// their planes' normals fill the FIM rows J = [(p x n)' / L, n'] of the columns the field of view
-// covered; a column keeps what it got the last time the sensor looked there, until memory_s
-// passes (then it is unknown again), and a column never seen is unknown (the sweep's prior).
+// Part of the observability task (included by observability.hpp). What the LIO's registration got
+// from each direction, remembered per world azimuth: the scoring alternative to the panorama's
+// normals (ObservabilityConfig::lio_view_information). A panorama pixel of 1 degree gets no normal
+// on a surface smaller than a few pixels (a tunnel's ceiling lights, 0.2 m faces that fix the
+// position along the axis), while the LIO fits planes to its own map at 0.5 m and registers every
+// matched point. So each registered scan's matched points and their planes' normals fill the FIM
+// rows J = [(p x n)' / L, n'] of the columns the field of view covered; a column keeps what it got
+// the last time the sensor looked there, until memory_s passes (then it is unknown again), and a
+// column never seen is unknown (the sweep's prior).
 //
 // Columns are indexed by world azimuth and the rows kept in world axes: every column's
 // information is in the same frame, and the A-optimality trace (and the isotropic rotation prior

@@ -7,7 +7,6 @@
 #include "tools/bench/synthetic_scenes.hpp"
 #include "models/mount.hpp"
 #include "tasks/observability/observability.hpp"
-#include "tasks/observability/view_information.hpp"
 #include "tools/bench/observability_reference.hpp"
 
 using namespace aware;
