@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <array>
-#include <cmath>
 #include <cstdio>
 
 namespace aware::board {
@@ -36,17 +35,8 @@ void Stack::configure(const StackConfig& c) {
     }
     tasks.pano.set_field_of_view(half.data(), centre.data());
   }
-  {  // the view memory's field of view and weight: the sweep's (rectangular) window
-    double widest = -1.0, fov_weight = 0.0;
-    for (int r = 0; r < Capacity::kPanoRows; ++r) {
-      const double w = tasks.sweep.half_width(r);
-      if (w < 0.0) continue;
-      widest = std::max(widest, w);
-      fov_weight += std::cos(tasks::PanoramaGrid<Capacity::kPanoRows, Capacity::kPanoCols>::elevation_of_row(r)) *
-                    (2.0 * w / tasks::PanoramaGrid<Capacity::kPanoRows, Capacity::kPanoCols>::kDAz);
-    }
-    tasks.view.configure(widest, fov_weight, c.observability.rotation_scale_m, c.observability.lio_view_memory_s);
-  }
+  tasks.view.configure(tasks.sweep.widest_half_width(), tasks.sweep.field_of_view_weight(),
+                       c.observability.rotation_scale_m, c.observability.lio_view_memory_s);
   tasks.mpc.configure(c.mpc);
   tasks.sfc.configure(c.sfc);
   tasks.obstacles.configure(c.sfc);

@@ -152,6 +152,10 @@ class ObservabilitySweep {
   double half_width(int r) const { return half_width_[static_cast<std::size_t>(r)]; }
   // Azimuth of the window's centre in row r, from the heading (0 for a level mount).
   double window_centre(int r) const { return centre_[static_cast<std::size_t>(r)]; }
+  // The widest row's half-width, and the solid-angle weight of one field of view (sum of
+  // cos(elevation) over its pixels): what the view memory is sized and scaled by.
+  double widest_half_width() const;
+  double field_of_view_weight() const;
   // The elevation band the field of view covers in the body frame.
   double elevation_min_rad() const { return el_min_rad_; }
   double elevation_max_rad() const { return el_max_rad_; }

@@ -86,6 +86,22 @@ void ObservabilitySweep<H, W, K>::mounted_windows(const models::LidarModel& sens
   }
 }
 
+template <int H, int W, int K>
+double ObservabilitySweep<H, W, K>::widest_half_width() const {
+  return *std::max_element(half_width_.begin(), half_width_.end());
+}
+
+template <int H, int W, int K>
+double ObservabilitySweep<H, W, K>::field_of_view_weight() const {
+  using Grid = PanoramaGrid<H, W>;
+  double weight = 0.0;
+  for (int r = 0; r < H; ++r) {
+    const double w = half_width_[static_cast<std::size_t>(r)];
+    if (w >= 0.0) weight += std::cos(Grid::elevation_of_row(r)) * (2.0 * w / Grid::kDAz);
+  }
+  return weight;
+}
+
 // Sum of prefix-summed columns whose centres lie within w of azimuth psi (wrapping at +-pi).
 template <int H, int W, int K>
 template <class T, class Acc>
@@ -148,8 +164,11 @@ Status ObservabilitySweep<H, W, K>::sweep(const Pano& pano, const ViewColumns<W>
   }
   // The prior per unit solid angle. With a rectangular FoV the observed information is the column
   // sums' total, known after the loop; otherwise the pass above summed it.
-  bool any_unknown = cfg_.unknown_prior_scale > 0.0 && observed_w > 0.0 &&
-                           std::any_of(unknown_w_.begin(), unknown_w_.end(), [](double u) { return u > 0.0; });
+  auto unknown_to_credit = [&] {
+    return cfg_.unknown_prior_scale > 0.0 && observed_w > 0.0 &&
+           std::any_of(unknown_w_.begin(), unknown_w_.end(), [](double u) { return u > 0.0; });
+  };
+  bool any_unknown = unknown_to_credit();
   InfoVec prior = any_unknown && !uniform_ ? unknown_prior(observed_info / observed_w) : InfoVec(InfoVec::Zero());
   // What the LIO registered per direction replaces the panorama's normals (a rectangular field
   // of view: the columns' sums are all the sweep needs); unknown is then a column not looked at
@@ -189,13 +208,12 @@ Status ObservabilitySweep<H, W, K>::sweep(const Pano& pano, const ViewColumns<W>
       if (view->known[i]) {
         observed_w += band_w_[i];
         unknown_w_[i] = 0.0;
-        if (colsum_[i](0) + colsum_[i](6) + colsum_[i](11) + colsum_[i](15) + colsum_[i](18) + colsum_[i](20) > 0.0) ++informative;  // the diagonal
+        if (fim_of(colsum_[i]).trace() > 0.0) ++informative;
       } else {
         unknown_w_[i] = band_w_[i];
       }
     }
-    any_unknown = cfg_.unknown_prior_scale > 0.0 && observed_w > 0.0 &&
-                  std::any_of(unknown_w_.begin(), unknown_w_.end(), [](double u) { return u > 0.0; });
+    any_unknown = unknown_to_credit();
   }
   if (uniform_ && w_uniform >= 0.0) {
     if (any_unknown) {
