@@ -193,6 +193,10 @@ set_tests_properties("hil: two processes over udp multicast (clean)" PROPERTIES 
 set_tests_properties("hil: two processes over udp multicast (faults)" PROPERTIES LABELS "hil;fault")
 set_tests_properties("hil: two processes over udp multicast (mount)" PROPERTIES LABELS "hil")
 set_tests_properties("hil: two processes over udp multicast (fc)" PROPERTIES LABELS "hil;timing")
+add_test(NAME "hil: ODOMETRY over udp multicast while the executive runs (bench timing)"
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/hil/test_hil.py ${CMAKE_BINARY_DIR}/bin bench)
+set_tests_properties("hil: ODOMETRY over udp multicast while the executive runs (bench timing)" PROPERTIES
+                     SKIP_RETURN_CODE 77 RUN_SERIAL TRUE TIMEOUT 300 LABELS "hil;timing")
 
 # The flight board's configuration: bad keys, values and files are refused with one line (exit 2);
 # the printed defaults parse back; the jitter measurement runs (its figures are reported, not

@@ -15,6 +15,9 @@ faults the rig drops, duplicates and corrupts a few per cent of its frames and w
 fc     the flight board (aware-fc: SCHED_FIFO, pinned, memory locked) against the rig: ODOMETRY for every IMU
        sample, the board's part (from the IMU frame's arrival to the send) p99 within 1 ms. Skipped where the system refuses
        real-time scheduling (the latency is then not what a flight board has).
+bench  `aware bench timing` with the ODOMETRY thread on the bus while the executive runs on the main thread:
+       an ODOMETRY frame for every IMU frame, and its age from the IMU stamp at a peer on the bus p99
+       within 1 ms (issue 29's target).
 Exit 77 (skipped) where this host cannot loop IPv4 multicast back to itself.
 """
 import json
@@ -25,8 +28,8 @@ import sys
 import tempfile
 
 BIN = sys.argv[1]       # build/bin
-MODE = sys.argv[2]      # clean | faults | mount
-GROUP, PORT = "239.74.163.31", {"clean": 43231, "faults": 43232, "mount": 43233, "fc": 43234}[MODE]
+MODE = sys.argv[2]      # clean | faults | mount | fc | bench
+GROUP, PORT = "239.74.163.31", {"clean": 43231, "faults": 43232, "mount": 43233, "fc": 43234, "bench": 43235}[MODE]
 MOUNT = "lidar_rpy_deg=0,30,0 lidar_xyz_m=0.1,0,-0.05"
 SPEC = f"udp:{GROUP}:{PORT}"
 DURATION = 10.0
@@ -155,6 +158,22 @@ def main():
         # (it shares the 2 cores with the board here), so it is printed, not checked.
         assert ex["odometry_own_latency_p99_us"] <= 1000, ex
         assert hil["odometry_vel_rmse_m_s"] < 0.1 and hil["ape_rmse_m"] < 0.10, flight_summary(hil)
+    elif MODE == "bench":
+        b = subprocess.run([f"{BIN}/aware", "bench", "timing", "--frames", "300", "--json", "--odometry-bus", SPEC],
+                           capture_output=True, text=True, timeout=300)
+        assert b.returncode == 0, f"aware bench timing failed: {b.stderr}"
+        t = json.loads(b.stdout)
+        assert "odometry_bus_skipped" not in t, t.get("odometry_bus_skipped")
+        print(f"ODOMETRY over {t['odometry_bus']}: {t['odometry_bus_imu_sent']} IMU frames, "
+              f"{t['odometry_bus_odometry_sent']} ODOMETRY sent, {t['odometry_bus_received']} received; age from the IMU "
+              f"stamp p50 {t['odometry_bus_latency_us_p50']} us, p99 {t['odometry_bus_latency_us_p99']} us, max "
+              f"{t['odometry_bus_latency_us_max']} us; the thread's part p99 {t['odometry_bus_own_us_p99']} us; the "
+              f"executive's decision p99 {t['decision_ms_p99']} ms meanwhile")
+        # The executive runs faster than real time here, the IMU at 200 Hz of the wall: a second at least.
+        assert t["odometry_bus_imu_sent"] >= 200, t["odometry_bus_imu_sent"]
+        # Every IMU frame answered and heard on a clean loopback bus.
+        assert t["odometry_bus_received"] == t["odometry_bus_odometry_sent"] == t["odometry_bus_imu_sent"], t
+        assert t["odometry_bus_latency_us_p99"] <= 1000, t["odometry_bus_latency_us_p99"]
     elif MODE == "mount":
         hil, ex, _ = hil_flight(f"{tmp}/hil", ["--mount", MOUNT], ["--mount", MOUNT])
         print(f"HIL, LiDAR pitched 30 deg down: APE RMSE {hil['ape_rmse_m']:.4f} m, path {hil['path_length_m']:.2f} m")

@@ -13,6 +13,7 @@
 #include "board/common/options.hpp"
 #include "tools/sil/flight.hpp"
 #include "tools/alloc/alloc_counter.hpp"
+#include "tools/bench/odometry_bus.hpp"
 #include "tools/aware/cli.hpp"
 #include "tools/aware/commands.hpp"
 
@@ -24,18 +25,25 @@ int bench_timing(const std::vector<std::string>& args) {
   sil::SilConfig cfg;
   cfg.scene = "tunnel";
   cfg.method = "static:500";
+  // A group and port of this process's own, so that two benchmarks on one host do not meet.
+  std::string odometry_bus = "udp:239.74.163.41:" + std::to_string(40000 + ::getpid() % 20000);
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     const bool v = i + 1 < args.size();
     if (a == "--help" || a == "-h") {
       std::printf(
           "usage: aware bench timing [--frames N] [--scene NAME|map:PATH] [--method METHOD] [--sensor S]\n"
-          "                          [--policy FILE] [--seed K] [--obs KEY=V,...] [--json]\n"
+          "                          [--policy FILE] [--seed K] [--obs KEY=V,...] [--odometry-bus SPEC|off]\n"
+          "                          [--json]\n"
           "  Runs the whole executive for N LiDAR frames (default 600, after the 1.5 s hover) on simulated\n"
           "  inputs (default: tunnel, static:500, Avia) and reports per-task p50/p99/max against budget,\n"
           "  the frame (all major tasks) and the decision loop (everything but LIO), heap allocations\n"
           "  made inside cycles and deadline misses. Targets: decision p99 <= 3 ms, frame p99 <= 15 ms,\n"
-          "  max <= 25 ms, no allocations, no misses. --obs: the observability score's options (aware sim --obs).\n");
+          "  max <= 25 ms, no allocations, no misses. --obs: the observability score's options (aware sim --obs).\n"
+          "  Meanwhile the boards' ODOMETRY thread runs on a CAN bus (default a private UDP multicast group on\n"
+          "  this host): a rig thread sends IMU frames at 200 Hz, a listener takes the ODOMETRY frames;\n"
+          "  odometry_bus_latency_us_* is their age from the IMU stamp (target p99 <= 1 ms), _own_us_p99 the\n"
+          "  thread's part. Where the bus cannot open, odometry_bus_skipped says why.\n");
       return 0;
     } else if (a == "--json") {
       json = true;
@@ -55,6 +63,8 @@ int bench_timing(const std::vector<std::string>& args) {
         std::fprintf(stderr, "aware bench timing: %s\n", why);
         return 2;
       }
+    } else if (v && a == "--odometry-bus") {
+      odometry_bus = args[++i];
     } else if (v && a == "--sensor") {
       const models::LidarModel* s = sensor_by_name(args[++i]);
       if (s == nullptr) {
@@ -68,11 +78,15 @@ int bench_timing(const std::vector<std::string>& args) {
     }
   }
   cfg.duration_s = frames * 0.1;
+  OdometryBusProbe probe;
+  std::string bus_why;
+  const bool bus_on = odometry_bus != "off" && probe.start(odometry_bus, &bus_why);
   cfg.out_dir = "/tmp/aware_bench_timing_" + std::to_string(::getpid());
   std::string error;
   test::reset_alloc_counts();
   const int rc = sil::run_sil(cfg, &error);
   const test::AllocCounts allocs = test::alloc_counts();
+  probe.stop();
   if (rc == 2) {
     std::fprintf(stderr, "aware bench timing: %s\n", error.c_str());
     return 2;
@@ -95,6 +109,11 @@ int bench_timing(const std::vector<std::string>& args) {
   }
   extra << ", \"scene\": \"" << cfg.scene << "\", \"method\": \"" << cfg.method << "\", \"sensor\": \""
         << cfg.sensor.name << "\", \"out_dir\": \"" << cfg.out_dir << "\"";
+  if (bus_on) {
+    extra << probe.json_fields();
+  } else {
+    extra << ", \"odometry_bus_skipped\": \"" << (odometry_bus == "off" ? "--odometry-bus off" : bus_why) << "\"";
+  }
   t.insert(close, extra.str());
   if (json) {
     std::printf("%s", t.c_str());
