@@ -13,7 +13,8 @@ faults the rig drops, duplicates and corrupts a few per cent of its frames and w
        for 2 s: the executive survives, counts what it refused, and the flight ends without a
        collision or a divergence.
 fc     the flight board (aware-fc: SCHED_FIFO, pinned, memory locked) against the rig: ODOMETRY for every IMU
-       sample, the board's part (from the IMU frame's arrival to the send) p99 within 1 ms. Skipped where the system refuses
+       sample, the board's part (from the IMU frame's arrival to the send) and the round trip at the rig (from
+       the IMU frame's send to the ODOMETRY frame's arrival) p99 within 1 ms. Skipped where the system refuses
        real-time scheduling (the latency is then not what a flight board has).
 bench  `aware bench timing` with the ODOMETRY thread on the bus while the executive runs on the main thread:
        an ODOMETRY frame for every IMU frame, and its age from the IMU stamp at a peer on the bus p99
@@ -111,7 +112,8 @@ def main():
         print(f"executive: {json.dumps(ex)}")
         print(f"ODOMETRY: {hil['odometry_rx']} frames ({ex['odometry_tx']} sent), velocity RMSE "
               f"{hil['odometry_vel_rmse_m_s']} m/s (body frame, against the truth at each IMU stamp), latency from the "
-              f"IMU stamp p50 {hil['odometry_latency_us_p50']} us, p99 {hil['odometry_latency_us_p99']} us")
+              f"IMU stamp p50 {hil['odometry_latency_us_p50']} us, p99 {hil['odometry_latency_us_p99']} us; age at the rig from "
+              f"its IMU frame's send p50 {hil['odometry_age_us_p50']} us, p99 {hil['odometry_age_us_p99']} us")
         # ODOMETRY: the executive's ODOMETRY thread sends one frame per IMU frame as it arrives, each matched to
         # the truth at its IMU stamp. Latencies are printed, not checked here: from the stamp they include how
         # late the rig sent the sample (it falls behind real time while it renders a scan), and aware-hil runs
@@ -140,7 +142,10 @@ def main():
     elif MODE == "fc":
         hil, ex, fc_err = hil_flight(f"{tmp}/fc", [], executive=[f"{BIN}/aware-fc", f"can={SPEC}", "rig_timeout=2"])
         print(next((l for l in fc_err.splitlines() if "SCHED_FIFO" in l), "aware-fc: no real-time set-up line"))
-        print(f"ODOMETRY: {hil['odometry_rx']} frames, from the IMU stamp p50 {hil['odometry_latency_us_p50']} us, "
+        print(f"ODOMETRY: {hil['odometry_rx']} frames, age at the rig from its IMU frame's send p50 "
+              f"{hil['odometry_age_us_p50']:.0f} us, p99 {hil['odometry_age_us_p99']:.0f} us, max "
+              f"{hil['odometry_age_us_max']:.0f} us; latency field (through the one-way clock sync, so relative to "
+              f"the quickest transfer) p50 {hil['odometry_latency_us_p50']} us, "
               f"p99 {hil['odometry_latency_us_p99']} us; from the frame's arrival p99 {ex['odometry_own_latency_p99_us']} "
               f"us, max {ex['odometry_own_latency_max_us']} us; velocity RMSE {hil['odometry_vel_rmse_m_s']} m/s; "
               f"the rig lagged up to {hil['rig_lag_max_ms']:.1f} ms")
@@ -154,9 +159,11 @@ def main():
                   "IMU stamps are late, so only the transport was checked")
             return 0
         assert hil["odometry_rx"] > 0.9 * 200 * DURATION, hil["odometry_rx"]
-        # The board's part is checked; from the IMU stamp the figure also holds the rig's own lateness in sending
-        # (it shares the 2 cores with the board here), so it is printed, not checked.
+        # The board's part, and the round trip a flight controller sees: from the IMU frame's send to the ODOMETRY
+        # frame's arrival at the rig, both on the rig's clock. (The frame's latency field goes through the one-way
+        # clock sync, relative to the quickest transfer: printed only.)
         assert ex["odometry_own_latency_p99_us"] <= 1000, ex
+        assert hil["odometry_age_us_p99"] <= 1000, hil["odometry_age_us_p99"]
         assert hil["odometry_vel_rmse_m_s"] < 0.1 and hil["ape_rmse_m"] < 0.10, flight_summary(hil)
     elif MODE == "bench":
         b = subprocess.run([f"{BIN}/aware", "bench", "timing", "--frames", "300", "--json", "--odometry-bus", SPEC],

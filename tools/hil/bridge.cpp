@@ -161,6 +161,10 @@ class Rig {
   std::uint8_t last_odometry_reset_ = 0;
   double odometry_v_err_sq_ = 0.0;
   std::vector<double> odometry_latency_us_;
+  // Each ODOMETRY frame's age on arrival here from the moment its IMU frame was sent, both on this
+  // process's monotonic clock (no clock sync in between): what a flight controller on the bus sees.
+  std::map<std::uint64_t, std::int64_t> imu_sent_ns_by_us_;
+  std::vector<double> odometry_age_us_;
   void on_odometry(const hal::CanFrame& f);
   // The truth at every scan end. The executive maps our stamps through its clock sync and back, so
   // a stamp may come back a little off: the nearest scan end within 5 ms is the one.
@@ -422,7 +426,13 @@ void Rig::send_imu(const sim::ImuSample& m) {
   }
   x.seq = imu_seq_++;
   std::uint8_t d[64];
-  if (mc::encode(x, d)) bus_->send(mc::kImu, d);
+  if (mc::encode(x, d)) {
+    // Read before the send: a real-time board on this CPU may preempt us inside it and answer at once.
+    imu_sent_ns_by_us_[x.stamp_us] =
+        std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count();
+    bus_->send(mc::kImu, d);
+    while (imu_sent_ns_by_us_.begin()->first + 2000000 < x.stamp_us) imu_sent_ns_by_us_.erase(imu_sent_ns_by_us_.begin());
+  }
   if (rec_) {
     const std::lock_guard<std::mutex> lock(rec_mutex_);
     rec_->imu({TimeNs(static_cast<std::int64_t>(x.stamp_us) * 1000), m.gyro_rps, m.accel_mps2}, rig_ns(m.t_s));
@@ -442,6 +452,13 @@ void Rig::on_odometry(const hal::CanFrame& f) {
   }
   ++odometry_rx_;
   odometry_latency_us_.push_back(m.latency_us);
+  const auto sent = imu_sent_ns_by_us_.find(m.stamp_us);
+  if (sent != imu_sent_ns_by_us_.end()) {
+    const std::int64_t arrived_ns =
+        f.rx_time.ns > 0 ? f.rx_time.ns
+                         : std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count();
+    odometry_age_us_.push_back(static_cast<double>(arrived_ns - sent->second) * 1e-3);
+  }
   if (odometry_rx_ > 1 && m.reset_counter != last_odometry_reset_) ++odometry_resets_seen_;
   last_odometry_reset_ = m.reset_counter;
   const auto it = nearest_within(v_body_by_imu_us_, m.stamp_us, 2500);  // IMU stamps are 5 ms apart
@@ -586,6 +603,9 @@ void Rig::write_metrics(const eval::ApeStats& a, bool ape_ok) const {
     << jnum(odometry_matched_ > 0 ? std::sqrt(odometry_v_err_sq_ / static_cast<double>(odometry_matched_)) : NAN)
     << ", \"odometry_latency_us_p50\": " << jnum(pct(odometry_latency_us_, 0.5))
     << ", \"odometry_latency_us_p99\": " << jnum(pct(odometry_latency_us_, 0.99))
+    << ", \"odometry_age_us_p50\": " << jnum(pct(odometry_age_us_, 0.5))
+    << ", \"odometry_age_us_p99\": " << jnum(pct(odometry_age_us_, 0.99))
+    << ", \"odometry_age_us_max\": " << jnum(pct(odometry_age_us_, 1.0))
     << ", \"odometry_resets_seen\": " << odometry_resets_seen_
     << ", \"estimates_rx\": " << estimates_rx_ << ", \"setpoints_rx\": " << setpoints_rx_
     << ", \"setpoints_hold\": " << setpoints_hold_ << ", \"status_not_nominal\": " << status_unsafe_
