@@ -116,12 +116,18 @@ int bench_lio(const std::vector<std::string>& args) {
                 "\"scan_us_p50\": %.0f, \"scan_us_p99\": %.0f, \"scan_us_max\": %.0f, \"path_length_m\": %.1f, "
                 "\"ape_rmse_m\": %.4f, \"ape_max_m\": %.4f, \"drift_rate_pct\": %.3f, \"rmse_over_length_pct\": %.3f, "
                 "\"degraded_scans\": %llu, \"diverged\": %s, \"map_voxels\": %zu, \"map_points\": %zu, "
-                "\"map_evictions\": %llu, \"static_bytes\": %zu}\n",
+                "\"map_evictions\": %llu, \"static_bytes\": %zu, \"calibration\": \"%s\", "
+                "\"extrinsic_rotation_error_deg\": [%.4f, %.4f], \"extrinsic_translation_error_mm\": [%.3f, %.3f], "
+                "\"extrinsic_translation_error_body_mm\": [%.3f, %.3f, %.3f], \"time_offset_error_ms\": [%.4f, %.4f]}\n",
                 cfg.scene.c_str(), cfg.realism.name.c_str(), cfg.seconds, cfg.yaw_rate_rad_s,
                 cfg.lio.deskew ? "true" : "false", r.scan_us.size(), p50, p99, mx, r.ape.path_length_m, r.ape.rmse_m, r.ape.max_m, r.ape.drift_rate_pct,
                 r.ape.path_length_m > 0 ? r.ape.rmse_m / r.ape.path_length_m * 100 : 0.0,
                 static_cast<unsigned long long>(st.degraded_scans), st.phase == tasks::LioPhase::kDiverged ? "true" : "false",
-                st.map_voxels, st.map_points, static_cast<unsigned long long>(st.map_evictions), sizeof(eval::Lio));
+                st.map_voxels, st.map_points, static_cast<unsigned long long>(st.map_evictions), sizeof(eval::Lio),
+                models::calibration_list(cfg.mount).c_str(), r.extrinsic_rotation_error0_deg,
+                r.extrinsic_rotation_error_deg, r.extrinsic_translation_error0_mm, r.extrinsic_translation_error_mm,
+                r.extrinsic_translation_error_body_mm.x(), r.extrinsic_translation_error_body_mm.y(),
+                r.extrinsic_translation_error_body_mm.z(), r.time_offset_error0_ms, r.time_offset_error_ms);
   } else {
     std::printf("%s, %.0f s at %.1f rad/s%s, realism %s: %zu scans, flown %.1f m\n", cfg.scene.c_str(), cfg.seconds,
                 cfg.yaw_rate_rad_s, cfg.lio.deskew ? "" : " (no deskew)", cfg.realism.name.c_str(), r.scan_us.size(),
@@ -146,6 +152,9 @@ int bench_lio(const std::vector<std::string>& args) {
                 r.extrinsic_rotation_error0_deg, r.extrinsic_rotation_error_deg, r.extrinsic_translation_error0_mm,
                 r.extrinsic_translation_error_mm, r.time_offset_error0_ms, r.time_offset_error_ms,
                 models::calibration_list(cfg.mount).c_str());
+    std::printf("  calibration    translation error at the end per body axis: x %.2f, y %.2f, z %.2f mm\n",
+                r.extrinsic_translation_error_body_mm.x(), r.extrinsic_translation_error_body_mm.y(),
+                r.extrinsic_translation_error_body_mm.z());
     if (cfg.mount.estimates_calibration()) {
       const auto& sg = st.calibration_sigma;
       std::printf("  calibration    the filter's sigma: rotation %.3f deg, translation %.2f mm, time offset %.3f ms\n",

@@ -80,6 +80,7 @@ bool fly_lio(const LioFlightConfig& cfg, LioFlightResult* out, std::string* erro
                      &out->extrinsic_rotation_error0_deg, &out->extrinsic_translation_error0_mm, &out->time_offset_error0_ms);
   calibration_errors(out->status.R_body_lidar, out->status.t_body_lidar_m, out->status.lidar_time_offset_s,
                      &out->extrinsic_rotation_error_deg, &out->extrinsic_translation_error_mm, &out->time_offset_error_ms);
+  out->extrinsic_translation_error_body_mm = (out->status.t_body_lidar_m - models::t_body_lidar_m(mount)) * 1e3;
   out->flown_m = pilot.progress_m();
   if (!ape(out->est, out->gt, true, &out->ape, error)) return false;
   return true;

@@ -48,6 +48,7 @@ struct LioFlightResult {
   double extrinsic_rotation_error0_deg = 0.0, extrinsic_rotation_error_deg = 0.0;
   double extrinsic_translation_error0_mm = 0.0, extrinsic_translation_error_mm = 0.0;
   double time_offset_error0_ms = 0.0, time_offset_error_ms = 0.0;
+  Eigen::Vector3d extrinsic_translation_error_body_mm = Eigen::Vector3d::Zero();  // at the end, per body axis
 };
 
 bool fly_lio(const LioFlightConfig& cfg, LioFlightResult* out, std::string* error);
