@@ -107,6 +107,10 @@ struct Odometry {
   bool valid = false;
   bool recovering = false;  // re-initialised, its map not rebuilt yet: hold
   std::uint32_t reset_counter = 0;
+  // The smallest eigenvalue of the last update's position information (in planes; the LIO's
+  // degeneracy measure), where the estimator reports one.
+  bool information_known = false;
+  double position_info_min = 0.0;
 };
 
 // The odometry at IMU rate (lio -> board, every minor frame): the filter's state carried through

@@ -134,6 +134,7 @@ set_tests_properties("aware_sim: the shipped policy models/policy/aware.int8 loa
 aware_add_test(test_int8_kernels LABELS policy SOURCES tasks/policy/test_int8_kernels.cpp LIBS aware_tasks)
 aware_add_test(test_policy_mlp LABELS policy SOURCES tasks/policy/test_mlp.cpp LIBS aware_quantize)
 aware_add_test(test_policy_task LABELS policy fault SOURCES tasks/policy/test_policy_task.cpp LIBS aware_quantize)
+aware_add_test(test_weight_rule LABELS policy unit SOURCES tasks/policy/test_weight_rule.cpp LIBS aware_tasks)
 
 # CAN: the HAL backends, the decoder's fuzz target on its corpus, and interop with Debian's
 # python3-can (a second, independent implementation of the udp_multicast bus).

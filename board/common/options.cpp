@@ -25,6 +25,11 @@ bool configure_method(const char* m, StackConfig* sc, char* why, std::size_t why
     sc->static_weights.lambda_obs = lambda;
     return true;
   }
+  if (std::strcmp(m, "rule") == 0) {
+    sc->yaw_mode = tasks::YawMode::kObservability;
+    sc->weight_rule = true;
+    return true;
+  }
   if (method_uses_policy(m)) {
     sc->yaw_mode = tasks::YawMode::kObservability;  // the policy sets the weights, lambda_obs included
     return true;

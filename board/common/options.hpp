@@ -11,11 +11,12 @@
 
 namespace aware::board {
 
-inline constexpr const char* kMethodNames = "fixed-slow, fixed-fast, static:LAMBDA, aware";
+inline constexpr const char* kMethodNames = "fixed-slow, fixed-fast, static:LAMBDA, rule, aware";
 inline constexpr const char* kDefaultPolicyFile = "models/policy/aware.int8";
 
 // fixed-slow (1 rad/s) and fixed-fast (8 rad/s) yaw at a constant rate; static:LAMBDA fixes
-// lambda_obs (in [0, 100000]); aware lets the policy set the weights. False with a one-line reason.
+// lambda_obs (in [0, 100000]); rule schedules it (tasks/policy/weight_rule.hpp); aware lets the
+// policy set the weights. False with a one-line reason.
 bool configure_method(const char* method, StackConfig* sc, char* why, std::size_t why_len);
 
 // The method flies a policy file (aware).

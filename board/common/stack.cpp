@@ -65,7 +65,10 @@ Status lio_row(Stack& s, const FrameInfo&) {
   auto& o = s.tasks.lio_out;
   const Status st = s.tasks.lio.process_scan(raw.start, raw.duration, raw.points.data(), raw.points.size(), &o);
   auto& t = s.topics;
-  t.odometry.publish(tasks::odometry_of(o), o.stamp);
+  msg::Odometry odom = tasks::odometry_of(o);
+  odom.information_known = true;
+  odom.position_info_min = s.tasks.lio.status().position_info_eigenvalues.minCoeff();
+  t.odometry.publish(odom, o.stamp);
   // Initialising or diverged: no new scan for the panorama; the health task sees the status.
   // Not an executive error.
   if (!o.valid) return st == Status::kSkipped ? Status::kOk : st;
@@ -152,8 +155,24 @@ Status policy_row(Stack& s, const FrameInfo& f) {
   o.c_obs = t.observability.get().c_obs;
   o.c_obs_valid = t.obs.get().valid;
   o.pano_low_range_m = t.panorama.get()->low().data();
-  auto& p = s.tasks.policy;
   auto* w = &s.topics.weights.edit();
+  if (s.cfg.weight_rule) {  // --method rule: lambda_obs from the LIO's degeneracy, the sweep's gain and coverage
+    const msg::Odometry& odom = t.odometry.get();
+    const msg::ObservabilityResult& r = t.observability.get();
+    tasks::WeightRuleInput in;
+    in.information_known = odom.valid && odom.information_known;
+    in.position_info_min = odom.position_info_min;
+    in.sweep_valid = t.obs.get().valid;
+    in.j_current = r.j_current;
+    in.j_best = r.best_j;
+    in.unknown_current = r.unknown_current;
+    const double dt_s = s.tasks.rule_last.ns > 0 ? (f.start - s.tasks.rule_last).to_s() : 0.1;
+    s.tasks.rule_last = f.start;
+    *w = s.tasks.rule.step(s.cfg.rule, in, s.cfg.static_weights, dt_s);
+    s.topics.weights.publish(f.start);
+    return Status::kOk;
+  }
+  auto& p = s.tasks.policy;
   const Status st = s.tasks.action_source.act != nullptr
                         ? p.step_from(s.tasks.action_source, o, s.cfg.mpc.vehicle, s.cfg.static_weights, w)
                         : p.step(o, s.cfg.mpc.vehicle, s.cfg.static_weights, w);

@@ -55,6 +55,8 @@ struct StackConfig {
   tasks::YawMode yaw_mode = tasks::YawMode::kObservability;
   double fixed_yaw_rate_rad_s = 0.0;
   models::MpcWeights static_weights{};  // used until (or without) a policy
+  bool weight_rule = false;             // --method rule: lambda_obs scheduled by tasks::WeightRule
+  tasks::WeightRuleConfig rule{};
   tasks::ScanBlockConfig scanblock{.voxel_m = 0.1f};
   int panorama_memory_frames = 100;  // the panorama remembers the surroundings 10 s (PanoramaConfig)
   tasks::ObservabilityConfig observability{};
@@ -108,6 +110,8 @@ struct StackTasks {
   std::uint32_t view_resets = 0;
   tasks::PolicyTask policy{};
   tasks::ActionSource action_source{};  // training only: actions from the trainer (tools/train)
+  tasks::WeightRule rule{};             // StackConfig::weight_rule
+  TimeNs rule_last{};                   // the frame it last ran in
   Sfc sfc{};
   Obstacles obstacles{};
   Reader sfc_scans;  // scan: into the near-field memory

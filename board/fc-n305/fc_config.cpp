@@ -11,7 +11,7 @@ namespace aware::board::fc {
 const char* const kDefaults =
     "# aware-fc configuration (key = value; '#' starts a comment). Defaults shown.\n"
     "can = socketcan:can0      # or udp[:GROUP[:PORT[:TTL]]] for a bench without SocketCAN\n"
-    "method = static:500       # static:LAMBDA, fixed-slow, fixed-fast, aware\n"
+    "method = static:500       # static:LAMBDA, fixed-slow, fixed-fast, rule, aware\n"
     "policy = models/policy/aware.int8   # for method = aware\n"
     "sensor = avia             # avia, mid70, mid360\n"
     "cpu = 1                   # pin the executive to this core (-1: no pinning)\n"

@@ -21,7 +21,7 @@ namespace aware::board {
 
 struct HilConfig {
   const char* can = "udp";            // udp[:GROUP[:PORT[:TTL]]] or socketcan:IFACE
-  const char* method = "static:500";  // static:LAMBDA, fixed-slow, fixed-fast, aware
+  const char* method = "static:500";  // static:LAMBDA, fixed-slow, fixed-fast, rule, aware
   const char* policy_file = nullptr;  // for method aware (default models/policy/aware.int8)
   models::LidarModel sensor = models::kAvia;
   models::SensorMount mount{};  // as the stack believes it (--mount)

@@ -13,6 +13,7 @@
 #include "tasks/policy/mlp.hpp"
 #include "tasks/policy/policy_file.hpp"
 #include "tasks/policy/state_encoding.hpp"
+#include "tasks/policy/weight_rule.hpp"
 
 namespace aware::tasks {
 

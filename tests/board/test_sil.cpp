@@ -4,6 +4,8 @@
 #include <filesystem>
 #include <memory>
 #include <fstream>
+#include <algorithm>
+#include <cstring>
 #include <sstream>
 
 #include "tools/sil/flight.hpp"
@@ -433,5 +435,55 @@ TEST_CASE("tunnel: scored by what the LIO registered static:500 keeps the view t
   const std::string mp = slurp(p.out_dir + "/metrics.json");
   INFO(mp);
   CHECK(field(mp, "ape_rmse_m") > 1.0);  // the panorama's score turns toward a wall, and the axis is lost
+}
+
+namespace {
+// The median of trace.csv's column `name` over the frames from t0 on.
+double trace_median(const std::string& trace_csv, const std::string& name, double t0) {
+  std::istringstream in(slurp(trace_csv));
+  std::string line;
+  std::getline(in, line);
+  int col = -1;
+  for (int k = 0, start = 0;; ++k) {
+    const auto comma = line.find(',', start);
+    if (line.substr(start, comma - start) == name) col = k;
+    if (comma == std::string::npos) break;
+    start = static_cast<int>(comma) + 1;
+  }
+  REQUIRE(col >= 0);
+  std::vector<double> v;
+  while (std::getline(in, line)) {
+    const char* c = line.c_str();
+    if (std::strtod(c, nullptr) < t0) continue;
+    for (int k = 0; k < col; ++k) c = std::strchr(c, ',') + 1;
+    v.push_back(std::strtod(c, nullptr));
+  }
+  REQUIRE(!v.empty());
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+}  // namespace
+
+TEST_CASE("rule: lambda_obs is high where the LIO is degenerate (tunnel-long) and low where it is not (subway)",
+          "[sim][sil][policy]") {
+  std::string error;
+  sil::SilConfig t = nominal_flight("tunnel-long", 1, 20.0, "/tmp/aware_test_sil_rule_tunnel_long");
+  t.method = "rule";
+  REQUIRE(sil::run_sil(t, &error) == 0);
+  sil::SilConfig s = nominal_flight("subway", 1, 20.0, "/tmp/aware_test_sil_rule_subway");
+  s.method = "rule";
+  REQUIRE(sil::run_sil(s, &error) == 0);
+  const double lt = trace_median(t.out_dir + "/trace.csv", "lambda_obs", 5.0);
+  const double ls = trace_median(s.out_dir + "/trace.csv", "lambda_obs", 5.0);
+  const double it = trace_median(t.out_dir + "/trace.csv", "lio_info_min", 5.0);
+  const double is = trace_median(s.out_dir + "/trace.csv", "lio_info_min", 5.0);
+  INFO("median lambda_obs tunnel-long " << lt << " (LIO information " << it << "), subway " << ls << " (" << is << ")");
+  const tasks::WeightRuleConfig rc;
+  CHECK(it < rc.info_healthy);
+  CHECK(is > rc.info_healthy);
+  CHECK(ls == Approx(rc.lambda_obs_healthy).epsilon(0.05));
+  CHECK(lt > 3.0 * ls);
+  CHECK(field(slurp(s.out_dir + "/metrics.json"), "collisions") == 0);
+  CHECK(field(slurp(t.out_dir + "/metrics.json"), "collisions") == 0);
 }
 #endif

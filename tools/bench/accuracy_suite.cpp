@@ -72,7 +72,7 @@ std::vector<std::string> split_list(const std::string& s) {
 
 Suite default_suite() {
   Suite s;
-  s.methods = {"fixed-fast", "fixed-slow", "static:100", "static:500", "static:1000", "static:1500", "static:2000", "aware"};
+  s.methods = {"fixed-fast", "fixed-slow", "static:100", "static:500", "static:1000", "static:1500", "static:2000", "rule", "aware"};
   s.scenes = sim::scene_names();
   return s;
 }
