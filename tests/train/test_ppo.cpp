@@ -265,3 +265,13 @@ TEST_CASE("Adam and gradient clipping", "[train]") {
   CHECK(clip_grad_norm(p, 0.5) == Approx(5.0));
   CHECK(gw.norm() == Approx(0.5));
 }
+
+TEST_CASE("The learning rate depends on the steps done only: a resumed run does not re-base its schedule", "[train]") {
+  PpoConfig c;  // the paper's: 3e-4 -> 1e-4 over 3e6 steps
+  CHECK(learning_rate(c, 0.0) == Approx(3e-4));
+  CHECK(learning_rate(c, 1.5e6) == Approx(2e-4));
+  CHECK(learning_rate(c, 3e6) == Approx(1e-4));
+  CHECK(learning_rate(c, 9e6) == Approx(1e-4));  // past the decay: the end value
+  c.lr_decay_steps = 0.0;  // no decay: the end value throughout
+  CHECK(learning_rate(c, 0.0) == Approx(1e-4));
+}

@@ -16,6 +16,9 @@ test "$(tail -n 1 "$dir/run/train_log.csv" | cut -d, -f2)" = $((rollout * 2))
 "$aware" train --out "$dir/run" --steps $((rollout * 3)) --resume $common
 test "$(tail -n 1 "$dir/run/train_log.csv" | cut -d, -f1,2)" = "3,$((rollout * 3))"
 grep -q "\"steps\": $((rollout * 3))" "$dir/run/policy.f32.json"
+# The learning rate follows the steps done over the paper's 3e6 (not --steps, which the resume
+# changed): a few hundred steps in, every update ran within 0.1 % of the start value.
+awk -F, 'NR > 1 && ($6 < 2.997e-4 || $6 > 3e-4) { print "update " $1 ": learning rate " $6; exit 1 }' "$dir/run/train_log.csv"
 # Finite rewards and losses in every row.
 awk -F, 'NR > 1 { for (i = 9; i <= NF; i++) if ($i !~ /^-?[0-9.e+-]+$/) { print "bad field " i ": " $i; exit 1 } }' "$dir/run/train_log.csv"
 "$aware" plot training "$dir/run" > /dev/null

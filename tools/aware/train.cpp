@@ -15,7 +15,7 @@ namespace {
 const char* kUsage =
     "usage: aware train --out DIR [--steps N] [--envs K] [--episode-s S] [--scenes LIST] [--seed K]\n"
     "                   [--scene-seeds N] [--scene-seed-base N] [--rollout N] [--batch N] [--epochs N]\n"
-    "                   [--lr START[,END]] [--gamma G] [--gae-lambda L] [--clip E] [--target-kl K]\n"
+    "                   [--lr START[,END]] [--lr-decay-steps N] [--gamma G] [--gae-lambda L] [--clip E] [--target-kl K]\n"
     "                   [--vf-coef C] [--ent-coef C] [--log-std-init L] [--alpha ACC,EXP,SMOOTH]\n"
     "                   [--rte-window FRAMES] [--sensor avia|mid70|mid360] [--checkpoint-every N]\n"
     "                   [--calib-states N] [--randomize harsh|nominal|FILE|off] [--resume] [--quiet]\n"
@@ -33,6 +33,8 @@ const char* kUsage =
     "  Writes DIR/policy.f32 and policy.f32.json (every --checkpoint-every updates and at the end),\n"
     "  train_log.csv (one row per update), episodes.csv, calib.states (states for aware quantize\n"
     "  --calib) and trainer.state (--resume continues from it, --steps is then the new total).\n"
+    "  The learning rate falls linearly from START to END over --lr-decay-steps (default 3e6, the\n"
+    "  paper's run), then stays at END: it depends on the steps done, not on --steps.\n"
     "  Then: aware quantize --in DIR/policy.f32 --calib DIR/calib.states --out models/policy/aware.int8\n";
 
 bool parse_list(const std::string& s, std::vector<std::string>* out) {
@@ -116,6 +118,9 @@ int cmd_train(const std::vector<std::string>& args) {
       if (!parse_list(v, &p) || p.size() > 2 || !parse_number(cmd, a, p[0], 1e-8, 1, &cfg.ppo.lr_start)) return 2;
       cfg.ppo.lr_end = cfg.ppo.lr_start;
       if (p.size() == 2 && !parse_number(cmd, a, p[1], 0, 1, &cfg.ppo.lr_end)) return 2;
+    } else if (a == "--lr-decay-steps") {
+      if (!count(1, 1000000000000LL)) return 2;
+      cfg.ppo.lr_decay_steps = x;
     } else if (a == "--gamma") {
       if (!num(0, 1)) return 2;
       cfg.ppo.gamma = x;

@@ -6,6 +6,7 @@
 // Gaussian-policy PPO (as Stable-Baselines3 computes it).
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <numeric>
 #include <random>
@@ -25,10 +26,19 @@ struct PpoConfig {
   double target_kl = 0.01;  // epochs stop once the approximate KL exceeds 1.5 x this
   double vf_coef = 0.6;
   double ent_coef = 1e-4;
-  double lr_start = 3e-4, lr_end = 1e-4;  // linear in the steps done
+  // Linear in the steps done, from lr_start to lr_end over lr_decay_steps (the paper's whole run),
+  // then lr_end: a function of the steps alone, so a resumed run with a new --steps goes on where
+  // its schedule was instead of re-basing it on the new total.
+  double lr_start = 3e-4, lr_end = 1e-4;
+  double lr_decay_steps = 3e6;
   double max_grad_norm = 0.5;
   double log_std_init = -1.0;  // exploration: sigma = 0.37 of the action range's half-width
 };
+
+inline double learning_rate(const PpoConfig& c, double steps_done) {
+  const double frac = c.lr_decay_steps > 0.0 ? std::min(1.0, std::max(0.0, steps_done / c.lr_decay_steps)) : 1.0;
+  return c.lr_start + (c.lr_end - c.lr_start) * frac;
+}
 
 struct UpdateStats {
   double pg_loss = 0.0, v_loss = 0.0, entropy = 0.0, approx_kl = 0.0, clip_frac = 0.0;

@@ -417,6 +417,7 @@ bool write_checkpoint(const TrainConfig& cfg, const std::vector<std::string>& sc
     << ", \"epochs\": " << p.epochs << ", \"gamma\": " << p.gamma << ", \"gae_lambda\": " << p.gae_lambda
     << ", \"clip\": " << p.clip << ", \"target_kl\": " << p.target_kl << ", \"vf_coef\": " << p.vf_coef
     << ", \"ent_coef\": " << p.ent_coef << ", \"lr_start\": " << p.lr_start << ", \"lr_end\": " << p.lr_end
+    << ", \"lr_decay_steps\": " << p.lr_decay_steps
     << ", \"max_grad_norm\": " << p.max_grad_norm << ", \"log_std_init\": " << p.log_std_init
     << "}, \"reward\": {\"alpha_acc\": " << r.alpha_acc << ", \"alpha_exp\": " << r.alpha_exp
     << ", \"alpha_smooth\": " << r.alpha_smooth << ", \"rte_window_frames\": " << r.rte_window_frames
@@ -641,8 +642,7 @@ int run_training(const TrainConfig& cfg_in, std::string* error) {
       }
     }
     eplog.flush();
-    const double frac = std::min(1.0, static_cast<double>(ts.steps) / static_cast<double>(cfg.total_steps));
-    const double lr = cfg.ppo.lr_start + (cfg.ppo.lr_end - cfg.ppo.lr_start) * frac;
+    const double lr = learning_rate(cfg.ppo, static_cast<double>(ts.steps));
     last = ppo_update(net, opt, pano, state, action, logp, adv, ret, value, cfg.ppo, lr, rng);
     ts.steps += N;
     ++ts.updates;
