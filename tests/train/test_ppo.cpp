@@ -6,6 +6,7 @@
 #include <random>
 
 #include "tools/train/ppo.hpp"
+#include "tools/train/rollout.hpp"
 #include "tools/train/reward.hpp"
 
 using namespace aware::tools::train;
@@ -274,4 +275,49 @@ TEST_CASE("The learning rate depends on the steps done only: a resumed run does 
   CHECK(learning_rate(c, 9e6) == Approx(1e-4));  // past the decay: the end value
   c.lr_decay_steps = 0.0;  // no decay: the end value throughout
   CHECK(learning_rate(c, 0.0) == Approx(1e-4));
+}
+
+TEST_CASE("An episode cut by the time limit bootstraps its last counted step with the value of the state it led to",
+          "[train]") {
+  // Three acts of one episode: transitions 0 and 1 counted, 2 pending (state s_2, V(s_2) = 5).
+  float value[4] = {1.0f, 2.0f, 5.0f, 0.0f}, bootstrap[4] = {0, 0, 0, 0};
+  std::uint8_t done[4] = {0, 0, 0, 0};
+  int steps = 2;
+  CHECK(close_episode(false, 2, &steps, value, bootstrap, done) == 0);
+  CHECK(steps == 2);  // the pending transition is not counted
+  CHECK(done[1] == 1);
+  CHECK(bootstrap[1] == 5.0f);  // V(s_2), not V(s_1) = 2
+  // Through GAE (rewards with the bootstrap folded in, as the trainer does): the return of step 1
+  // is r_1 + gamma V(s_2).
+  const double gamma = 0.9;
+  float rew[2] = {1.0f, static_cast<float>(1.0 + gamma * bootstrap[1])}, adv[2], ret[2];
+  gae(rew, value, done, 2, 0.0f, gamma, 0.95, adv, ret);
+  CHECK(ret[1] == Approx(1.0 + gamma * 5.0));
+  CHECK(ret[0] == Approx(1.0 + gamma * (0.05 * value[1] + 0.95 * ret[1])));
+
+  SECTION("a termination counts the last transition with no future") {
+    int n = 2;
+    float b[4] = {0, 0, 0, 0};
+    std::uint8_t d[4] = {0, 0, 0, 0};
+    CHECK(close_episode(true, 2, &n, value, b, d) == 1);
+    CHECK(n == 3);
+    CHECK(d[2] == 1);
+    CHECK(b[2] == 0.0f);
+    CHECK(d[1] == 0);
+  }
+  SECTION("right after a rollout boundary the step before is the previous rollout's, already bootstrapped") {
+    int n = 0;
+    float b[4] = {0, 0, 0, 0};
+    std::uint8_t d[4] = {0, 0, 0, 0};
+    CHECK(close_episode(false, 7, &n, value, b, d) == 0);
+    CHECK(n == 0);
+    CHECK((d[0] | d[1] | d[2] | d[3]) == 0);
+  }
+  SECTION("an episode of one act leaves the transition before it (another episode's) alone") {
+    int n = 2;
+    float b[4] = {0, 0, 0, 0};
+    std::uint8_t d[4] = {0, 1, 0, 0};
+    CHECK(close_episode(false, 0, &n, value, b, d) == 0);
+    CHECK(b[1] == 0.0f);
+  }
 }

@@ -1,4 +1,5 @@
 #include "tools/train/trainer.hpp"
+#include "tools/train/rollout.hpp"
 
 #include <sys/mman.h>
 #include <sys/wait.h>
@@ -181,12 +182,10 @@ class Worker final : public sil::SilHooks {
         std::snprintf(seg_.h->last_error, sizeof(seg_.h->last_error), "%s", error.c_str());
         if (seg_.h->failed_flights > 50) _exit(3);
       }
-      if (pending_) {  // the episode's last transition
-        seg_.done[seg_.h->steps] = 1;
-        seg_.bootstrap[seg_.h->steps] = terminated_ ? 0.0f : seg_.value[seg_.h->steps];
+      if (pending_) {  // the episode's last transition (tools/train/rollout.hpp)
+        episode_steps_ += close_episode(terminated_, episode_steps_, &seg_.h->steps, seg_.value, seg_.bootstrap,
+                                        seg_.done);
         pending_ = false;
-        ++seg_.h->steps;
-        ++episode_steps_;
       }
       if (rc != 2) record_episode(static_cast<int>(si), seed, dir);
       if (seg_.h->steps >= lay_.steps) {
