@@ -244,6 +244,45 @@ TEST_CASE("bad flags, scenes, files and methods are refused with one line", "[si
   }
 }
 
+TEST_CASE("start_along_m: the flight starts that far along the expert path", "[sim][sil]") {
+  sil::SilConfig c = flight("static:500", "", 2.0);
+  c.scene = "spine";
+  c.seed = 3;
+  c.start_along_m = 60.0;
+  c.out_dir = "/tmp/aware_test_sil_start_along";
+  std::string error;
+  REQUIRE(sil::run_sil(c, &error) == 0);
+  // The path the flight would have flown from its start, generated as the flight generates it.
+  sim::Scene sc;
+  sim::SceneOptions so;
+  so.seed = 3;
+  so.length_m = c.start_along_m + c.duration_s * 1.6 + 20.0;
+  REQUIRE(sim::make_scene("spine", so, &sc, &error));
+  Eigen::Vector3d at = sc.path.back();
+  double along = 0.0;
+  for (std::size_t k = 1; k < sc.path.size(); ++k) {
+    const double seg = (sc.path[k] - sc.path[k - 1]).norm();
+    if (along + seg >= c.start_along_m) {
+      at = sc.path[k - 1] + (sc.path[k] - sc.path[k - 1]) * ((c.start_along_m - along) / seg);
+      break;
+    }
+    along += seg;
+  }
+  std::istringstream gt(slurp(c.out_dir + "/gt.tum"));
+  double t = 0, x = 0, y = 0, z = 0;
+  gt >> t >> x >> y >> z;
+  INFO("first true position " << x << ' ' << y << ' ' << z << ", the path 60 m along " << at.transpose());
+  CHECK((Eigen::Vector3d(x, y, z) - at).norm() < 0.1);
+  CHECK((at - sc.path.front()).norm() > 20.0);  // not the path's start
+  CHECK(slurp(c.out_dir + "/metrics.json").find("\"start_along_m\": 60") != std::string::npos);
+
+  c.start_along_m = 1e4;  // beyond the path: refused, with a reason
+  c.whole_path = true;
+  error.clear();
+  CHECK(sil::run_sil(c, &error) == 2);
+  CHECK(error.find("along a path of") != std::string::npos);
+}
+
 TEST_CASE("method aware flies a policy file calibrated on states recorded in flight", "[sim][sil][policy]") {
   namespace q = aware::tools::quantize;
   // 1. Record the encoded states of a static flight.

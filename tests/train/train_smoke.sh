@@ -21,6 +21,9 @@ grep -q "\"steps\": $((rollout * 3))" "$dir/run/policy.f32.json"
 awk -F, 'NR > 1 && ($6 < 2.997e-4 || $6 > 3e-4) { print "update " $1 ": learning rate " $6; exit 1 }' "$dir/run/train_log.csv"
 # Finite rewards and losses in every row.
 awk -F, 'NR > 1 { for (i = 9; i <= NF; i++) if ($i !~ /^-?[0-9.e+-]+$/) { print "bad field " i ": " $i; exit 1 } }' "$dir/run/train_log.csv"
+# Episodes start along their paths (the first half), not all at the start.
+head -n 1 "$dir/run/episodes.csv" | grep -q ',start_along_m$'
+awk -F, 'NR > 1 && $14 > 0 { n++ } END { exit n == 0 }' "$dir/run/episodes.csv"
 "$aware" plot training "$dir/run" > /dev/null
 test -s "$dir/run/training.png"
 "$aware" quantize --in "$dir/run/policy.f32" --calib "$dir/run/calib.states" --synthetic 20 --out "$dir/aware.int8" > "$dir/quantize.txt"

@@ -18,7 +18,8 @@ const char* kUsage =
     "                   [--lr START[,END]] [--lr-decay-steps N] [--gamma G] [--gae-lambda L] [--clip E] [--target-kl K]\n"
     "                   [--vf-coef C] [--ent-coef C] [--log-std-init L] [--alpha ACC,EXP,SMOOTH]\n"
     "                   [--rte-window FRAMES] [--sensor avia|mid70|mid360] [--checkpoint-every N]\n"
-    "                   [--calib-states N] [--randomize harsh|nominal|FILE|off] [--resume] [--quiet]\n"
+    "                   [--calib-states N] [--randomize harsh|nominal|FILE|off] [--start first-half|path-start]\n"
+    "                   [--resume] [--quiet]\n"
     "  Trains the policy with PPO (paper, \"Training Implementation\"; the defaults are its\n"
     "  hyperparameters: 3e6 steps, rollout 1024, batch 512, 8 epochs, Adam 3e-4 -> 1e-4, gamma 0.99,\n"
     "  GAE 0.95, clip 0.2, KL 0.01, value 0.6, entropy 1e-4, 120 s episodes, rewards scaled online).\n"
@@ -28,6 +29,8 @@ const char* kUsage =
     "  procedural seeds drawn from [base, base + N) (default [1000, 2000): the evaluation's seeds 1, 2,\n"
     "  ... are never trained on; a map's planned path is flown only in its first half). Reward: ACC exp(-300 RTE) + EXP sqrt(new voxels / scan voxels) +\n"
     "  SMOOTH exp(-var(yaw rate)) (default 1, 0.3, 0.3).\n"
+    "  --start (default first-half): each episode starts at a uniformly drawn point of the first half\n"
+    "  of its path (a map's training half: its first half), as the paper draws its segments.\n"
     "  --randomize (default harsh): domain randomisation; every episode's vehicle draws each\n"
     "  imperfection of aware sim --realism uniformly between zero and the profile's value.\n"
     "  Writes DIR/policy.f32 and policy.f32.json (every --checkpoint-every updates and at the end),\n"
@@ -101,6 +104,12 @@ int cmd_train(const std::vector<std::string>& args) {
     } else if (a == "--scene-seeds") {
       if (!count(1, 1000000)) return 2;
       cfg.scene_seeds = static_cast<int>(x);
+    } else if (a == "--start") {
+      if (v != "first-half" && v != "path-start") {
+        std::fprintf(stderr, "%s: --start must be first-half or path-start, got '%s'\n", cmd, v.c_str());
+        return 2;
+      }
+      cfg.random_start = v == "first-half";
     } else if (a == "--scene-seed-base") {
       if (!count(0, 1000000000000)) return 2;
       cfg.scene_seed_base = static_cast<std::uint64_t>(x);

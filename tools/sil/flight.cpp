@@ -193,12 +193,12 @@ int Flight::setup(std::string* error) {
   }
   // The world. The pilot flies at most 1.5 m/s: the scene is made long enough for the whole flight
   // (whole path: the family at the paper's length, or the map's whole path).
-  const double length_m = cfg_.whole_path ? 0.0 : cfg_.duration_s * 1.6 + 20.0;
+  const double length_m = cfg_.whole_path ? 0.0 : cfg_.start_along_m + cfg_.duration_s * 1.6 + 20.0;
   true_mount_ = sim::true_mount(cfg_.mount, cfg_.realism, cfg_.seed);
   vehicle_ = sim::draw_vehicle(cfg_.realism, cfg_.sensor, cfg_.seed);
   stamps_.emplace(cfg_.realism, true_mount_, cfg_.seed);
   if (!sim::open_flight(cfg_.scene, cfg_.seed, length_m, cfg_.path_file, cfg_.sensor, &fl_, error, true_mount_,
-                        vehicle_)) {
+                        vehicle_, cfg_.start_along_m)) {
     return 2;
   }
   const sim::Scene& scene = fl_.scene;
@@ -619,7 +619,8 @@ void Flight::write_progress(std::ostream& m) const {
   const double planned = plan_.progress_m;
   const double flown = flown_m();
   const double progress = planned > 0.0 ? std::clamp(flown / planned, 0.0, 1.0) : 0.0;
-  m << ", \"path_planned_m\": " << jnum(planned) << ", \"path_flown_m\": " << jnum(flown)
+  m << ", \"start_along_m\": " << jnum(cfg_.start_along_m) << ", \"path_planned_m\": " << jnum(planned)
+    << ", \"path_flown_m\": " << jnum(flown)
     << ", \"path_progress\": " << jnum(progress) << ", \"path_completed\": " << (finished_at_s_ >= 0.0 ? "true" : "false")
     << ", \"held_frames\": " << held_frames_ << ", \"pilot_stale_frames\": " << pilot_stale_frames_
     << ", \"stop_reason\": \"" << stop_reason(progress) << '"';
@@ -706,7 +707,7 @@ const char* sil_usage() {
          "                 [--policy FILE] [--path FILE] [--record-states FILE] [--lidar-points N]\n"
          "                 [--clock wall|sim] [--whole-path] [--mount KEYS|FILE]\n"
          "                 [--realism ideal|nominal|harsh|FILE] [--obs-guide RATIO] [--obs KEY=V,...]\n"
-         "                 [--record FILE.mcap] [--progress]\n"
+         "                 [--record FILE.mcap] [--start-along M] [--progress]\n"
          "  Flies the onboard stack (LIO, perception, observability, corridor, MPC, output) in lockstep\n"
          "  with the simulator and writes DIR/metrics.json, gt.tum, est.tum, trace.csv, landscape.csv, timing.json.\n"
          "  METHOD: fixed-slow (1 rad/s), fixed-fast (8 rad/s), static:LAMBDA (lambda_obs fixed, e.g.\n"
@@ -731,6 +732,8 @@ const char* sil_usage() {
          "  --whole-path: the scene's whole path (a family at the paper's length, a map's whole planned\n"
          "  path); the flight ends 2 s after the pilot reaches its end, at the latest after --duration\n"
          "  (default: 1.5x the pilot's own time to the end, plus 10 s).\n"
+         "  --start-along M: start M metres along the expert path (what lies before is not flown;\n"
+         "  aware train draws its episodes' starts in the first half of each path, as the paper).\n"
          "  metrics.json path_progress: the share of the pilot's plan flown (what a flawless vehicle\n"
          "  flies in the same time); below 0.8, stop_reason says why (divergence, collision,\n"
          "  pilot_timeout, corridor_held, slow).\n"
@@ -835,6 +838,9 @@ bool parse_sil_args(const std::vector<std::string>& args, SilConfig* cfg, std::s
       cfg->clock = v == "wall" ? SilClockKind::kWall : SilClockKind::kSim;
     } else if (a == "--path") {
       cfg->path_file = v;
+    } else if (a == "--start-along") {
+      if (!parse_real("--start-along", v.c_str(), 0.0, 1e5, &x, why, sizeof why)) return (*error = why, false);
+      cfg->start_along_m = x;
     } else if (a == "--obs-guide") {
       if (!parse_real("--obs-guide", v.c_str(), 0.0, 0.95, &x, why, sizeof why)) return (*error = why, false);
       cfg->observability.guide_ratio = x;

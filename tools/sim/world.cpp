@@ -85,11 +85,29 @@ void World::advance_dynamics(const SetpointSource& setpoint, Frame* out,
 
 bool open_flight(const std::string& spec, std::uint64_t seed, double length_m, const std::string& path_file,
                  const models::LidarModel& sensor, Flight* out, std::string* error, const models::SensorMount& mount,
-                 const VehicleErrors& vehicle) {
+                 const VehicleErrors& vehicle, double start_along_m) {
   SceneOptions so;
   so.seed = seed;
   so.length_m = length_m;
   if (!open_scene(spec, so, path_file, &out->scene, error)) return false;
+  if (start_along_m > 0.0) {
+    Path& p = out->scene.path;
+    if (!(start_along_m + 2.0 <= out->scene.path_length_m)) {
+      *error = spec + ": a start " + std::to_string(start_along_m) + " m along a path of " +
+               std::to_string(out->scene.path_length_m) + " m leaves less than 2 m to fly";
+      return false;
+    }
+    double along = 0.0;
+    std::size_t k = 1;
+    while (k < p.size() && along + (p[k] - p[k - 1]).norm() < start_along_m) along += (p[k] - p[k - 1]).norm(), ++k;
+    const double seg = (p[k] - p[k - 1]).norm();
+    const Eigen::Vector3d start = p[k - 1] + (p[k] - p[k - 1]) * ((start_along_m - along) / std::max(seg, 1e-9));
+    Path cut{start};
+    cut.insert(cut.end(), p.begin() + static_cast<std::ptrdiff_t>(k), p.end());
+    if (cut.size() > 2 && (cut[1] - cut[0]).norm() < 0.05) cut.erase(cut.begin() + 1);  // a heading needs a step
+    p = std::move(cut);
+    out->scene.path_length_m -= start_along_m;
+  }
   WorldConfig wc;
   wc.sensor = sensor;
   wc.mount = mount;

@@ -99,9 +99,11 @@ struct Flight {
   double yaw0_rad = 0.0;
 };
 // `mount` is how the sensors truly sit; `vehicle` the errors realism drew for this flight.
+// start_along_m > 0: the flight starts that far along the expert path (the path before it is
+// dropped); an error if the path is not at least 2 m longer.
 bool open_flight(const std::string& spec, std::uint64_t seed, double length_m, const std::string& path_file,
                  const models::LidarModel& sensor, Flight* out, std::string* error,
-                 const models::SensorMount& mount = {}, const VehicleErrors& vehicle = {});
+                 const models::SensorMount& mount = {}, const VehicleErrors& vehicle = {}, double start_along_m = 0.0);
 // The truth at t_s, interpolated in stamped samples (held at their ends).
 StampedPose truth_at(const std::vector<StampedPose>& samples, double t_s);
 

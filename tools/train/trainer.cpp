@@ -42,6 +42,7 @@ struct EpisodeRecord {
   std::uint64_t seed = 0;
   double ret = 0.0;  // raw reward, summed
   double ape_rmse_m = 0.0, lambda_obs_mean = 0.0, yaw_rate_abs_mean = 0.0, path_m = 0.0;
+  double start_along_m = 0.0;
   std::int32_t collisions = 0;
   std::int32_t diverged = 0;
 };
@@ -136,8 +137,8 @@ std::string read_text(const std::string& path) {
 class Worker final : public sil::SilHooks {
  public:
   Worker(const TrainConfig& cfg, const std::vector<std::string>& scenes, const std::vector<std::string>& path_files,
-         const Layout& lay, std::uint8_t* shm, int k, int up_fd, int down_fd, std::uint64_t steps_done)
-      : cfg_(cfg), scenes_(scenes), path_files_(path_files), lay_(lay), shm_(shm), k_(k), up_(up_fd), down_(down_fd), reward_(cfg.reward) {
+         const std::vector<double>& start_max_m, const Layout& lay, std::uint8_t* shm, int k, int up_fd, int down_fd, std::uint64_t steps_done)
+      : cfg_(cfg), scenes_(scenes), path_files_(path_files), start_max_m_(start_max_m), lay_(lay), shm_(shm), k_(k), up_(up_fd), down_(down_fd), reward_(cfg.reward) {
     // A resumed run draws new episodes, not the first run's again.
     std::seed_seq seq{static_cast<std::uint32_t>(cfg.seed), static_cast<std::uint32_t>(cfg.seed >> 32),
                       static_cast<std::uint32_t>(k), static_cast<std::uint32_t>(steps_done),
@@ -164,6 +165,8 @@ class Worker final : public sil::SilHooks {
       sc.method = "aware";
       sc.seed = seed;
       sc.duration_s = cfg_.episode_s;
+      if (cfg_.random_start) sc.start_along_m = std::uniform_real_distribution<double>(0.0, start_max_m_[si])(rng_);
+      start_along_m_ = sc.start_along_m;
       sc.out_dir = dir;
       sc.sensor = cfg_.sensor;
       sc.clock = sil::SilClockKind::kSim;
@@ -284,6 +287,7 @@ class Worker final : public sil::SilHooks {
     e.lambda_obs_mean = json_number(m, "lambda_obs_mean");
     e.yaw_rate_abs_mean = json_number(m, "yaw_rate_abs_mean");
     e.path_m = json_number(m, "path_length_m");
+    e.start_along_m = start_along_m_;
     const double col = json_number(m, "collisions");
     e.collisions = std::isfinite(col) ? static_cast<std::int32_t>(col) : -1;
     e.diverged = terminated_ || json_number(m, "diverged") == 1.0 ? 1 : 0;
@@ -292,6 +296,8 @@ class Worker final : public sil::SilHooks {
   const TrainConfig& cfg_;
   const std::vector<std::string>& scenes_;
   const std::vector<std::string>& path_files_;
+  const std::vector<double>& start_max_m_;
+  double start_along_m_ = 0.0;
   const Layout& lay_;
   std::uint8_t* shm_;
   int k_, up_, down_;
@@ -408,7 +414,7 @@ bool write_checkpoint(const TrainConfig& cfg, const std::vector<std::string>& sc
   m << "{\"trainer\": \"aware train\", \"algorithm\": \"PPO\", \"written\": \"" << now_iso() << "\", \"steps\": "
     << ts.steps << ", \"updates\": " << ts.updates << ", \"episodes\": " << ts.episodes
     << ", \"wall_s\": " << ts.wall_s << ", \"total_steps_planned\": " << cfg.total_steps << ", \"envs\": " << cfg.envs
-    << ", \"episode_s\": " << cfg.episode_s << ", \"seed\": " << cfg.seed << ", \"randomize\": \"" << cfg.randomize
+    << ", \"episode_s\": " << cfg.episode_s << ", \"seed\": " << cfg.seed << ", \"start\": \"" << (cfg.random_start ? "first-half" : "path-start") << "\"" << ", \"randomize\": \"" << cfg.randomize
     << "\", \"scenes\": [";
   for (std::size_t i = 0; i < scenes.size(); ++i) m << (i ? ", " : "") << '"' << scenes[i] << '"';
   m << "], \"scene_seeds\": [" << cfg.scene_seed_base << ", " << cfg.scene_seed_base + cfg.scene_seeds
@@ -448,6 +454,7 @@ int run_training(const TrainConfig& cfg_in, std::string* error) {
   // first half is flown in training, as the paper splits its expert trajectories; the second
   // half is left for evaluation.
   std::vector<std::string> path_files(scenes.size());
+  std::vector<double> start_max_m(scenes.size(), 0.0);  // an episode's start: uniform in [0, this]
   for (std::size_t i = 0; i < scenes.size(); ++i) {
     const std::string& s = scenes[i];
     if (s.rfind("map:", 0) == 0) {
@@ -469,9 +476,12 @@ int run_training(const TrainConfig& cfg_in, std::string* error) {
         return 2;
       }
       path_files[i] = pf;
+      start_max_m[i] = 0.25 * total;  // the first half of its training half
     } else if (!sim::is_scene_family(s)) {
       *error = "unknown scene '" + s + "' (aware scenes lists them)";
       return 2;
+    } else {
+      start_max_m[i] = 0.5 * sim::default_length_m(s);
     }
   }
   if (cfg.envs < 1 || cfg.ppo.n_steps < cfg.envs || cfg.ppo.batch < 1) {
@@ -533,7 +543,7 @@ int run_training(const TrainConfig& cfg_in, std::string* error) {
         close(up[static_cast<std::size_t>(j)]);
         close(down[static_cast<std::size_t>(j)]);
       }
-      Worker w(cfg, scenes, path_files, lay, shm, k, u[1], d[0], static_cast<std::uint64_t>(ts.steps));
+      Worker w(cfg, scenes, path_files, start_max_m, lay, shm, k, u[1], d[0], static_cast<std::uint64_t>(ts.steps));
       w.run();
     }
     close(u[1]);
@@ -558,7 +568,7 @@ int run_training(const TrainConfig& cfg_in, std::string* error) {
            "r_smooth_mean,rte_mean_m,pg_loss,v_loss,entropy,approx_kl,clip_frac,explained_var,grad_norm,std_mean,"
            "epochs_run,kl_stop\n";
     eplog << "episode,update,worker,scene,seed,steps,return,ape_rmse_m,lambda_obs_mean,yaw_rate_abs_mean,path_m,"
-             "collisions,diverged\n";
+             "collisions,diverged,start_along_m\n";
   }
   // The calibration states the workers kept (every 25th they acted on), for aware quantize. Read
   // while every worker waits for its go, so none is writing.
@@ -633,7 +643,7 @@ int run_training(const TrainConfig& cfg_in, std::string* error) {
         eplog << ts.episodes << ',' << ts.updates + 1 << ',' << k << ',' << scenes[static_cast<std::size_t>(ep.scene)]
               << ',' << ep.seed << ',' << ep.steps << ',' << ep.ret << ',' << ep.ape_rmse_m << ','
               << ep.lambda_obs_mean << ',' << ep.yaw_rate_abs_mean << ',' << ep.path_m << ',' << ep.collisions << ','
-              << ep.diverged << '\n';
+              << ep.diverged << ',' << ep.start_along_m << '\n';
         recent_ret.push_back(ep.ret / std::max(1, ep.steps));
         if (std::isfinite(ep.ape_rmse_m)) recent_ape.push_back(ep.ape_rmse_m);
         while (recent_ret.size() > 20) recent_ret.pop_front();

@@ -32,6 +32,10 @@ struct TrainConfig {
   std::uint64_t seed = 1;
   std::uint64_t scene_seed_base = 1000;
   int scene_seeds = 1000;           // training seeds: [base, base + n)
+  // Episodes start at a uniformly drawn point of the first half of the scene's path (the paper's
+  // segments; a map's training path is already its first half, so its first half of that), not
+  // always at the path's start.
+  bool random_start = true;
   PpoConfig ppo{};
   RewardConfig reward{};
   models::LidarModel sensor = models::kAvia;
