@@ -37,7 +37,7 @@ target_link_libraries(aware_train PUBLIC aware_sil_flight aware_eval aware_quant
 
 add_executable(aware aware/main.cpp aware/train.cpp aware/footprint.cpp bench/bench.cpp bench/bench_mpc.cpp
                bench/bench_perception.cpp
-               bench/bench_sim.cpp bench/bench_lio.cpp bench/bench_accuracy.cpp bench/accuracy_suite.cpp bench/accuracy_report.cpp bench/accuracy_slurm.cpp bench/bench_policy.cpp bench/bench_timing.cpp bench/odometry_bus.cpp bench/bench_can.cpp aware/scenes.cpp aware/sim.cpp
+               bench/bench_sim.cpp bench/bench_lio.cpp bench/bench_accuracy.cpp bench/accuracy_suite.cpp bench/accuracy_report.cpp bench/accuracy_slurm.cpp bench/bench_policy.cpp bench/bench_timing.cpp bench/odometry_bus.cpp bench/bench_can.cpp bench/bench_reward.cpp aware/scenes.cpp aware/sim.cpp
                aware/plot.cpp aware/quantize.cpp aware/can.cpp aware/hil_bridge.cpp aware/replay.cpp)
 target_link_libraries(aware PRIVATE aware_board_common aware_sil_flight aware_tools_bench aware_sim aware_eval
                       aware_quantize aware_hal_can aware_hil aware_train aware_replay aware_board_hil)

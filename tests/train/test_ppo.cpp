@@ -154,7 +154,10 @@ TEST_CASE("Running statistics match the batch mean and variance and rewards are 
 }
 
 TEST_CASE("Reward terms: aligned accuracy, new voxels, yaw-rate variance", "[train]") {
-  RewardTracker rt;
+  RewardConfig paper;  // the paper's accuracy kernel over 2 s
+  paper.rte_kernel = RteKernel::kExp;
+  paper.rte_window_frames = 20;
+  RewardTracker rt(paper);
   std::vector<aware::sim::StampedPose> truth_scan{{0.0, Eigen::Vector3d::Zero(), Eigen::Quaterniond::Identity()},
                                                   {0.1, Eigen::Vector3d::Zero(), Eigen::Quaterniond::Identity()}};
   std::vector<aware::sim::LidarPoint> scan;
@@ -176,7 +179,7 @@ TEST_CASE("Reward terms: aligned accuracy, new voxels, yaw-rate variance", "[tra
   p = rt.frame(false, {}, {}, false, &truth_scan, &scan, 0.1, 0.7);
   CHECK(p.exp == Approx(0.0));
   // Jitter of the estimate: the aligned error shows, and r_acc = exp(-300 RTE).
-  RewardTracker noisy;
+  RewardTracker noisy(paper);
   for (int f = 0; f < 25; ++f) {
     const Eigen::Vector3d pt(0.5 * f, 0.0, 1.0);
     const aware::sim::StampedPose t{0.1 * f, pt, Eigen::Quaterniond::Identity()};
@@ -186,9 +189,25 @@ TEST_CASE("Reward terms: aligned accuracy, new voxels, yaw-rate variance", "[tra
   CHECK(p.rte_m == Approx(0.01).epsilon(0.05));
   CHECK(p.acc == Approx(std::exp(-300.0 * p.rte_m)));
   CHECK(p.smooth == Approx(std::exp(-1.0)));  // yaw rate +-1: variance 1
-  // Divergence zeroes the accuracy term.
+  // Divergence: the accuracy term of a lost estimate (exp(-300), nothing).
   p = noisy.frame(false, {}, {}, true, nullptr, nullptr, 0.1, 0.0);
-  CHECK(p.acc == 0.0);
+  CHECK(p.acc < 1e-100);
+}
+
+TEST_CASE("The default accuracy kernel: -log10(RTE / 1 cm) over 5 s, bounded, a lost estimate the worst", "[train]") {
+  const RewardConfig c;
+  CHECK(c.rte_kernel == RteKernel::kLog);
+  CHECK(c.rte_window_frames == 50);
+  CHECK(acc_kernel(c, 0.01) == Approx(0.0).margin(1e-12));
+  CHECK(acc_kernel(c, 0.1) == Approx(-1.0));
+  CHECK(acc_kernel(c, 0.001) == Approx(1.0));
+  CHECK(acc_kernel(c, 1e-9) == 2.0);   // clipped: a perfect window is not worth more than 0.1 mm
+  CHECK(acc_kernel(c, 50.0) == -2.0);  // nor a runaway less than 1 m
+  // Doubling the drift costs the same at any size (what makes it rank 1 cm and 10 m flights alike).
+  CHECK(acc_kernel(c, 0.02) - acc_kernel(c, 0.04) == Approx(acc_kernel(c, 0.2) - acc_kernel(c, 0.4)));
+  RewardTracker r(c);
+  const RewardParts lost = r.frame(false, {}, {}, true, nullptr, nullptr, 0.1, 0.0);
+  CHECK(lost.acc == -2.0);
 }
 
 TEST_CASE("PPO learns a contextual bandit: the mean action moves to the best one", "[train]") {

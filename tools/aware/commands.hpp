@@ -24,6 +24,7 @@ int cmd_can(const std::vector<std::string>& args);
 int cmd_hil_bridge(const std::vector<std::string>& args);
 int bench_policy(const std::vector<std::string>& args);
 int bench_timing(const std::vector<std::string>& args);
+int bench_reward(const std::vector<std::string>& args);
 int bench_can(const std::vector<std::string>& args);
 
 }  // namespace aware::tools

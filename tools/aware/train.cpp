@@ -17,7 +17,7 @@ const char* kUsage =
     "                   [--scene-seeds N] [--scene-seed-base N] [--rollout N] [--batch N] [--epochs N]\n"
     "                   [--lr START[,END]] [--lr-decay-steps N] [--gamma G] [--gae-lambda L] [--clip E] [--target-kl K]\n"
     "                   [--vf-coef C] [--ent-coef C] [--log-std-init L] [--alpha ACC,EXP,SMOOTH]\n"
-    "                   [--rte-window FRAMES] [--sensor avia|mid70|mid360] [--checkpoint-every N]\n"
+    "                   [--rte-window FRAMES] [--rte-kernel log|exp[,G]|linear[,G]] [--sensor avia|mid70|mid360] [--checkpoint-every N]\n"
     "                   [--calib-states N] [--randomize harsh|nominal|FILE|off] [--start first-half|path-start]\n"
     "                   [--resume] [--quiet]\n"
     "  Trains the policy with PPO (paper, \"Training Implementation\"; the defaults are its\n"
@@ -27,7 +27,9 @@ const char* kUsage =
     "  clock) with the expert pilot; the policy sets the MPC weights every LiDAR frame. Scenes: a\n"
     "  comma-separated list of scene names or map:PATH (default: the eight procedural families),\n"
     "  procedural seeds drawn from [base, base + N) (default [1000, 2000): the evaluation's seeds 1, 2,\n"
-    "  ... are never trained on; a map's planned path is flown only in its first half). Reward: ACC exp(-300 RTE) + EXP sqrt(new voxels / scan voxels) +\n"
+    "  ... are never trained on; a map's planned path is flown only in its first half). Reward: ACC -log10(RTE / 1 cm) clipped to\n"
+    "  [-2, 2], RTE over the last 5 s (--rte-window 50; --rte-kernel exp,300 over --rte-window 20 is the\n"
+    "  paper's exp(-300 RTE) over 2 s) + EXP sqrt(new voxels / scan voxels) +\n"
     "  SMOOTH exp(-var(yaw rate)) (default 1, 0.3, 0.3).\n"
     "  --start (default first-half): each episode starts at a uniformly drawn point of the first half\n"
     "  of its path (a map's training half: its first half), as the paper draws its segments.\n"
@@ -162,6 +164,17 @@ int cmd_train(const std::vector<std::string>& args) {
     } else if (a == "--rte-window") {
       if (!num(3, 10000)) return 2;
       cfg.reward.rte_window_frames = static_cast<int>(x);
+    } else if (a == "--rte-kernel") {
+      std::vector<std::string> p;
+      if (!parse_list(v, &p) || p.empty() || p.size() > 2 || (p[0] != "exp" && p[0] != "linear" && p[0] != "log")) {
+        std::fprintf(stderr, "%s: --rte-kernel must be exp, linear or log (with ,GAIN for exp and linear), got '%s'\n",
+                     cmd, v.c_str());
+        return 2;
+      }
+      cfg.reward.rte_kernel = p[0] == "exp"      ? train::RteKernel::kExp
+                              : p[0] == "linear" ? train::RteKernel::kLinear
+                                                 : train::RteKernel::kLog;
+      if (p.size() == 2 && !parse_number(cmd, a, p[1], 1e-6, 1e6, &cfg.reward.rte_gain_1_m)) return 2;
     } else if (a == "--sensor") {
       const models::LidarModel* s = sensor_by_name(v);
       if (s == nullptr) {

@@ -7,7 +7,7 @@ namespace aware::tools {
 
 int cmd_bench(const std::vector<std::string>& args) {
   const char* usage =
-      "usage: aware bench <mpc|perception|policy|timing|sim|lio|can|accuracy> [options]   (--help on each)\n"
+      "usage: aware bench <mpc|perception|policy|timing|sim|lio|can|accuracy|reward> [options]   (--help on each)\n"
       "  mpc        reference MPC problem: speed, iterations, u0 error, allocations\n"
       "  policy     the int8 actor: time per kernel, bit-exactness, error against float\n"
       "  perception ScanBlock, panorama and observability sweep on a full ScanBlock\n"
@@ -15,7 +15,8 @@ int cmd_bench(const std::vector<std::string>& args) {
       "  lio        LIO per-scan time and accuracy on a simulated flight\n"
       "  timing     the whole executive on simulated inputs: per-task and frame times, allocations\n"
       "  can        the UDP multicast CAN backend: frame latency and loss under the HIL load\n"
-      "  accuracy   the paper's APE comparison: closed-loop flights by scene, method and seed\n";
+      "  accuracy   the paper's APE comparison: closed-loop flights by scene, method and seed\n"
+      "  reward     does the training reward rank recorded flights as their APE does\n";
   if (args.empty()) {
     std::fprintf(stderr, "%s", usage);
     return 2;
@@ -34,6 +35,7 @@ int cmd_bench(const std::vector<std::string>& args) {
   if (what == "policy") return bench_policy(rest);
   if (what == "timing") return bench_timing(rest);
   if (what == "can") return bench_can(rest);
+  if (what == "reward") return bench_reward(rest);
   std::fprintf(stderr, "aware bench: unknown benchmark '%s'\n", what.c_str());
   return 2;
 }

@@ -1,10 +1,23 @@
 #include "tools/train/reward.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "tools/eval/trajectory_eval.hpp"
 
 namespace aware::tools::train {
+
+double acc_kernel(const RewardConfig& c, double rte_m) {
+  switch (c.rte_kernel) {
+    case RteKernel::kLinear:
+      return -c.rte_gain_1_m * rte_m;
+    case RteKernel::kLog:
+      return std::clamp(-std::log10(std::max(rte_m, 1e-6) / 0.01), -2.0, 2.0);
+    case RteKernel::kExp:
+      break;
+  }
+  return std::exp(-c.rte_gain_1_m * rte_m);
+}
 
 void RewardTracker::reset() {
   win_truth_.clear();
@@ -33,10 +46,10 @@ RewardParts RewardTracker::frame(bool have_estimate, const sim::StampedPose& tru
       double sq = 0.0;
       for (std::size_t i = 0; i < x.size(); ++i) sq += (al.R * x[i] + al.t - y[i]).squaredNorm();
       r.rte_m = std::sqrt(sq / static_cast<double>(x.size()));
-      last_acc_ = std::isfinite(r.rte_m) ? std::exp(-cfg_.rte_gain_1_m * r.rte_m) : 0.0;
+      last_acc_ = std::isfinite(r.rte_m) ? acc_kernel(cfg_, r.rte_m) : acc_kernel(cfg_, kLostRte_m);
     }
   }
-  r.acc = diverged ? 0.0 : last_acc_;
+  r.acc = diverged ? acc_kernel(cfg_, kLostRte_m) : last_acc_;
   // r_exp: the share of this scan's voxels that no earlier scan of the episode hit.
   if (scan_body != nullptr && scan_truth != nullptr && !scan_truth->empty() && !scan_body->empty()) {
     scan_voxels_.clear();

@@ -1,7 +1,11 @@
 // The training reward (paper, "Reward Design"): r = a1 r_acc + a2 r_exp + a3 r_smooth, one value
 // per LiDAR frame of the flight.
-//   r_acc    = exp(-300 RTE): RTE is the RMS position error of the estimate after Umeyama
-//              alignment (SE(3)) with the ground truth over a sliding window of recent frames;
+//   r_acc    = a kernel of the RTE, the RMS position error of the estimate after Umeyama alignment
+//              (SE(3)) with the ground truth over a sliding window of recent frames. Ours:
+//              -log10(RTE / 1 cm) clipped to [-2, 2] over 5 s: a doubling of the drift costs the
+//              same at any size, so it orders flights of centimetres and of metres alike. The
+//              paper's exp(-300 RTE) over 2 s is near 0 once a flight drifts a few cm and could not
+//              order the drifting ones (measured with `aware bench reward`: README, The policy);
 //   r_exp    = sqrt(N_new / N_total): design choice, the paper leaves N_total open: the voxels the
 //              current scan hits, N_new those no scan of the episode had hit before (so the term
 //              stays in [0, 1] through a whole episode instead of fading as the map grows);
@@ -21,10 +25,15 @@
 
 namespace aware::tools::train {
 
+// How r_acc maps the window's RTE: exp(-gain RTE) (the paper's, gain 300), -gain RTE (linear),
+// or -log10(RTE / 1 cm) clipped to [-2, 2] (a drift that doubles costs the same at any size).
+enum class RteKernel { kExp, kLinear, kLog };
+
 struct RewardConfig {
   double alpha_acc = 1.0, alpha_exp = 0.3, alpha_smooth = 0.3;
-  int rte_window_frames = 20;     // 2 s at 10 Hz
-  double rte_gain_1_m = 300.0;    // the paper's kernel
+  int rte_window_frames = 50;     // 5 s at 10 Hz
+  RteKernel rte_kernel = RteKernel::kLog;
+  double rte_gain_1_m = 300.0;    // exp and linear kernels (the paper's exp: 300)
   int smooth_window_frames = 10;  // k
   double voxel_m = 0.5;
   int point_stride = 4;           // every k-th return counts for exploration
@@ -34,6 +43,9 @@ struct RewardParts {
   double acc = 0.0, exp = 0.0, smooth = 0.0, total = 0.0;
   double rte_m = 0.0;
 };
+
+double acc_kernel(const RewardConfig& c, double rte_m);
+inline constexpr double kLostRte_m = 1.0;  // a diverged or non-finite estimate scores as this RTE
 
 class RewardTracker {
  public:

@@ -425,7 +425,8 @@ bool write_checkpoint(const TrainConfig& cfg, const std::vector<std::string>& sc
     << ", \"lr_decay_steps\": " << p.lr_decay_steps
     << ", \"max_grad_norm\": " << p.max_grad_norm << ", \"log_std_init\": " << p.log_std_init
     << "}, \"reward\": {\"alpha_acc\": " << r.alpha_acc << ", \"alpha_exp\": " << r.alpha_exp
-    << ", \"alpha_smooth\": " << r.alpha_smooth << ", \"rte_window_frames\": " << r.rte_window_frames
+    << ", \"alpha_smooth\": " << r.alpha_smooth << ", \"rte_window_frames\": " << r.rte_window_frames << ", \"rte_kernel\": \""
+    << (r.rte_kernel == RteKernel::kExp ? "exp" : r.rte_kernel == RteKernel::kLinear ? "linear" : "log") << "\""
     << ", \"rte_gain_1_m\": " << r.rte_gain_1_m << ", \"smooth_window_frames\": " << r.smooth_window_frames
     << ", \"voxel_m\": " << r.voxel_m << "}, \"last_update\": {\"approx_kl\": " << last.approx_kl
     << ", \"clip_frac\": " << last.clip_frac << ", \"entropy\": " << last.entropy
