@@ -194,6 +194,23 @@ TEST_CASE("Reward terms: aligned accuracy, new voxels, yaw-rate variance", "[tra
   CHECK(p.acc < 1e-100);
 }
 
+TEST_CASE("r_exp: new voxels over all observed so far (the paper's N_total), or over this scan's", "[train]") {
+  std::vector<aware::sim::StampedPose> truth_scan{{0.0, Eigen::Vector3d::Zero(), Eigen::Quaterniond::Identity()},
+                                                  {0.1, Eigen::Vector3d::Zero(), Eigen::Quaterniond::Identity()}};
+  std::vector<aware::sim::LidarPoint> a, b;  // 20 x 20 voxels each; b shifted by half: 200 of its 400 new
+  for (int i = 0; i < 400; ++i) a.push_back({static_cast<float>(i % 20), static_cast<float>(i / 20), 1.0f, 0.05f});
+  for (int i = 0; i < 400; ++i) b.push_back({static_cast<float>(i % 20 + 10), static_cast<float>(i / 20), 1.0f, 0.05f});
+  for (const bool per_scan : {false, true}) {
+    RewardConfig c;
+    c.point_stride = 1;
+    c.exp_per_scan = per_scan;
+    RewardTracker r(c);
+    CHECK(r.frame(false, {}, {}, false, &truth_scan, &a, 0.1, 0.0).exp == Approx(1.0));
+    const double e = r.frame(false, {}, {}, false, &truth_scan, &b, 0.1, 0.0).exp;
+    CHECK(e == Approx(per_scan ? std::sqrt(200.0 / 400.0) : std::sqrt(200.0 / 600.0)));
+  }
+}
+
 TEST_CASE("The default accuracy kernel: -log10(RTE / 1 cm) over 5 s, bounded, a lost estimate the worst", "[train]") {
   const RewardConfig c;
   CHECK(c.rte_kernel == RteKernel::kLog);

@@ -17,7 +17,7 @@ const char* kUsage =
     "                   [--scene-seeds N] [--scene-seed-base N] [--rollout N] [--batch N] [--epochs N]\n"
     "                   [--lr START[,END]] [--lr-decay-steps N] [--gamma G] [--gae-lambda L] [--clip E] [--target-kl K]\n"
     "                   [--vf-coef C] [--ent-coef C] [--log-std-init L] [--alpha ACC,EXP,SMOOTH]\n"
-    "                   [--rte-window FRAMES] [--rte-kernel log|exp[,G]|linear[,G]] [--sensor avia|mid70|mid360] [--checkpoint-every N]\n"
+    "                   [--rte-window FRAMES] [--rte-kernel log|exp[,G]|linear[,G]] [--exp-per-scan] [--sensor avia|mid70|mid360] [--checkpoint-every N]\n"
     "                   [--calib-states N] [--randomize harsh|nominal|FILE|off] [--start first-half|path-start]\n"
     "                   [--resume] [--quiet]\n"
     "  Trains the policy with PPO (paper, \"Training Implementation\"; the defaults are its\n"
@@ -29,7 +29,8 @@ const char* kUsage =
     "  procedural seeds drawn from [base, base + N) (default [1000, 2000): the evaluation's seeds 1, 2,\n"
     "  ... are never trained on; a map's planned path is flown only in its first half). Reward: ACC -log10(RTE / 1 cm) clipped to\n"
     "  [-2, 2], RTE over the last 5 s (--rte-window 50; --rte-kernel exp,300 over --rte-window 20 is the\n"
-    "  paper's exp(-300 RTE) over 2 s) + EXP sqrt(new voxels / scan voxels) +\n"
+    "  paper's exp(-300 RTE) over 2 s) + EXP sqrt(new voxels / voxels observed in the episode; --exp-per-scan:\n"
+    "  / this scan's voxels) +\n"
     "  SMOOTH exp(-var(yaw rate)) (default 1, 0.3, 0.3).\n"
     "  --start (default first-half): each episode starts at a uniformly drawn point of the first half\n"
     "  of its path (a map's training half: its first half), as the paper draws its segments.\n"
@@ -69,6 +70,10 @@ int cmd_train(const std::vector<std::string>& args) {
     }
     if (a == "--quiet") {
       cfg.quiet = true;
+      continue;
+    }
+    if (a == "--exp-per-scan") {
+      cfg.reward.exp_per_scan = true;
       continue;
     }
     if (i + 1 >= args.size()) {

@@ -68,7 +68,8 @@ RewardParts RewardTracker::frame(bool have_estimate, const sim::StampedPose& tru
     }
     std::size_t fresh = 0;
     for (const std::int64_t k : scan_voxels_) fresh += seen_.insert(k).second ? 1 : 0;
-    r.exp = scan_voxels_.empty() ? 0.0 : std::sqrt(static_cast<double>(fresh) / static_cast<double>(scan_voxels_.size()));
+    const std::size_t total = cfg_.exp_per_scan ? scan_voxels_.size() : seen_.size();
+    r.exp = total == 0 ? 0.0 : std::sqrt(static_cast<double>(fresh) / static_cast<double>(total));
   }
   // r_smooth: the variance of the yaw rate over the last k frames.
   yaw_rates_.push_back(std::isfinite(yaw_rate_rad_s) ? yaw_rate_rad_s : 0.0);

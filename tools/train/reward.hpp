@@ -6,9 +6,9 @@
 //              same at any size, so it orders flights of centimetres and of metres alike. The
 //              paper's exp(-300 RTE) over 2 s is near 0 once a flight drifts a few cm and could not
 //              order the drifting ones (measured with `aware bench reward`: README, The policy);
-//   r_exp    = sqrt(N_new / N_total): design choice, the paper leaves N_total open: the voxels the
-//              current scan hits, N_new those no scan of the episode had hit before (so the term
-//              stays in [0, 1] through a whole episode instead of fading as the map grows);
+//   r_exp    = sqrt(N_new / N_total): N_new the voxels of this scan that no scan of the episode had
+//              hit before, N_total the voxels observed so far in the episode (the paper's; the term
+//              fades as the map grows), or those this scan hits (exp_per_scan: it stays in [0, 1]);
 //   r_smooth = exp(-Var(yaw rate)) over a sliding window.
 // The weights a1..a3 are not in the paper; ours are RewardConfig's defaults.
 #pragma once
@@ -36,6 +36,7 @@ struct RewardConfig {
   double rte_gain_1_m = 300.0;    // exp and linear kernels (the paper's exp: 300)
   int smooth_window_frames = 10;  // k
   double voxel_m = 0.5;
+  bool exp_per_scan = false;      // N_total: this scan's voxels instead of all observed
   int point_stride = 4;           // every k-th return counts for exploration
 };
 

@@ -428,7 +428,7 @@ bool write_checkpoint(const TrainConfig& cfg, const std::vector<std::string>& sc
     << ", \"alpha_smooth\": " << r.alpha_smooth << ", \"rte_window_frames\": " << r.rte_window_frames << ", \"rte_kernel\": \""
     << (r.rte_kernel == RteKernel::kExp ? "exp" : r.rte_kernel == RteKernel::kLinear ? "linear" : "log") << "\""
     << ", \"rte_gain_1_m\": " << r.rte_gain_1_m << ", \"smooth_window_frames\": " << r.smooth_window_frames
-    << ", \"voxel_m\": " << r.voxel_m << "}, \"last_update\": {\"approx_kl\": " << last.approx_kl
+    << ", \"voxel_m\": " << r.voxel_m << ", \"exp_per_scan\": " << (r.exp_per_scan ? "true" : "false") << "}, \"last_update\": {\"approx_kl\": " << last.approx_kl
     << ", \"clip_frac\": " << last.clip_frac << ", \"entropy\": " << last.entropy
     << ", \"explained_var\": " << last.explained_var << "}, \"recent_episode_return\": " << recent_return
     << ", \"recent_episode_ape_rmse_m\": " << recent_ape << "}\n";
