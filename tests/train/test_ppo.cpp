@@ -2,12 +2,15 @@
 // statistics, the reward terms, and PPO learning a small problem whose best actions are known.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
 #include "tools/train/ppo.hpp"
 #include "tools/train/rollout.hpp"
 #include "tools/train/reward.hpp"
+#include "tools/train/trainer.hpp"
+#include "tools/sim/scenes.hpp"
 
 using namespace aware::tools::train;
 
@@ -356,4 +359,16 @@ TEST_CASE("An episode cut by the time limit bootstraps its last counted step wit
     CHECK(close_episode(false, 0, &n, value, b, d) == 0);
     CHECK(b[1] == 0.0f);
   }
+}
+
+TEST_CASE("Training draws every family, the ones where the weight matters more often", "[train]") {
+  double lowest = 1e9;
+  for (const auto& s : aware::sim::scene_names()) {
+    const double w = default_scene_weight(s);
+    CHECK(w >= 1.0);
+    lowest = std::min(lowest, w);
+  }
+  CHECK(lowest == 1.0);  // spine: every static weight flies it alike
+  CHECK(default_scene_weight("building") > 2.0 * default_scene_weight("spine"));
+  CHECK(default_scene_weight("map:/some/map.pcd") == 1.0);
 }

@@ -14,7 +14,7 @@ namespace {
 
 const char* kUsage =
     "usage: aware train --out DIR [--steps N] [--envs K] [--episode-s S] [--scenes LIST] [--seed K]\n"
-    "                   [--scene-seeds N] [--scene-seed-base N] [--rollout N] [--batch N] [--epochs N]\n"
+    "                   [--scene-weights W,...] [--scene-seeds N] [--scene-seed-base N] [--rollout N] [--batch N] [--epochs N]\n"
     "                   [--lr START[,END]] [--lr-decay-steps N] [--gamma G] [--gae-lambda L] [--clip E] [--target-kl K]\n"
     "                   [--vf-coef C] [--ent-coef C] [--log-std-init L] [--alpha ACC,EXP,SMOOTH]\n"
     "                   [--rte-window FRAMES] [--rte-kernel log|exp[,G]|linear[,G]] [--exp-per-scan] [--sensor avia|mid70|mid360] [--checkpoint-every N]\n"
@@ -32,6 +32,8 @@ const char* kUsage =
     "  paper's exp(-300 RTE) over 2 s) + EXP sqrt(new voxels / voxels observed in the episode; --exp-per-scan:\n"
     "  / this scan's voxels) +\n"
     "  SMOOTH exp(-var(yaw rate)) (default 1, 0.3, 0.3).\n"
+    "  --scene-weights: how often each scene is drawn (default: 1 + log2 of the spread of the static\n"
+    "  weights' mean APE in the family, measured on the quick suite; 1 for maps).\n"
     "  --start (default first-half): each episode starts at a uniformly drawn point of the first half\n"
     "  of its path (a map's training half: its first half), as the paper draws its segments.\n"
     "  --randomize (default harsh): domain randomisation; every episode's vehicle draws each\n"
@@ -169,6 +171,15 @@ int cmd_train(const std::vector<std::string>& args) {
     } else if (a == "--rte-window") {
       if (!num(3, 10000)) return 2;
       cfg.reward.rte_window_frames = static_cast<int>(x);
+    } else if (a == "--scene-weights") {
+      std::vector<std::string> p;
+      if (!parse_list(v, &p) || p.empty()) return 2;
+      cfg.scene_weights.clear();
+      for (const auto& t : p) {
+        double w = 0;
+        if (!parse_number(cmd, a, t, 0.0, 1e6, &w)) return 2;
+        cfg.scene_weights.push_back(w);
+      }
     } else if (a == "--rte-kernel") {
       std::vector<std::string> p;
       if (!parse_list(v, &p) || p.empty() || p.size() > 2 || (p[0] != "exp" && p[0] != "linear" && p[0] != "log")) {

@@ -133,12 +133,19 @@ std::string read_text(const std::string& path) {
   return ss.str();
 }
 
+std::vector<double> scene_weights(const TrainConfig& cfg, const std::vector<std::string>& scenes) {
+  if (!cfg.scene_weights.empty()) return cfg.scene_weights;
+  std::vector<double> w;
+  for (const auto& s : scenes) w.push_back(default_scene_weight(s));
+  return w;
+}
+
 // The worker: flies episodes and acts with its copy of the network.
 class Worker final : public sil::SilHooks {
  public:
   Worker(const TrainConfig& cfg, const std::vector<std::string>& scenes, const std::vector<std::string>& path_files,
          const std::vector<double>& start_max_m, const Layout& lay, std::uint8_t* shm, int k, int up_fd, int down_fd, std::uint64_t steps_done)
-      : cfg_(cfg), scenes_(scenes), path_files_(path_files), start_max_m_(start_max_m), lay_(lay), shm_(shm), k_(k), up_(up_fd), down_(down_fd), reward_(cfg.reward) {
+      : cfg_(cfg), scenes_(scenes), path_files_(path_files), start_max_m_(start_max_m), weights_(scene_weights(cfg, scenes)), lay_(lay), shm_(shm), k_(k), up_(up_fd), down_(down_fd), reward_(cfg.reward) {
     // A resumed run draws new episodes, not the first run's again.
     std::seed_seq seq{static_cast<std::uint32_t>(cfg.seed), static_cast<std::uint32_t>(cfg.seed >> 32),
                       static_cast<std::uint32_t>(k), static_cast<std::uint32_t>(steps_done),
@@ -154,7 +161,7 @@ class Worker final : public sil::SilHooks {
 
   [[noreturn]] void run() {
     const std::string dir = cfg_.out_dir + "/workers/env" + std::to_string(k_);
-    std::uniform_int_distribution<std::size_t> pick_scene(0, scenes_.size() - 1);
+    std::discrete_distribution<std::size_t> pick_scene(weights_.begin(), weights_.end());
     std::uniform_int_distribution<int> pick_seed(0, std::max(0, cfg_.scene_seeds - 1));
     for (;;) {
       const std::size_t si = pick_scene(rng_);
@@ -297,6 +304,7 @@ class Worker final : public sil::SilHooks {
   const std::vector<std::string>& scenes_;
   const std::vector<std::string>& path_files_;
   const std::vector<double>& start_max_m_;
+  std::vector<double> weights_;
   double start_along_m_ = 0.0;
   const Layout& lay_;
   std::uint8_t* shm_;
@@ -417,6 +425,9 @@ bool write_checkpoint(const TrainConfig& cfg, const std::vector<std::string>& sc
     << ", \"episode_s\": " << cfg.episode_s << ", \"seed\": " << cfg.seed << ", \"start\": \"" << (cfg.random_start ? "first-half" : "path-start") << "\"" << ", \"randomize\": \"" << cfg.randomize
     << "\", \"scenes\": [";
   for (std::size_t i = 0; i < scenes.size(); ++i) m << (i ? ", " : "") << '"' << scenes[i] << '"';
+  m << "], \"scene_weights\": [";
+  const std::vector<double> w = scene_weights(cfg, scenes);
+  for (std::size_t i = 0; i < w.size(); ++i) m << (i ? ", " : "") << w[i];
   m << "], \"scene_seeds\": [" << cfg.scene_seed_base << ", " << cfg.scene_seed_base + cfg.scene_seeds
     << "], \"sensor\": \"" << cfg.sensor.name << "\", \"ppo\": {\"n_steps\": " << p.n_steps << ", \"batch\": " << p.batch
     << ", \"epochs\": " << p.epochs << ", \"gamma\": " << p.gamma << ", \"gae_lambda\": " << p.gae_lambda
@@ -437,6 +448,16 @@ bool write_checkpoint(const TrainConfig& cfg, const std::vector<std::string>& sc
 
 }  // namespace
 
+double default_scene_weight(const std::string& scene) {
+  // Worst over best static-weight mean APE per family (README, Results: the quick suite).
+  static const std::pair<const char*, double> kSpread[] = {{"spine", 1.0},     {"subway", 1.1}, {"building", 5.4},
+                                                           {"tunnel-long", 2.7}, {"tunnel", 1.2}, {"lava-tube", 1.2},
+                                                           {"forest", 2.6},    {"karst-cave", 1.7}};
+  for (const auto& [name, spread] : kSpread)
+    if (scene == name) return 1.0 + std::log2(spread);
+  return 1.0;
+}
+
 int run_training(const TrainConfig& cfg_in, std::string* error) {
   TrainConfig cfg = cfg_in;
   if (sim::Realism range; cfg.randomize != "off" && !sim::load_realism(cfg.randomize, &range, error)) {
@@ -445,6 +466,18 @@ int run_training(const TrainConfig& cfg_in, std::string* error) {
     return 2;
   }
   const std::vector<std::string> scenes = cfg.scenes.empty() ? sim::scene_names() : cfg.scenes;
+  if (!cfg.scene_weights.empty() && cfg.scene_weights.size() != scenes.size()) {
+    *error = "--scene-weights: " + std::to_string(cfg.scene_weights.size()) + " weights for " +
+             std::to_string(scenes.size()) + " scenes";
+    return 2;
+  }
+  if (double sum = 0.0; !cfg.scene_weights.empty()) {
+    for (const double w : cfg.scene_weights) sum += w;
+    if (!(sum > 0.0)) {
+      *error = "--scene-weights: every weight is zero";
+      return 2;
+    }
+  }
   std::error_code ec;
   std::filesystem::create_directories(cfg.out_dir + "/workers", ec);
   if (ec) {

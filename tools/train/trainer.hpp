@@ -36,6 +36,8 @@ struct TrainConfig {
   // segments; a map's training path is already its first half, so its first half of that), not
   // always at the path's start.
   bool random_start = true;
+  // How often each scene is drawn, one weight per entry of `scenes` (empty: default_scene_weight).
+  std::vector<double> scene_weights;
   PpoConfig ppo{};
   RewardConfig reward{};
   models::LidarModel sensor = models::kAvia;
@@ -47,6 +49,12 @@ struct TrainConfig {
   // and this profile's value (sim::randomized); "off" flies the ideal vehicle.
   std::string randomize = "harsh";
 };
+
+// The draw weight of a scene when none is given: 1 + log2 of the spread of the static weights'
+// mean APE in the family (worst over best of static:100 ... static:2000, five-seed quick suite of
+// 2026-12-23), so families where the weight matters come up more often and every one still does;
+// 1 for a family without that measurement and for maps.
+double default_scene_weight(const std::string& scene);
 
 // Runs the training; returns the exit status (0, 2 with *error for bad input, 1 if it failed).
 // Writes out_dir/policy.f32 (+ .json manifest), train_log.csv, episodes.csv, calib.states,
