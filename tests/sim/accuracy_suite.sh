@@ -30,6 +30,16 @@ done
 # Same directory, another suite: refused with one line and status 2.
 "$aware" bench accuracy --scenes building --methods static:500 --seeds 1 --duration 5 --out "$work/j1" > /dev/null 2>&1
 [ $? -eq 2 ] || fail "a different suite into the same directory was not refused"
+# A method added to a suite: its flights are flown, the others kept byte for byte.
+cp -r "$work/j1" "$work/add"
+"$aware" bench accuracy --from "$work/add" --add-methods fixed-fast --jobs 2 > /dev/null 2>&1 || fail "--add-methods"
+grep -q '^methods = static:500,fixed-slow,fixed-fast$' "$work/add/suite.txt" || fail "suite.txt was not extended"
+[ "$(ls -d "$work"/add/runs/*/fixed-fast/seed* | wc -l)" -eq 4 ] || fail "the added method's 4 flights are missing"
+for m in "$work"/j1/runs/*/*/seed*/metrics.json; do
+  cmp -s "$m" "$work/add/${m#"$work"/j1/}" || fail "${m#"$work"/j1/} changed when a method was added"
+done
+"$aware" bench accuracy --from "$work/add" --add-methods wobble > /dev/null 2>&1
+[ $? -eq 2 ] || fail "an unknown method was added"
 # Missing flights: the merge says so and exits 1.
 rm "$work/shards/runs/tunnel/static_500/seed1/status"
 "$aware" bench accuracy --merge "$work/shards" > /dev/null 2>&1 && fail "merge with a missing flight exited 0"

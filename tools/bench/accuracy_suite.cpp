@@ -156,6 +156,10 @@ bool write_suite(const Suite& s, const std::string& out_dir, std::string* error)
   return write_atomically(file, suite_text(s), error);
 }
 
+bool rewrite_suite(const Suite& s, const std::string& out_dir, std::string* error) {
+  return write_atomically(out_dir + "/suite.txt", suite_text(s), error);
+}
+
 bool read_suite(const std::string& out_dir, Suite* s, std::string* error) {
   const std::string file = out_dir + "/suite.txt";
   std::ifstream in(file);

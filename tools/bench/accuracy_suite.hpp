@@ -53,6 +53,8 @@ std::vector<Run> run_list(const Suite& s, const std::vector<Row>& rows, const st
 std::string suite_text(const Suite& s);
 bool write_suite(const Suite& s, const std::string& out_dir, std::string* error);
 bool read_suite(const std::string& out_dir, Suite* s, std::string* error);
+// Rewrites DIR/suite.txt with s (a suite extended by --add-methods).
+bool rewrite_suite(const Suite& s, const std::string& out_dir, std::string* error);
 
 // A flight is done when its status file holds exit code 0 (flown) or 1 (flown, no estimate to
 // evaluate); anything else (none, a crash, a kill) is flown again.

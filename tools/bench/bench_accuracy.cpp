@@ -1,6 +1,7 @@
 // `aware bench accuracy`: the paper's comparison (APE by method and scene, over seeds), flown in
 // one go, in shards (--shard I/N), or as a Slurm job array (--slurm), and tabulated from the
 // flights' files (--merge). The parts are in accuracy_suite.hpp.
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -36,6 +37,7 @@ void usage() {
       "       aware bench accuracy ... --out DIR --slurm [--shards N] [--partition P] [--time T]\n"
       "                            [--cpus-per-task C] [--wait]    submit it as a Slurm job array\n"
       "       aware bench accuracy --from DIR [--shard I/N | --slurm ...]   go on with DIR's suite\n"
+      "       aware bench accuracy --from DIR --add-methods LIST  ... with these methods too (the rest kept)\n"
       "       aware bench accuracy --merge DIR                    the tables from DIR's flights\n"
       "  The paper's comparison: every scene x method x seed is one closed-loop `aware sim` flight,\n"
       "  J at a time. quick: 120 s segments, 2 seeds; paper: the whole path of every scene (the\n"
@@ -72,6 +74,7 @@ bool parse_shard(const std::string& v, int* index, int* count) {
 struct Options {
   acc::Suite suite = acc::default_suite();
   std::string out_dir, from_dir, merge_dir;
+  std::vector<std::string> add_methods;  // --from DIR --add-methods LIST
   int jobs = 2, shard = -1, shards = 1;
   bool seeds_given = false, slurm = false, suite_flags = false;
   acc::SlurmOptions slurm_opt;
@@ -147,6 +150,8 @@ bool parse(const std::vector<std::string>& args, Options* o, bool* help) {
       o->out_dir = val;
     } else if (a == "--from") {
       o->from_dir = val;
+    } else if (a == "--add-methods") {
+      o->add_methods = acc::split_list(val);
     } else if (a == "--merge") {
       o->merge_dir = val;
     } else if (a == "--clock") {
@@ -245,6 +250,31 @@ int bench_accuracy(const std::vector<std::string>& args) {
     if (!acc::read_suite(dir, &s, &error)) {
       std::fprintf(stderr, "%s: %s\n", kCmd, error.c_str());
       return 2;
+    }
+    if (!o.add_methods.empty()) {  // a method joins a suite: its flights are flown, the others kept
+      if (o.from_dir.empty()) {
+        std::fprintf(stderr, "%s: --add-methods goes with --from DIR\n", kCmd);
+        return 2;
+      }
+      std::string added;
+      for (const auto& m : o.add_methods) {
+        board::StackConfig sc;
+        char why[256] = "";
+        if (!board::configure_method(m.c_str(), &sc, why, sizeof why)) {
+          std::fprintf(stderr, "%s: %s\n", kCmd, why);
+          return 2;
+        }
+        if (std::find(s.methods.begin(), s.methods.end(), m) != s.methods.end()) continue;
+        s.methods.push_back(m);
+        added += (added.empty() ? "" : ", ") + m;
+      }
+      if (!added.empty()) {
+        if (!acc::rewrite_suite(s, dir, &error)) {
+          std::fprintf(stderr, "%s: %s\n", kCmd, error.c_str());
+          return 2;
+        }
+        std::fprintf(stderr, "%s: %s's suite now also flies %s\n", kCmd, dir.c_str(), added.c_str());
+      }
     }
   } else {
     if (s.suite == "paper" && !o.seeds_given) s.seeds = 5;
