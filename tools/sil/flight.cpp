@@ -458,7 +458,7 @@ void Flight::feed_scan() {  // this frame's scan for the next major frame (fault
     if (nan && u(nan_rng_) < 0.1f) q.x_m = std::nanf("");
     if (raw.points.push_back(q) != Status::kOk) break;
   }
-  record_seen(stride);
+  if (cfg_.track_seen) record_seen(stride);
   const double t_end = frame_.t0_s + fl_.world->period_s();
   set_board_time(to_ns(t_end));
   // The LiDAR's clock runs the true time offset behind the IMU's (the stack knows the mount's), and
@@ -539,8 +539,9 @@ void Flight::write_metrics(const eval::ApeStats& a, bool ape_ok) const {
     << ", \"drift_rate_pct\": " << jnum(ape_ok ? a.drift_rate_pct : NAN)
     << ", \"rte_10m_rmse_m\": " << jnum(eval::relative_translation_rmse(est_, gt_, 10.0))
     << ", \"min_clearance_m\": " << jnum(min_clearance_) << ", \"collisions\": " << collisions_
-    << ", \"min_clearance_seen_m\": " << jnum(min_clearance_seen_ < 1e8 ? min_clearance_seen_ : NAN) << ", \"collisions_seen\": " << collisions_seen_
-    << ", \"seen_cells\": " << seen_cells_.size()
+    << ", \"min_clearance_seen_m\": " << jnum(min_clearance_seen_ < 1e8 ? min_clearance_seen_ : NAN) << ", \"collisions_seen\": "
+    << (cfg_.track_seen ? std::to_string(collisions_seen_) : "null")
+    << ", \"seen_cells\": " << (cfg_.track_seen ? std::to_string(seen_cells_.size()) : "null")
     << ", \"corridor_violation_max_m\": " << jnum(corridor_violation_max_)
     << ", \"corridor_violated_solves\": " << st.tasks.mpc.status().violated_solves
     << ", \"corridor_backup_frames\": " << st.diag.backup_frames

@@ -63,6 +63,9 @@ struct SilConfig {
   bool progress = false;          // a progress line on stderr
   tasks::ObservabilityConfig observability{};  // --obs-guide, --obs KEY=VALUE,...
   SilHooks* hooks = nullptr;      // training (tools/train); method aware then needs no policy file
+  // Keep the cells every fed return came from (collisions_seen, min_clearance_seen_m, seen_cells):
+  // a hash insert per return; training, which does not read them, turns it off (they are then null).
+  bool track_seen = true;
 };
 
 // Parses the CONTRACT.md flags of `aware sim`; false with a one-line *error (exit status 2).

@@ -178,6 +178,7 @@ class Worker final : public sil::SilHooks {
       sc.sensor = cfg_.sensor;
       sc.clock = sil::SilClockKind::kSim;
       sc.hooks = this;
+      sc.track_seen = false;  // the episode's contacts with seen surfaces are not part of training
       if (randomize_) sc.realism = sim::randomized(range_, std::uniform_int_distribution<std::uint64_t>()(rng_));
       reward_.reset();
       flying_ = false;
