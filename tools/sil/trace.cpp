@@ -22,7 +22,7 @@ void write_trace_headers(std::ostream& trace, std::ostream& landscape) {
   trace << "t_s,yaw_rad,yaw_rate_rad_s,lambda_p,lambda_v,lambda_a,lambda_yaw_rate,lambda_obs,j_obs_current,"
            "best_heading_rad,j_obs_best,unknown_current,unknown_pano,guided,target_heading_rad,lio_matched_frac,"
            "lio_residual_m,lio_info_min,lio_degenerate_dirs,lio_speed_m_s,lio_pos_sigma_m,lio_gyro_bias_rad_s,"
-           "lio_accel_bias_m_s2,lio_phase,lio_resets,clearance_m\n";
+           "lio_accel_bias_m_s2,lio_phase,lio_resets,clearance_m,sfc_faces,sfc_room_m,sfc_backup_m_s,hold_reason\n";
 }
 
 void write_trace_rows(std::ostream& trace, std::ostream& landscape, const board::Stack& s, double t_s,
@@ -44,6 +44,14 @@ void write_trace_rows(std::ostream& trace, std::ostream& landscape, const board:
           << ls.degenerate_directions << ',' << x.v_world_m_s.norm() << ','
           << std::sqrt(std::max(0.0, P.block<3, 3>(3, 3).trace())) << ',' << x.gyro_bias.norm() << ','
           << x.accel_bias.norm() << ',' << static_cast<int>(ls.phase) << ',' << ls.resets << ',' << clearance_m;
+  }
+  {  // the corridor the plan had to keep: its faces, the estimate's room to the nearest, the backup speed
+    const auto& c = s.topics.corridor.get();
+    const Vec3 p = s.topics.state.get().p_world_m;
+    double room = INFINITY;
+    for (const auto& h : c.faces) room = std::min(room, h.d - h.n.dot(p));
+    trace << ',' << c.faces.size() << ',' << jnum(c.faces.size() > 0 ? room : NAN) << ',' << c.backup_world_m_s.norm()
+          << ',' << static_cast<int>(s.diag.hold_reason);
   }
   trace << '\n';
   landscape << t_s << ',' << yaw_true << ',' << std::remainder(yaw_true + r.best_yaw_body_rad, 2 * kPi);
