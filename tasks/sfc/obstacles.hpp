@@ -223,6 +223,9 @@ class SfcObstacles {
   std::size_t size() const { return n_; }
   const FixedVector<UnseenWall, MaxWalls>& walls() const { return walls_; }
   const ObstacleStats& stats() const { return stats_; }
+  // The near-field memory: cells held now, and returns it could not remember because it was full.
+  std::size_t near_field_cells() const { return near_.size(); }
+  std::uint64_t near_field_dropped() const { return near_.stats().full_dropped; }
 
  private:
   void push(float x, float y, float z) {

@@ -545,6 +545,8 @@ void Flight::write_metrics(const eval::ApeStats& a, bool ape_ok) const {
     << ", \"corridor_violation_max_m\": " << jnum(corridor_violation_max_)
     << ", \"corridor_violated_solves\": " << st.tasks.mpc.status().violated_solves
     << ", \"corridor_backup_frames\": " << st.diag.backup_frames
+    << ", \"sfc_near_cells\": " << st.tasks.obstacles.near_field_cells()
+    << ", \"sfc_near_dropped\": " << st.tasks.obstacles.near_field_dropped()
     << ", \"push_refused_frames\": " << st.diag.push_refused_frames
     << ", \"push_unseen_frames\": " << st.diag.push_unseen_frames
     << ", \"push_unseen_above_frames\": " << st.diag.push_unseen_above_frames
