@@ -15,28 +15,6 @@ namespace {
 
 constexpr double kFairProgress = 0.8;  // a flight below this share of its plan is flagged (metrics.json stop_reason)
 
-std::string slurp(const std::string& f) {
-  std::ifstream in(f);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-double json_number(const std::string& json, const std::string& key) {
-  const auto at = json.find("\"" + key + "\": ");
-  if (at == std::string::npos) return std::nan("");
-  const char* p = json.c_str() + at + key.size() + 4;
-  if (std::strncmp(p, "null", 4) == 0) return std::nan("");
-  return std::strtod(p, nullptr);
-}
-
-std::string json_string(const std::string& json, const std::string& key) {
-  const auto at = json.find("\"" + key + "\": \"");
-  if (at == std::string::npos) return "";
-  const auto start = at + key.size() + 5;
-  return json.substr(start, json.find('"', start) - start);
-}
-
 struct Flight {
   const Run* run = nullptr;
   bool present = false;  // flown (status 0 or 1) with a metrics.json

@@ -12,6 +12,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <cmath>
+#include <cstring>
 #include <sstream>
 
 #include "core/parse.hpp"
@@ -154,6 +156,28 @@ bool write_suite(const Suite& s, const std::string& out_dir, std::string* error)
     return true;
   }
   return write_atomically(file, suite_text(s), error);
+}
+
+std::string slurp(const std::string& f) {
+  std::ifstream in(f);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+double json_number(const std::string& json, const std::string& key) {
+  const auto at = json.find("\"" + key + "\": ");
+  if (at == std::string::npos) return std::nan("");
+  const char* p = json.c_str() + at + key.size() + 4;
+  if (std::strncmp(p, "null", 4) == 0) return std::nan("");
+  return std::strtod(p, nullptr);
+}
+
+std::string json_string(const std::string& json, const std::string& key) {
+  const auto at = json.find("\"" + key + "\": \"");
+  if (at == std::string::npos) return "";
+  const auto start = at + key.size() + 5;
+  return json.substr(start, json.find('"', start) - start);
 }
 
 bool rewrite_suite(const Suite& s, const std::string& out_dir, std::string* error) {

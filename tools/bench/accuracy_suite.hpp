@@ -38,6 +38,10 @@ struct Run {
 
 // "a,b,,c" -> {a, b, c}: the comma-separated lists of --methods and --scenes (and suite.txt).
 std::vector<std::string> split_list(const std::string& s);
+// A flight's files: the whole text, and a number or string of a flat metrics.json (NaN, "" if absent).
+std::string slurp(const std::string& file);
+double json_number(const std::string& json, const std::string& key);
+std::string json_string(const std::string& json, const std::string& key);
 
 // The defaults: the eight methods (aware only where a trained policy exists) and the scenes.
 Suite default_suite();

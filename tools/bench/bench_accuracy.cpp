@@ -71,6 +71,15 @@ bool parse_shard(const std::string& v, int* index, int* count) {
   return true;
 }
 
+// A method the boards can fly; else its one-line reason on stderr.
+bool method_known(const std::string& m) {
+  board::StackConfig sc;
+  char why[256] = "";
+  if (board::configure_method(m.c_str(), &sc, why, sizeof why)) return true;
+  std::fprintf(stderr, "%s: %s\n", kCmd, why);
+  return false;
+}
+
 struct Options {
   acc::Suite suite = acc::default_suite();
   std::string out_dir, from_dir, merge_dir;
@@ -258,12 +267,7 @@ int bench_accuracy(const std::vector<std::string>& args) {
       }
       std::string added;
       for (const auto& m : o.add_methods) {
-        board::StackConfig sc;
-        char why[256] = "";
-        if (!board::configure_method(m.c_str(), &sc, why, sizeof why)) {
-          std::fprintf(stderr, "%s: %s\n", kCmd, why);
-          return 2;
-        }
+        if (!method_known(m)) return 2;
         if (std::find(s.methods.begin(), s.methods.end(), m) != s.methods.end()) continue;
         s.methods.push_back(m);
         added += (added.empty() ? "" : ", ") + m;
@@ -298,12 +302,7 @@ int bench_accuracy(const std::vector<std::string>& args) {
       return 2;
     }
     for (const auto& m : s.methods) {
-      board::StackConfig sc;
-      char why[256] = "";
-      if (!board::configure_method(m.c_str(), &sc, why, sizeof why)) {
-        std::fprintf(stderr, "%s: %s\n", kCmd, why);
-        return 2;
-      }
+      if (!method_known(m)) return 2;
     }
     for (const auto& name : s.scenes) {
       if (!acc::check_scene(name, &error)) {

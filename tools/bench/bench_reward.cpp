@@ -17,6 +17,7 @@
 
 #include "tools/aware/cli.hpp"
 #include "tools/aware/commands.hpp"
+#include "tools/bench/accuracy_suite.hpp"
 #include "tools/sim/world.hpp"
 #include "tools/train/reward.hpp"
 
@@ -29,28 +30,9 @@ struct FlightReward {
   int frames = 0;
 };
 
-std::string slurp(const std::string& path) {
-  std::ifstream f(path);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
-
-std::string json_string(const std::string& j, const std::string& key) {
-  const auto k = j.find("\"" + key + "\": \"");
-  if (k == std::string::npos) return "";
-  const auto a = k + key.size() + 5;
-  return j.substr(a, j.find('"', a) - a);
-}
-
-double json_number(const std::string& j, const std::string& key) {
-  const auto k = j.find("\"" + key + "\": ");
-  if (k == std::string::npos) return NAN;
-  char* end = nullptr;
-  const char* s = j.c_str() + k + key.size() + 4;
-  const double v = std::strtod(s, &end);
-  return end == s ? NAN : v;
-}
+using accuracy::json_number;
+using accuracy::json_string;
+using accuracy::slurp;
 
 // Ranks with ties averaged (1-based).
 std::vector<double> ranks(const std::vector<double>& v) {

@@ -1,10 +1,13 @@
 #include "tools/bench/odometry_bus.hpp"
 
+#include "board/hil/hil.hpp"
+
 #include <poll.h>
 
 #include <algorithm>
 #include <cstdio>
 #include <cstring>
+#include <numeric>
 #include <sstream>
 
 #include "hal/linux/monotonic_clock.hpp"
@@ -110,16 +113,8 @@ void OdometryBusProbe::listen() {
 std::string OdometryBusProbe::json_fields() const {
   // The thread's own part (10 us bins), from the IMU frame's kernel receive stamp to the send.
   const auto& own = path_.own_latency_hist();
-  std::uint64_t n_own = 0;
-  for (const auto c : own) n_own += c;
-  double own_p99 = 0.0;
-  for (std::size_t i = 0, acc = 0; i < own.size() && n_own > 0; ++i) {
-    acc += own[i];
-    if (static_cast<double>(acc) >= 0.99 * static_cast<double>(n_own)) {
-      own_p99 = 10.0 * static_cast<double>(i + 1);
-      break;
-    }
-  }
+  const bool any_own = std::accumulate(own.begin(), own.end(), std::uint64_t{0}) > 0;
+  const double own_p99 = board::HilReport::p99_us(own, 10.0, path_.own_latency_max_us());
   std::ostringstream o;
   o << ", \"odometry_bus\": \"" << spec_ << "\", \"odometry_bus_imu_sent\": " << imu_sent_
     << ", \"odometry_bus_odometry_sent\": " << path_.sent() << ", \"odometry_bus_received\": " << odometry_received_;
@@ -132,7 +127,7 @@ std::string OdometryBusProbe::json_fields() const {
       << ", \"odometry_bus_latency_us_max\": " << percentile(latency_us_, 1.0);
   }
   o << ", \"odometry_bus_own_us_p99\": ";
-  if (n_own > 0) {
+  if (any_own) {
     o << own_p99;
   } else {
     o << "null";
