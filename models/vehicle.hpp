@@ -1,6 +1,6 @@
 // The vehicle model of the paper's MPC: per axis a triple integrator (jerk input), and a yaw
 // integrator (yaw-rate input), sampled at dt. Default limits, weights and the policy's weight
-// bounds W_min, W_max (paper: W = W_min + (a + 1)/2 (W_max - W_min)).
+// bounds W_min, W_max (paper: W = W_min + (a + 1)/2 (W_max - W_min); ours on a log scale, below).
 #pragma once
 
 namespace aware::models {
@@ -35,9 +35,13 @@ struct VehicleModel {
   VehicleLimits limits{};
   MpcWeights default_weights{};
   MpcFixedCost fixed_cost{};
-  // Policy weight bounds: W_min, W_max.
-  MpcWeights weights_min{2.0, 0.1, 0.01, 0.05, 0.0};
-  MpcWeights weights_max{50.0, 10.0, 1.0, 5.0, 2000.0};
+  // Policy weight bounds: W_min, W_max, mapped log-linearly (log W = log W_min + (a + 1)/2 log(W_max /
+  // W_min)): a cost weight acts by ratios, and the static sweep's useful lambda_obs spans 100..2000,
+  // which a linear map to 0..2000 squeezes into a twentieth of the action range. Each range is
+  // centred (a = 0) on the default weight except lambda_p (10 against 20).
+  MpcWeights weights_min{2.0, 0.1, 0.01, 0.05, 10.0};
+  MpcWeights weights_max{50.0, 10.0, 1.0, 5.0, 4000.0};
+  bool weights_log_scale = true;
 };
 
 }  // namespace aware::models

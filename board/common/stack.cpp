@@ -152,8 +152,14 @@ Status policy_row(Stack& s, const FrameInfo& f) {
   o.yaw_rate_rad_s = x.yaw_rate_prev_rad_s;
   o.pilot_vel_world_m_s = s.in.pilot.get().vel_world_m_s;
   static_assert(msg::kCobsSamples == tasks::policy::kCobsInputs, "c_obs layout");
-  o.c_obs = t.observability.get().c_obs;
+  const msg::ObservabilityResult& sweep = t.observability.get();
+  o.c_obs = sweep.c_obs;
   o.c_obs_valid = t.obs.get().valid;
+  o.unknown_cobs = sweep.unknown_cobs;
+  o.best_yaw_body_rad = sweep.best_yaw_body_rad;
+  o.j_best = sweep.best_j;
+  o.information_known = t.odometry.get().valid && t.odometry.get().information_known;
+  o.position_info_min = t.odometry.get().position_info_min;
   o.pano_low_range_m = t.panorama.get()->low().data();
   auto* w = &s.topics.weights.edit();
   if (s.cfg.weight_rule) {  // --method rule: lambda_obs from the LIO's degeneracy, the sweep's gain and coverage

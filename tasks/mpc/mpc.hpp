@@ -85,15 +85,15 @@ struct MpcStatus {
   std::uint64_t bounds_widened = 0;  // solves whose v/a bounds were widened to admit the current state
 };
 
-// Maps the policy's actions in [-1, 1] to weights (paper's "Action Space" equation). Actions are
-// clipped; a NaN action takes the middle of its range. Returns the number of actions clipped or
-// replaced.
+// Maps the policy's actions in [-1, 1] to weights (paper's "Action Space" equation, or its log-linear
+// form when `log_scale`: bounds must then be positive). Actions are clipped; a NaN action takes the
+// middle of its range. Returns the number of actions clipped or replaced.
 int weights_from_actions(const std::array<double, 5>& actions, const models::MpcWeights& w_min,
-                         const models::MpcWeights& w_max, models::MpcWeights* out);
+                         const models::MpcWeights& w_max, models::MpcWeights* out, bool log_scale = false);
 
 // The inverse: the actions that give `w` (each clamped to [-1, 1]); the trainer starts from it.
 std::array<double, 5> actions_from_weights(const models::MpcWeights& w, const models::MpcWeights& w_min,
-                                           const models::MpcWeights& w_max);
+                                           const models::MpcWeights& w_max, bool log_scale = false);
 
 struct MpcConfig {
   models::VehicleModel vehicle{};

@@ -53,7 +53,8 @@ struct FLayer {
 };
 
 inline constexpr int kPanoInputs = 40 * 80;
-inline constexpr int kStateInputs = 20;  // dp(3) v(3) a(3) sin/cos yaw(2) yaw rate(1) c_obs(8)
+// dp(3) v(3) a(3) sin/cos yaw(2) yaw rate(1) c_obs(8) coverage(8) LIO information(2) best heading(3)
+inline constexpr int kStateInputs = 33;
 inline constexpr int kEncoderOut = 128;
 inline constexpr int kActions = 5;
 

@@ -1,7 +1,8 @@
 // The policy task (paper, "RL-based Adaptive Parameter Tuning"): every major frame it encodes the
-// state, runs the quantized actor and maps its five actions to MPC weights (paper's "Action
-// Space"). Without a loaded policy, or when a load failed, the weights are the static ones and
-// the status says so.
+// state; every hold_frames frames (the file's action map) it runs the quantized actor and maps its
+// five actions to MPC weights (paper's "Action Space"), which hold until the next decision.
+// Without a loaded policy, or when a load failed, the weights are the static ones and the status
+// says so.
 #pragma once
 
 #include <array>
@@ -22,6 +23,7 @@ struct PolicyStats {
   std::uint64_t fallback_frames = 0;     // static weights used (no policy, or a bad inference)
   std::uint64_t nonfinite_inputs = 0;    // replaced by the state encoding
   std::uint64_t corrected_actions = 0;   // clipped or NaN actions (weights_from_actions)
+  std::uint64_t held_frames = 0;         // frames that kept the last decision's weights
   Status load_status = Status::kEmpty;   // kEmpty: none loaded yet
   const char* load_error = "";           // reason of the last failed load (static string)
 };
@@ -39,12 +41,16 @@ class PolicyTask {
   // Decodes a policy file image; on failure keeps running on the static weights.
   Status load(const std::uint8_t* bytes, std::size_t n);
   bool loaded() const { return loaded_; }
-  void unload() { loaded_ = false; }
+  void unload() {
+    loaded_ = false;
+    hold_left_ = 0;
+  }
   void set_kernel(policy::Kernel k) { net_.set_kernel(k); }
   policy::Kernel kernel() const { return net_.kernel(); }
 
-  // kOk: weights from the policy; kSkipped: no policy, `fallback` copied; kDegraded: inputs were
-  // replaced or actions clipped (weights still from the policy).
+  // kOk: weights from the policy (this frame's decision or the one held); kSkipped: no policy,
+  // `fallback` copied; kDegraded: inputs were replaced or actions clipped (weights still from the
+  // policy).
   Status step(const policy::PolicyObservation& obs, const models::VehicleModel& model,
               const models::MpcWeights& fallback, models::MpcWeights* out);
 
@@ -66,7 +72,12 @@ class PolicyTask {
   std::array<double, policy::kActions> actions_{};
   PolicyStats stats_{};
   bool loaded_ = false;
+  int hold_left_ = 0;  // frames the last decision still holds
+  models::MpcWeights held_{};
+  Status held_status_ = Status::kOk;
 
+  bool hold(models::MpcWeights* out);
+  Status decided(Status st, const models::MpcWeights& w);
   Status apply_actions(Status prior, const models::VehicleModel& model, const models::MpcWeights& fallback,
                        models::MpcWeights* out);
 };

@@ -1,5 +1,6 @@
 #include "tasks/policy/policy_file.hpp"
 
+#include <array>
 #include <cmath>
 #include <cstring>
 
@@ -70,10 +71,20 @@ void for_each_layer(P& p, F&& f) {
   f(p.out, kShapes[4]);
 }
 
+std::array<double*, 5> weight_fields(models::MpcWeights* w) {
+  return {&w->lambda_p, &w->lambda_v, &w->lambda_a, &w->lambda_yaw_rate, &w->lambda_obs};
+}
+
 void put_encoding(Writer* w, const StateEncoding& e) {
   for (float v : {e.pano_range_max_m, e.goal_horizon_s, e.dp_scale_m, e.v_scale_m_s, e.a_scale_m_s2,
-                  e.yaw_rate_scale_rad_s, e.c_obs_decades})
+                  e.yaw_rate_scale_rad_s, e.c_obs_decades, e.info_decades})
     w->put(v);
+  ActionMap a = e.action;
+  for (double* v : weight_fields(&a.w_min)) w->put(*v);
+  for (double* v : weight_fields(&a.w_max)) w->put(*v);
+  w->put(static_cast<std::uint8_t>(a.log_scale ? 1 : 0));
+  w->put(std::uint8_t{0});
+  w->put(static_cast<std::uint16_t>(a.hold_frames));
 }
 
 // A valid checksum says the file is what was written, not that it is sane: every scale must lie in
@@ -82,11 +93,30 @@ bool plausible_scale(float v, float lo, float hi) { return std::isfinite(v) && v
 
 bool get_encoding(Reader* r, StateEncoding* e) {
   float* f[] = {&e->pano_range_max_m, &e->goal_horizon_s, &e->dp_scale_m, &e->v_scale_m_s, &e->a_scale_m_s2,
-                &e->yaw_rate_scale_rad_s, &e->c_obs_decades};
+                &e->yaw_rate_scale_rad_s, &e->c_obs_decades, &e->info_decades};
   bool ok = true;
   for (float* v : f) {
     *v = r->get<float>();
     ok = ok && plausible_scale(*v, 1e-3f, 1e5f);
+  }
+  return ok;
+}
+
+// The action map: bounds finite, ordered, within 1e-6..1e6 (positive for a log scale), a hold of
+// 1..kHoldFramesMax frames.
+bool get_action_map(Reader* r, ActionMap* a) {
+  auto lo = weight_fields(&a->w_min), hi = weight_fields(&a->w_max);
+  for (double* v : lo) *v = r->get<double>();
+  for (double* v : hi) *v = r->get<double>();
+  const std::uint8_t log_scale = r->get<std::uint8_t>(), reserved = r->get<std::uint8_t>();
+  const std::uint16_t hold = r->get<std::uint16_t>();
+  a->log_scale = log_scale == 1;
+  a->hold_frames = hold;
+  bool ok = log_scale <= 1 && reserved == 0 && hold >= 1 && hold <= kHoldFramesMax;
+  for (std::size_t i = 0; i < lo.size(); ++i) {
+    const double l = *lo[i], h = *hi[i];
+    ok = ok && std::isfinite(l) && std::isfinite(h) && l < h && std::fabs(l) <= 1e6 && std::fabs(h) <= 1e6 &&
+         (!a->log_scale || l >= 1e-6);
   }
   return ok;
 }
@@ -119,6 +149,10 @@ Status get_header(Reader* r, PolicyFileKind kind, std::size_t expected, StateEnc
   const auto version = r->get<std::uint16_t>();
   const auto k = r->get<std::uint16_t>();
   const auto total = r->get<std::uint32_t>();
+  if (version == 1)
+    return fail(Status::kInvalidArgument,
+                "policy file version 1 (20 state inputs, linear actions): this build reads version 2; retrain "
+                "(aware train) or use a policy written by this build");
   if (version != kPolicyFileVersion) return fail(Status::kInvalidArgument, "unsupported policy file version");
   if (k != static_cast<std::uint16_t>(kind))
     return fail(Status::kInvalidArgument,
@@ -137,9 +171,12 @@ Status get_header(Reader* r, PolicyFileKind kind, std::size_t expected, StateEnc
     const auto act = r->get<std::uint8_t>(), bits = r->get<std::uint8_t>();
     if (r->get<std::uint16_t>() != 0) return fail(Status::kCorrupt, "a reserved field is not zero");
     if (in != s.in || out != s.out || act != static_cast<std::uint8_t>(s.act) || bits != s.in_bits)
-      return fail(Status::kInvalidArgument, "network shape differs from this build (3200-128 | 148-256-256-128-5)");
+      return fail(Status::kInvalidArgument, "network shape differs from this build (3200-128 | 161-256-256-128-5)");
   }
   if (!get_encoding(r, enc)) return fail(Status::kCorrupt, "a state encoding scale is outside 1e-3..1e5 or not finite");
+  if (!get_action_map(r, &enc->action))
+    return fail(Status::kCorrupt, "the action map is not sane (bounds finite, ordered, positive on a log scale; "
+                                  "hold 1..100 frames)");
   if (r->size != expected) return fail(Status::kCorrupt, "file size differs from the network's");
   return Status::kOk;
 }

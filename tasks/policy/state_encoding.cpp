@@ -1,5 +1,6 @@
 #include "tasks/policy/state_encoding.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace aware::tasks::policy {
@@ -51,7 +52,25 @@ Status encode_state(const StateEncoding& enc, const PolicyObservation& obs, Poli
     if (obs.c_obs_valid && !okj) ++bad;
     out->state[static_cast<std::size_t>(k++)] = okj ? static_cast<float>(std::log10(cj / c0)) : 0.0f;
   }
-  static_assert(3 + 3 + 3 + 2 + 1 + kCobsInputs == kStateInputs, "state layout");
+  // Coverage: the unknown share of each offset's view (0 without a sweep: nothing to say).
+  for (int j = 0; j < kCobsInputs; ++j) {
+    const double u = obs.c_obs_valid ? obs.unknown_cobs[static_cast<std::size_t>(j)] : 0.0;
+    out->state[static_cast<std::size_t>(k++)] = static_cast<float>(std::clamp(finite_or_zero(u, &bad), 0.0f, 1.0f));
+  }
+  // The LIO's weakest position information, in decades, with a flag for "reported".
+  const bool info = obs.information_known && std::isfinite(obs.position_info_min);
+  if (obs.information_known && !info) ++bad;
+  out->state[static_cast<std::size_t>(k++)] = info ? 1.0f : 0.0f;
+  out->state[static_cast<std::size_t>(k++)] =
+      info ? static_cast<float>(std::log10(std::max(obs.position_info_min, 1.0)) / enc.info_decades) : 0.0f;
+  // The sweep's best heading (sin, cos of its offset) and its gain log10(J(current) / J(best)).
+  const bool best = ok && std::isfinite(obs.best_yaw_body_rad) && std::isfinite(obs.j_best) && obs.j_best > 0.0;
+  if (ok && !best) ++bad;
+  out->state[static_cast<std::size_t>(k++)] = best ? static_cast<float>(std::sin(obs.best_yaw_body_rad)) : 0.0f;
+  out->state[static_cast<std::size_t>(k++)] = best ? static_cast<float>(std::cos(obs.best_yaw_body_rad)) : 1.0f;
+  out->state[static_cast<std::size_t>(k++)] =
+      best ? static_cast<float>(std::max(0.0, std::log10(c0 / obs.j_best)) / enc.c_obs_decades) : 0.0f;
+  static_assert(3 + 3 + 3 + 2 + 1 + 2 * kCobsInputs + 2 + 3 == kStateInputs, "state layout");
   if (nonfinite != nullptr) *nonfinite += bad;
   return bad > 0 ? Status::kDegraded : Status::kOk;
 }

@@ -306,7 +306,7 @@ TEST_CASE("method aware flies a policy file calibrated on states recorded in fli
   CHECK(q::evaluate(*fp, *qp, states).max_abs_err <= 0.02);
   const std::string file = "/tmp/aware_test_sil_policy.int8";
   REQUIRE(q::write_quant_policy(file, *qp, tasks::policy::StateEncoding{}, &error));
-  // 3. Fly it: the weights come from the network every frame.
+  // 3. Fly it: the weights come from the network, one decision every hold_frames frames.
   sil::SilConfig c = flight("aware", "", 5.0 * kScale);
   c.policy_file = file;
   const auto rc = sil::run_sil(c, &error);
@@ -314,10 +314,15 @@ TEST_CASE("method aware flies a policy file calibrated on states recorded in fli
   REQUIRE(rc == 0);
   check_outputs(c);
   const std::string m = slurp(c.out_dir + "/metrics.json");
-  CHECK(field(m, "policy_inferences") > 20);
+  const double decisions = field(m, "policy_inferences"), held = field(m, "policy_held_frames");
+  const int hold = tasks::policy::ActionMap{}.hold_frames;
+  CHECK(decisions + held > 20);
+  CHECK(held >= (hold - 1) * (decisions - 1));
+  CHECK(held <= (hold - 1) * decisions);
+  const models::VehicleModel vm{};
   CHECK(field(m, "lambda_obs_mean") != Approx(500.0));
-  CHECK(field(m, "lambda_obs_mean") >= 0.0);
-  CHECK(field(m, "lambda_obs_mean") <= 2000.0);
+  CHECK(field(m, "lambda_obs_mean") >= vm.weights_min.lambda_obs);
+  CHECK(field(m, "lambda_obs_mean") <= vm.weights_max.lambda_obs);
   // 4. A corrupt policy file is refused with its reason.
   {
     std::fstream f(file, std::ios::in | std::ios::out | std::ios::binary);

@@ -75,6 +75,8 @@ TEST_CASE("PPO loss gradient matches finite differences in every parameter block
   net.actor[3].W *= 30.0;
   PpoConfig cfg;
   cfg.ent_coef = 0.05;  // large enough that its gradient shows
+  cfg.mean_bound = 0.5;
+  cfg.mean_bound_coef = 0.05;
   const MiniBatch m = random_batch(net, 16, rng);
   (void)loss_of(net, m, cfg);
   auto params = net.params();
@@ -91,6 +93,12 @@ TEST_CASE("PPO loss gradient matches finite differences in every parameter block
   }
   CHECK(clipped_samples > 0);  // the clipped branch is exercised
   CHECK(clipped_samples < 16);
+  {
+    // Some pre-squash means lie beyond the bound, so the penalty's gradient is checked too.
+    Mat<double> mean, value;
+    net.forward(m.pano, m.state, &mean, &value);
+    CHECK(mean.cwiseAbs().maxCoeff() > cfg.mean_bound);
+  }
   for (std::size_t b = 0; b < params.size(); ++b) {
     for (Eigen::Index i = 0; i < params[b].size; i += std::max<Eigen::Index>(1, params[b].size / 7)) {
       double& w = params[b].value[i];
@@ -371,4 +379,59 @@ TEST_CASE("Training draws every family, the ones where the weight matters more o
   CHECK(lowest == 1.0);  // spine: every static weight flies it alike
   CHECK(default_scene_weight("building") > 2.0 * default_scene_weight("spine"));
   CHECK(default_scene_weight("map:/some/map.pcd") == 1.0);
+}
+
+TEST_CASE("Behaviour cloning: its gradient matches finite differences and the clone reaches the oracle", "[train]") {
+  std::mt19937 rng(3);
+  ActorCritic<double> net;
+  net.init(tiny_dims(), -1.0, rng);
+  for (auto& p : net.params()) {  // non-zero biases: no ReLU sits exactly on its kink
+    std::normal_distribution<double> g(0.0, 0.05);
+    for (Eigen::Index i = 0; i < p.size; ++i) p.value[i] += g(rng);
+  }
+  MiniBatch m = random_batch(net, 32, rng);
+  // The oracle: a fixed function of the state (as the rule is), pre-squash.
+  for (int i = 0; i < 32; ++i) {
+    m.action(0, i) = 0.8 * m.state(0, i) - 0.3;
+    m.action(1, i) = std::atanh(0.9) * (m.state(1, i) > 0.0 ? 1.0 : -1.0);
+  }
+  const auto bc_loss = [&] {
+    UpdateStats st;
+    net.zero_grad();
+    return bc_loss_and_grad(net, m.pano, m.state, m.action, m.ret, 0.6, &st);
+  };
+  (void)bc_loss();
+  auto params = net.params();
+  std::vector<std::vector<double>> analytic;
+  for (auto& p : params) analytic.emplace_back(p.grad, p.grad + p.size);
+  int checked = 0;
+  for (std::size_t b = 0; b + 1 < params.size(); ++b) {  // every block but log_std (no gradient)
+    for (Eigen::Index i = 0; i < params[b].size; i += std::max<Eigen::Index>(1, params[b].size / 5)) {
+      double& w = params[b].value[i];
+      const double w0 = w, h = 1e-6;
+      w = w0 + h;
+      const double lp = bc_loss();
+      w = w0 - h;
+      const double lm = bc_loss();
+      w = w0;
+      CHECK(analytic[b][static_cast<std::size_t>(i)] == Approx((lp - lm) / (2 * h)).margin(1e-6).epsilon(1e-4));
+      ++checked;
+    }
+  }
+  CHECK(checked > 30);
+  CHECK(analytic.back()[0] == 0.0);
+  // Fitted with the update the trainer runs (clone = true), the actions approach the oracle's.
+  Adam<double> opt;
+  opt.init(net.params());
+  PpoConfig cfg;
+  cfg.batch = 32;
+  cfg.epochs = 1;
+  const double before = bc_loss();
+  UpdateStats last;
+  for (int k = 0; k < 400; ++k)
+    last = ppo_update(net, opt, m.pano, m.state, m.action, m.old_logp, m.adv, m.ret, m.ret, cfg, 3e-3, rng, true);
+  const double after = bc_loss();
+  INFO("before " << before << " after " << after);
+  CHECK(after < 0.05 * before);
+  CHECK(last.pg_loss < 0.05);  // the imitation error
 }

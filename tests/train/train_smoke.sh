@@ -1,21 +1,30 @@
 #!/bin/sh
-# aware train end to end: two updates on short flights, a resume that goes on counting, then the
-# checkpoint through aware quantize into a policy that aware sim flies; the training plot.
+# aware train end to end: a warm-start (cloning) update and a PPO update on short flights, the
+# second by a resume that goes on counting, then the checkpoint through aware quantize into a
+# policy that aware sim flies; the training plot.
 set -eu
 aware="$1"
 dir="$2"
 rollout="${3:-64}"  # 32 under the sanitizers: the same checks on half the flying
+r=$((rollout / 4))  # decisions per update; each holds 5 frames (steps are frames)
 rm -rf "$dir"
 mkdir -p "$dir"
-common="--rollout $rollout --batch $((rollout / 2)) --epochs 2 --envs 2 --episode-s $((rollout / 10)) --scenes spine,tunnel --checkpoint-every 1 --quiet"
-"$aware" train --out "$dir/run" --steps $((rollout * 2)) $common
+common="--rollout $r --batch $((r / 2)) --epochs 2 --envs 2 --episode-s 3 --scenes spine,tunnel --checkpoint-every 1 --bc-steps 1 --quiet"
+"$aware" train --out "$dir/run" --steps 1 $common
 for f in policy.f32 policy.f32.json train_log.csv episodes.csv calib.states trainer.state; do
   test -s "$dir/run/$f" || { echo "missing $f"; exit 1; }
 done
-test "$(tail -n 1 "$dir/run/train_log.csv" | cut -d, -f2)" = $((rollout * 2))
-"$aware" train --out "$dir/run" --steps $((rollout * 3)) --resume $common
-test "$(tail -n 1 "$dir/run/train_log.csv" | cut -d, -f1,2)" = "3,$((rollout * 3))"
-grep -q "\"steps\": $((rollout * 3))" "$dir/run/policy.f32.json"
+# One update; its steps are the frames flown: about 5 per decision.
+s1=$(tail -n 1 "$dir/run/train_log.csv" | cut -d, -f2)
+test "$(tail -n 1 "$dir/run/train_log.csv" | cut -d, -f1)" = 1
+test "$s1" -ge $((r * 4)) && test "$s1" -le $((r * 6))
+"$aware" train --out "$dir/run" --steps $((s1 + 1)) --resume $common
+s2=$(tail -n 1 "$dir/run/train_log.csv" | cut -d, -f2)
+test "$(tail -n 1 "$dir/run/train_log.csv" | cut -d, -f1)" = 2
+test "$s2" -gt "$s1"
+grep -q "\"steps\": $s2" "$dir/run/policy.f32.json"
+# The first update cloned the oracle (column clone), the second was PPO.
+awk -F, 'NR == 1 && $NF != "clone" { exit 1 } NR == 2 && $NF != 1 { exit 1 } NR == 3 && $NF != 0 { exit 1 }' "$dir/run/train_log.csv"
 # The learning rate follows the steps done over the paper's 3e6 (not --steps, which the resume
 # changed): a few hundred steps in, every update ran within 0.1 % of the start value.
 awk -F, 'NR > 1 && ($6 < 2.997e-4 || $6 > 3e-4) { print "update " $1 ": learning rate " $6; exit 1 }' "$dir/run/train_log.csv"

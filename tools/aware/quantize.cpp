@@ -155,7 +155,7 @@ int cmd_quantize(const std::vector<std::string>& args) {
   }
   // The manifest.
   std::ostringstream m;
-  m << "{\n  \"format\": \"AWAREPOL v1, int8 weights per output channel, int16 activations (16x8)\",\n"
+  m << "{\n  \"format\": \"AWAREPOL v" << tasks::policy::kPolicyFileVersion << ", int8 weights per output channel, int16 activations (16x8)\",\n"
     << "  \"created\": " << jstr(now_iso()) << ",\n  \"source\": " << jstr(in) << ",\n";
   const std::string training = read_text(in + ".json");
   m << "  \"training\": " << (training.empty() ? std::string("null") : training) << ",\n";

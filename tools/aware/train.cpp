@@ -19,12 +19,12 @@ const char* kUsage =
     "                   [--vf-coef C] [--ent-coef C] [--log-std-init L] [--alpha ACC,EXP,SMOOTH]\n"
     "                   [--rte-window FRAMES] [--rte-kernel log|exp[,G]|linear[,G]] [--exp-per-scan] [--sensor avia|mid70|mid360] [--checkpoint-every N]\n"
     "                   [--calib-states N] [--randomize harsh|nominal|FILE|off] [--start first-half|path-start]\n"
-    "                   [--resume] [--quiet]\n"
+    "                   [--bc-oracle rule|table:FILE|off] [--bc-steps N] [--bc-noise S] [--resume] [--quiet]\n"
     "  Trains the policy with PPO (paper, \"Training Implementation\"; the defaults are its\n"
     "  hyperparameters: 3e6 steps, rollout 1024, batch 512, 8 epochs, Adam 3e-4 -> 1e-4, gamma 0.99,\n"
     "  GAE 0.95, clip 0.2, KL 0.01, value 0.6, entropy 1e-4, 120 s episodes, rewards scaled online).\n"
     "  K worker processes (default 2) each fly the whole onboard stack in the SIL simulator (simulated\n"
-    "  clock) with the expert pilot; the policy sets the MPC weights every LiDAR frame. Scenes: a\n"
+    "  clock) with the expert pilot; the policy sets the MPC weights (held 5 frames). Scenes: a\n"
     "  comma-separated list of scene names or map:PATH (default: the eight procedural families),\n"
     "  procedural seeds drawn from [base, base + N) (default [1000, 2000): the evaluation's seeds 1, 2,\n"
     "  ... are never trained on; a map's planned path is flown only in its first half). Reward: ACC -log10(RTE / 1 cm) clipped to\n"
@@ -43,6 +43,13 @@ const char* kUsage =
     "  --calib) and trainer.state (--resume continues from it, --steps is then the new total).\n"
     "  The learning rate falls linearly from START to END over --lr-decay-steps (default 3e6, the\n"
     "  paper's run), then stays at END: it depends on the steps done, not on --steps.\n"
+    "  Steps are environment frames; the policy decides every 5 frames (its action map's hold), and\n"
+    "  gamma and the GAE lambda apply per frame (per decision: to the hold's power).\n"
+    "  Warm start (the paper's action priors): for the first --bc-steps frames (default 150000) the\n"
+    "  workers fly an oracle with noise --bc-noise (default 0.3, pre-squash) on its actions and the\n"
+    "  network is fitted to it (actor to its actions, critic to its returns), then PPO goes on.\n"
+    "  --bc-oracle rule (default: the --method rule schedule, from the policy's own state),\n"
+    "  table:FILE (lines 'scene lambda_obs': the best static weight per scene), off.\n"
     "  Then: aware quantize --in DIR/policy.f32 --calib DIR/calib.states --out models/policy/aware.int8\n";
 
 bool parse_list(const std::string& s, std::vector<std::string>* out) {
@@ -93,6 +100,14 @@ int cmd_train(const std::vector<std::string>& args) {
     };
     if (a == "--out") {
       cfg.out_dir = v;
+    } else if (a == "--bc-oracle") {
+      cfg.bc_oracle = v;
+    } else if (a == "--bc-steps") {
+      if (!count(0, 10000000000)) return 2;
+      cfg.bc_steps = static_cast<long>(x);
+    } else if (a == "--bc-noise") {
+      if (!num(0, 3)) return 2;
+      cfg.bc_noise = x;
     } else if (a == "--steps") {
       if (!count(1, 10000000000)) return 2;
       cfg.total_steps = static_cast<long>(x);

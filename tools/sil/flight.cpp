@@ -578,6 +578,7 @@ void Flight::write_metrics(const eval::ApeStats& a, bool ape_ok) const {
     << ", \"policy_load_status\": \"" << to_string(st.tasks.policy.stats().load_status) << '"'
     << ", \"policy_fallback_frames\": " << st.tasks.policy.stats().fallback_frames
     << ", \"policy_inferences\": " << st.tasks.policy.stats().inferences
+    << ", \"policy_held_frames\": " << st.tasks.policy.stats().held_frames
     << ", \"policy_nonfinite_inputs\": " << st.tasks.policy.stats().nonfinite_inputs
     << ", \"states_recorded\": " << states_.written() << ", \"clock\": \""
     << (cfg_.clock == SilClockKind::kWall ? "wall" : "sim") << '"';

@@ -93,7 +93,7 @@ struct Dense {
 
 struct NetDims {
   int pano = 40 * 80;  // the low-resolution panorama (paper: v_raw in R^3200)
-  int state = 20;      // s_int
+  int state = 33;      // s_int (tasks::policy::kStateInputs; the trainer checks)
   int enc = 128;       // s_ext = E_phi(v_raw) (paper: R^128)
   std::array<int, 3> hidden{256, 256, 128};
   int actions = 5;
@@ -101,8 +101,10 @@ struct NetDims {
 
 // Paper, "Network Architecture": the encoder E_phi (clipped to [-1, 1], as the flight network
 // has it) on the panorama, concatenated with s_int, then separate actor and critic MLPs with
-// hidden layers 256-256-128. The actor's mean goes through tanh (the actions live in [-1, 1]);
-// its standard deviation is a learned vector, independent of the state. The encoder is shared.
+// hidden layers 256-256-128. The actor's output is the mean of a Gaussian before the squash: the
+// action flown is tanh of a sample (the actions live in [-1, 1]), and the deterministic action,
+// tanh(mean), is what the flight network's tanh output layer computes. Its standard deviation is a
+// learned vector, independent of the state. The encoder is shared.
 template <typename S>
 struct ActorCritic {
   NetDims dims;
@@ -121,7 +123,7 @@ struct ActorCritic {
       critic[static_cast<std::size_t>(l)].init(in, d.hidden[static_cast<std::size_t>(l)], Act::kRelu, relu_gain, rng);
       in = d.hidden[static_cast<std::size_t>(l)];
     }
-    actor[3].init(in, d.actions, Act::kTanh, S(0.01), rng);
+    actor[3].init(in, d.actions, Act::kLinear, S(0.01), rng);
     critic[3].init(in, 1, Act::kLinear, S(1), rng);
     log_std = Vec<S>::Constant(d.actions, log_std_init);
     dlog_std = Vec<S>::Zero(d.actions);

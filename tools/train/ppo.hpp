@@ -3,7 +3,13 @@
 // an entropy bonus, Adam with a linearly decaying learning rate, a KL limit that ends the epochs
 // early, and rewards scaled online by the standard deviation of the discounted return (Welford).
 // The defaults are the paper's hyperparameters; the loss and its gradient follow the usual
-// Gaussian-policy PPO (as Stable-Baselines3 computes it).
+// Gaussian-policy PPO (as Stable-Baselines3 computes it), on a squashed Gaussian: the rollout keeps
+// the pre-squash sample u and the environment flies tanh(u). The log-probability of the flown action
+// is log N(u) - sum log(1 - tanh(u)^2); the correction depends on u alone, so it cancels in PPO's
+// ratio and the ratio is computed on u. No clipping after sampling: every flown action is one the
+// network's distribution gave, and the deterministic action tanh(mean) lies inside what it trained
+// on (a clipped Gaussian drifted its mean past the bound, where tanh saturated and the gradient
+// vanished).
 #pragma once
 
 #include <algorithm>
@@ -32,8 +38,26 @@ struct PpoConfig {
   double lr_start = 3e-4, lr_end = 1e-4;
   double lr_decay_steps = 3e6;
   double max_grad_norm = 0.5;
-  double log_std_init = -1.0;  // exploration: sigma = 0.37 of the action range's half-width
+  double log_std_init = -1.0;  // exploration: sigma = 0.37 in pre-squash units
+  // A quadratic penalty on pre-squash means beyond +-mean_bound (tanh(3) = 0.995): past it the
+  // flown actions no longer differ, so nothing else would pull a drifting mean back.
+  double mean_bound = 3.0;
+  double mean_bound_coef = 0.01;
 };
+
+// The penalty above for one minibatch: adds its gradient into dmean (scaled by inv_b), returns it.
+template <typename S>
+double mean_bound_penalty(const Mat<S>& mean, double bound, double coef, S inv_b, Mat<S>* dmean) {
+  double pen = 0.0;
+  for (Eigen::Index i = 0; i < mean.cols(); ++i)
+    for (Eigen::Index j = 0; j < mean.rows(); ++j) {
+      const S m = mean(j, i), over = std::abs(m) - S(bound);
+      if (over <= S(0)) continue;
+      pen += coef * static_cast<double>(over * over);
+      (*dmean)(j, i) += S(2 * coef) * over * (m > S(0) ? S(1) : S(-1)) * inv_b;
+    }
+  return pen * static_cast<double>(inv_b);
+}
 
 inline double learning_rate(const PpoConfig& c, double steps_done) {
   const double frac = c.lr_decay_steps > 0.0 ? std::min(1.0, std::max(0.0, steps_done / c.lr_decay_steps)) : 1.0;
@@ -136,6 +160,7 @@ double ppo_loss_and_grad(ActorCritic<S>& net, const Mat<S>& pano, const Mat<S>& 
     vl += static_cast<double>(e * e);
     dvalue(0, i) = S(cfg.vf_coef) * S(2) * e * inv_b;
   }
+  const double pen = mean_bound_penalty(mean, cfg.mean_bound, cfg.mean_bound_coef, inv_b, &dmean);
   // Entropy of the diagonal Gaussian: sum(log_std) + A (0.5 + 0.5 log 2 pi); its loss is -H.
   const double entropy = static_cast<double>(net.log_std.sum()) + static_cast<double>(A) * (0.5 + static_cast<double>(half_log_2pi));
   net.dlog_std.array() -= S(cfg.ent_coef);
@@ -147,7 +172,27 @@ double ppo_loss_and_grad(ActorCritic<S>& net, const Mat<S>& pano, const Mat<S>& 
   st->entropy += entropy;
   st->approx_kl += kl / static_cast<double>(B);
   st->clip_frac += clipped / static_cast<double>(B);
-  return pg + cfg.vf_coef * vl - cfg.ent_coef * entropy;
+  return pg + cfg.vf_coef * vl - cfg.ent_coef * entropy + pen;
+}
+
+// Behaviour cloning (the warm start, paper's "action priors"): the squared error of the pre-squash
+// mean against the oracle's pre-squash action, plus the value loss on the oracle's returns, so PPO
+// starts from the oracle's behaviour with a critic that knows what it earns.
+template <typename S>
+double bc_loss_and_grad(ActorCritic<S>& net, const Mat<S>& pano, const Mat<S>& state, const Mat<S>& target,
+                        const Vec<S>& ret, double vf_coef, UpdateStats* st) {
+  Mat<S> mean, value;
+  net.forward(pano, state, &mean, &value);
+  const S inv_b = S(1) / static_cast<S>(pano.cols());
+  const Mat<S> e = mean - target;
+  const Mat<S> dmean = S(2) * inv_b * e;
+  const Mat<S> ev = value - ret.transpose();
+  const Mat<S> dvalue = S(2 * vf_coef) * inv_b * ev;
+  net.backward(dmean, dvalue);
+  const double pl = static_cast<double>(e.squaredNorm() * inv_b), vl = static_cast<double>(ev.squaredNorm() * inv_b);
+  st->pg_loss += pl;  // the imitation error, in the policy-loss column
+  st->v_loss += vl;
+  return pl + vf_coef * vl;
 }
 
 // The approximate KL of a minibatch under the current network (no gradient).
@@ -164,11 +209,13 @@ double approx_kl(ActorCritic<S>& net, const Mat<S>& pano, const Mat<S>& state, c
   return kl / static_cast<double>(pano.cols());
 }
 
-// One PPO update on a rollout (columns are transitions). Returns the averaged statistics.
+// One PPO update on a rollout (columns are transitions), or with `clone` one behaviour-cloning
+// update on the same minibatches (no KL limit). Returns the averaged statistics.
 template <typename S>
 UpdateStats ppo_update(ActorCritic<S>& net, Adam<S>& opt, const Mat<S>& pano, const Mat<S>& state,
                        const Mat<S>& action, const Vec<S>& old_logp, const Vec<S>& adv_raw, const Vec<S>& ret,
-                       const Vec<S>& old_value, const PpoConfig& cfg, double lr, std::mt19937& rng) {
+                       const Vec<S>& old_value, const PpoConfig& cfg, double lr, std::mt19937& rng,
+                       bool clone = false) {
   UpdateStats st;
   const int n = static_cast<int>(pano.cols());
   const int b = std::min(cfg.batch, n);
@@ -196,7 +243,11 @@ UpdateStats ppo_update(ActorCritic<S>& net, Adam<S>& opt, const Mat<S>& pano, co
       madv = ((madv.array() - mu) / (sd + S(1e-8))).matrix();
       net.zero_grad();
       UpdateStats part;
-      ppo_loss_and_grad(net, mp, ms, ma, mlp, madv, mret, cfg, &part);
+      if (clone) {
+        bc_loss_and_grad(net, mp, ms, ma, mret, cfg.vf_coef, &part);  // `action` holds the oracle's targets
+      } else {
+        ppo_loss_and_grad(net, mp, ms, ma, mlp, madv, mret, cfg, &part);
+      }
       // The KL limit: stop before stepping on a minibatch that already went too far.
       if (cfg.target_kl > 0.0 && part.approx_kl > 1.5 * cfg.target_kl) {
         st.kl_stop = true;

@@ -5,7 +5,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstring>
@@ -21,6 +23,8 @@
 #include "models/vehicle.hpp"
 #include "tasks/mpc/mpc.hpp"
 #include "tasks/policy/mlp.hpp"
+#include "tasks/policy/state_encoding.hpp"
+#include "tasks/policy/weight_rule.hpp"
 #include "tools/quantize/states_io.hpp"
 #include "tools/sim/planner.hpp"
 #include "tools/sim/scenes.hpp"
@@ -33,6 +37,31 @@ namespace aware::tools::train {
 namespace {
 
 namespace pol = tasks::policy;
+static_assert(NetDims{}.state == pol::kStateInputs, "the trainer's network and the flight network's state differ");
+
+// The rule baseline's lambda_obs (tasks/policy/weight_rule.hpp) from the encoded state: the
+// oracle a worker clones, computed from what the policy itself sees.
+double rule_lambda_from_state(const pol::PolicyInput& in, const pol::StateEncoding& enc) {
+  const auto& s = in.state;
+  tasks::WeightRuleInput r;
+  r.information_known = s[28] > 0.5f;
+  r.position_info_min = std::pow(10.0, static_cast<double>(s[29]) * enc.info_decades);
+  r.sweep_valid = s[12] != 0.0f;
+  r.j_current = std::pow(10.0, static_cast<double>(s[12]) * enc.c_obs_decades);
+  r.j_best = r.j_current / std::pow(10.0, static_cast<double>(s[32]) * enc.c_obs_decades);
+  r.unknown_current = s[20];
+  return tasks::WeightRule::schedule(tasks::WeightRuleConfig{}, r);
+}
+
+// The pre-squash actions that fly the default weights with this lambda_obs.
+std::array<float, pol::kActions> oracle_u(double lambda_obs, const pol::ActionMap& m) {
+  models::MpcWeights w{};
+  w.lambda_obs = lambda_obs;
+  const auto a = tasks::actions_from_weights(w, m.w_min, m.w_max, m.log_scale);
+  std::array<float, pol::kActions> u{};
+  for (int j = 0; j < pol::kActions; ++j) u[static_cast<std::size_t>(j)] = static_cast<float>(std::atanh(std::clamp(a[static_cast<std::size_t>(j)], -0.995, 0.995)));
+  return u;
+}
 
 constexpr int kMaxEpisodes = 64;  // per worker and rollout
 
@@ -49,6 +78,7 @@ struct EpisodeRecord {
 
 // What a worker reports with its rollout share (plain data in shared memory).
 struct SegHeader {
+  std::int32_t clone = 0;  // set by the trainer: this rollout flies the oracle (warm start)
   std::int32_t steps = 0;
   float last_value = 0.0f;
   std::int32_t episodes = 0;
@@ -165,6 +195,7 @@ class Worker final : public sil::SilHooks {
     std::uniform_int_distribution<int> pick_seed(0, std::max(0, cfg_.scene_seeds - 1));
     for (;;) {
       const std::size_t si = pick_scene(rng_);
+      scene_index_ = si;
       const std::uint64_t seed = cfg_.scene_seed_base + static_cast<std::uint64_t>(pick_seed(rng_));
       sil::SilConfig sc;
       sc.scene = scenes_[si];
@@ -230,19 +261,27 @@ class Worker final : public sil::SilHooks {
     }
     const int t = seg_.h->steps;
     std::normal_distribution<float> n01(0.0f, 1.0f);
-    Vec<float> a(pol::kActions);
-    for (int j = 0; j < pol::kActions; ++j) a(j) = mean(j, 0) + std::exp(net_.log_std(j)) * n01(rng_);
+    Vec<float> u(pol::kActions);  // pre-squash: the flown action is tanh(u) (tools/train/ppo.hpp)
+    if (seg_.h->clone != 0) {
+      // Warm start: the oracle's action is the target; the flown one carries noise around it.
+      const std::array<float, pol::kActions> target = oracle_u(oracle_lambda(in), enc_.action);
+      for (int j = 0; j < pol::kActions; ++j) {
+        seg_.action[t * pol::kActions + j] = target[static_cast<std::size_t>(j)];
+        u(j) = target[static_cast<std::size_t>(j)] + static_cast<float>(cfg_.bc_noise) * n01(rng_);
+      }
+      seg_.logp[t] = 0.0f;
+    } else {
+      for (int j = 0; j < pol::kActions; ++j) u(j) = mean(j, 0) + std::exp(net_.log_std(j)) * n01(rng_);
+      for (int j = 0; j < pol::kActions; ++j) seg_.action[t * pol::kActions + j] = u(j);
+      seg_.logp[t] = gaussian_log_prob<float>(u, mean.col(0), net_.log_std);
+    }
     std::copy(in.pano.begin(), in.pano.end(), seg_.pano + static_cast<std::size_t>(t) * pol::kPanoInputs);
     std::copy(in.state.begin(), in.state.end(), seg_.state + static_cast<std::size_t>(t) * pol::kStateInputs);
-    for (int j = 0; j < pol::kActions; ++j) seg_.action[t * pol::kActions + j] = a(j);
-    seg_.logp[t] = gaussian_log_prob<float>(a, mean.col(0), net_.log_std);
     seg_.value[t] = value(0, 0);
     seg_.reward[t] = 0.0f;
     pending_ = true;
-    // The environment takes the sample clipped to the action box (the log-probability is the
-    // unclipped sample's, as PPO implementations do).
-    for (int j = 0; j < pol::kActions; ++j) (*actions)[static_cast<std::size_t>(j)] = std::clamp(a(j), -1.0f, 1.0f);
-    if (++acts_ % 25 == 0 && seg_.h->calib < lay_.calib) {
+    for (int j = 0; j < pol::kActions; ++j) (*actions)[static_cast<std::size_t>(j)] = std::tanh(u(j));
+    if (++acts_ % 5 == 0 && seg_.h->calib < lay_.calib) {  // every 5 decisions: every 25 frames
       const int c = seg_.h->calib++;
       std::copy(in.pano.begin(), in.pano.end(), seg_.calib_pano + static_cast<std::size_t>(c) * pol::kPanoInputs);
       std::copy(in.state.begin(), in.state.end(), seg_.calib_state + static_cast<std::size_t>(c) * pol::kStateInputs);
@@ -301,7 +340,14 @@ class Worker final : public sil::SilHooks {
     e.diverged = terminated_ || json_number(m, "diverged") == 1.0 ? 1 : 0;
   }
 
+  double oracle_lambda(const pol::PolicyInput& in) const {
+    if (!cfg_.bc_table.empty()) return cfg_.bc_table[scene_index_];
+    return rule_lambda_from_state(in, enc_);
+  }
+
   const TrainConfig& cfg_;
+  const pol::StateEncoding enc_{};  // what the worker's policy task encodes with (no file loaded)
+  std::size_t scene_index_ = 0;
   const std::vector<std::string>& scenes_;
   const std::vector<std::string>& path_files_;
   const std::vector<double>& start_max_m_;
@@ -337,7 +383,8 @@ void export_policy(ActorCritic<float>& net, pol::FloatPolicy* fp) {
 }
 
 struct TrainerState {
-  long steps = 0, updates = 0, episodes = 0;
+  long steps = 0, updates = 0, episodes = 0;  // steps: environment frames
+  long decisions = 0;                         // transitions (one per hold)
   double wall_s = 0.0;
 };
 
@@ -351,7 +398,7 @@ bool write_state(const std::string& path, ActorCritic<float>& net, Adam<float>& 
   }
   const std::int64_t n = net.param_count();
   std::vector<float> buf(static_cast<std::size_t>(n));
-  const std::int64_t head[6] = {n, ts.steps, ts.updates, ts.episodes, opt.steps(), 0};
+  const std::int64_t head[6] = {n, ts.steps, ts.updates, ts.episodes, opt.steps(), ts.decisions};
   const double dh[4] = {rms.mean(), rms.m2(), rms.count(), ts.wall_s};
   bool ok = std::fwrite("AWTRAIN1", 1, 8, f) == 8 && std::fwrite(head, sizeof head, 1, f) == 1 &&
             std::fwrite(dh, sizeof dh, 1, f) == 1;
@@ -397,6 +444,7 @@ bool read_state(const std::string& path, ActorCritic<float>& net, Adam<float>& o
   ts->updates = head[2];
   ts->episodes = head[3];
   opt.set_steps(head[4]);
+  ts->decisions = head[5];
   rms.set(dh[0], dh[1], dh[2]);
   ts->wall_s = dh[3];
   return true;
@@ -424,7 +472,10 @@ bool write_checkpoint(const TrainConfig& cfg, const std::vector<std::string>& sc
     << ts.steps << ", \"updates\": " << ts.updates << ", \"episodes\": " << ts.episodes
     << ", \"wall_s\": " << ts.wall_s << ", \"total_steps_planned\": " << cfg.total_steps << ", \"envs\": " << cfg.envs
     << ", \"episode_s\": " << cfg.episode_s << ", \"seed\": " << cfg.seed << ", \"start\": \"" << (cfg.random_start ? "first-half" : "path-start") << "\"" << ", \"randomize\": \"" << cfg.randomize
-    << "\", \"scenes\": [";
+    << "\", \"decisions\": " << ts.decisions << ", \"hold_frames\": " << pol::ActionMap{}.hold_frames
+    << ", \"log_scale_actions\": " << (pol::ActionMap{}.log_scale ? "true" : "false")
+    << ", \"action_space\": \"squashed Gaussian\", \"bc_oracle\": \"" << cfg.bc_oracle << "\", \"bc_steps\": " << cfg.bc_steps
+    << ", \"bc_noise\": " << cfg.bc_noise << ", \"scenes\": [";
   for (std::size_t i = 0; i < scenes.size(); ++i) m << (i ? ", " : "") << '"' << scenes[i] << '"';
   m << "], \"scene_weights\": [";
   const std::vector<double> w = scene_weights(cfg, scenes);
@@ -479,6 +530,38 @@ int run_training(const TrainConfig& cfg_in, std::string* error) {
       return 2;
     }
   }
+  if (cfg.bc_oracle.rfind("table:", 0) == 0) {
+    const std::string path = cfg.bc_oracle.substr(6);
+    std::ifstream f(path);
+    if (!f) {
+      *error = "--bc-oracle: cannot open " + path;
+      return 2;
+    }
+    std::vector<std::pair<std::string, double>> rows;
+    std::string line;
+    for (int no = 1; std::getline(f, line); ++no) {
+      if (line.empty() || line[0] == '#') continue;
+      std::istringstream ls(line);
+      std::string name, extra;
+      double lambda = 0.0;
+      if (!(ls >> name >> lambda) || (ls >> extra) || !std::isfinite(lambda) || lambda <= 0.0 || lambda > 1e6) {
+        *error = "--bc-oracle: " + path + ":" + std::to_string(no) + ": expected 'scene lambda_obs' (0 < lambda <= 1e6), got '" + line + "'";
+        return 2;
+      }
+      rows.emplace_back(name, lambda);
+    }
+    for (const std::string& sc : scenes) {
+      const auto it = std::find_if(rows.begin(), rows.end(), [&](const auto& r) { return r.first == sc; });
+      if (it == rows.end()) {
+        *error = "--bc-oracle: " + path + " has no lambda_obs for scene '" + sc + "'";
+        return 2;
+      }
+      cfg.bc_table.push_back(it->second);
+    }
+  } else if (cfg.bc_oracle != "rule" && cfg.bc_oracle != "off") {
+    *error = "--bc-oracle must be rule, table:FILE or off, got '" + cfg.bc_oracle + "'";
+    return 2;
+  }
   std::error_code ec;
   std::filesystem::create_directories(cfg.out_dir + "/workers", ec);
   if (ec) {
@@ -532,14 +615,17 @@ int run_training(const TrainConfig& cfg_in, std::string* error) {
   Adam<float> opt;
   opt.init(net.params());
   TrainerState ts;
-  RewardScaler scaler(cfg.envs, cfg.ppo.gamma);
+  // Per decision (TrainConfig: steps and transitions).
+  const int hold = pol::ActionMap{}.hold_frames;
+  const double gamma = std::pow(cfg.ppo.gamma, hold), gae_lambda = std::pow(cfg.ppo.gae_lambda, hold);
+  RewardScaler scaler(cfg.envs, gamma);
   if (cfg.resume) {
     if (!read_state(cfg.out_dir + "/trainer.state", net, opt, &ts, scaler.stats(), error)) return 2;
   } else {
     // Start from the static weights (the paper warms up from expert behaviour): the output bias
     // puts the initial mean action at models::MpcWeights' defaults, which fly every scene.
-    const models::VehicleModel vm{};
-    const auto a0 = tasks::actions_from_weights(models::MpcWeights{}, vm.weights_min, vm.weights_max);
+    const pol::ActionMap m{};
+    const auto a0 = tasks::actions_from_weights(models::MpcWeights{}, m.w_min, m.w_max, m.log_scale);
     for (int j = 0; j < pol::kActions; ++j)
       net.actor[3].b(j) = static_cast<float>(std::atanh(std::clamp(a0[static_cast<std::size_t>(j)], -0.95, 0.95)));
   }
@@ -557,7 +643,9 @@ int run_training(const TrainConfig& cfg_in, std::string* error) {
   }
   auto* shm = static_cast<std::uint8_t*>(mem);
   net.flatten(reinterpret_cast<float*>(shm));
+  const auto cloning = [&](long steps) { return cfg.bc_oracle != "off" && steps < cfg.bc_steps; };
   for (int k = 0; k < cfg.envs; ++k) new (lay.segment(shm, k).h) SegHeader();
+  for (int k = 0; k < cfg.envs; ++k) lay.segment(shm, k).h->clone = cloning(ts.steps) ? 1 : 0;
 
   // The workers.
   std::signal(SIGPIPE, SIG_IGN);
@@ -601,7 +689,7 @@ int run_training(const TrainConfig& cfg_in, std::string* error) {
   if (fresh_log) {
     log << "update,steps,episodes,wall_s,steps_per_s,lr,ep_return_mean,ep_ape_rmse_mean,r_acc_mean,r_exp_mean,"
            "r_smooth_mean,rte_mean_m,pg_loss,v_loss,entropy,approx_kl,clip_frac,explained_var,grad_norm,std_mean,"
-           "epochs_run,kl_stop\n";
+           "epochs_run,kl_stop,decisions,clone\n";
     eplog << "episode,update,worker,scene,seed,steps,return,ape_rmse_m,lambda_obs_mean,yaw_rate_abs_mean,path_m,"
              "collisions,diverged,start_along_m\n";
   }
@@ -634,6 +722,7 @@ int run_training(const TrainConfig& cfg_in, std::string* error) {
   const double wall0 = ts.wall_s;
   int status = 0;
   while (ts.steps < cfg.total_steps) {
+    const bool clone = lay.segment(shm, 0).h->clone != 0;  // what this rollout flew
     // Wait for every worker's share.
     bool lost = false;
     for (int k = 0; k < cfg.envs; ++k) {
@@ -656,9 +745,10 @@ int run_training(const TrainConfig& cfg_in, std::string* error) {
       const Segment g = lay.segment(shm, k);
       for (int t = 0; t < T; ++t) {
         rew[static_cast<std::size_t>(t)] =
-            static_cast<float>(scaler.scale(k, g.reward[t], g.done[t] != 0) + cfg.ppo.gamma * g.bootstrap[t]);
+            static_cast<float>(scaler.scale(k, g.reward[t], g.done[t] != 0) + gamma * g.bootstrap[t]);
       }
-      gae(rew.data(), g.value, g.done, T, g.h->last_value, cfg.ppo.gamma, cfg.ppo.gae_lambda, a.data(), r.data());
+      // Cloning fits the critic to the oracle's Monte Carlo returns (lambda 1).
+      gae(rew.data(), g.value, g.done, T, g.h->last_value, gamma, clone ? 1.0 : gae_lambda, a.data(), r.data());
       const int o = k * T;
       pano.middleCols(o, T) = Eigen::Map<const Mat<float>>(g.pano, pol::kPanoInputs, T);
       state.middleCols(o, T) = Eigen::Map<const Mat<float>>(g.state, pol::kStateInputs, T);
@@ -687,8 +777,9 @@ int run_training(const TrainConfig& cfg_in, std::string* error) {
     }
     eplog.flush();
     const double lr = learning_rate(cfg.ppo, static_cast<double>(ts.steps));
-    last = ppo_update(net, opt, pano, state, action, logp, adv, ret, value, cfg.ppo, lr, rng);
-    ts.steps += N;
+    last = ppo_update(net, opt, pano, state, action, logp, adv, ret, value, cfg.ppo, lr, rng, clone);
+    ts.steps += frames;
+    ts.decisions += N;
     ++ts.updates;
     ts.wall_s = wall0 + std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
     auto mean_of = [](const std::deque<double>& d) {
@@ -702,12 +793,13 @@ int run_training(const TrainConfig& cfg_in, std::string* error) {
         << mean_of(recent_ret) << ',' << mean_of(recent_ape) << ',' << sum_acc * f << ',' << sum_exp * f << ','
         << sum_smooth * f << ',' << sum_rte * f << ',' << last.pg_loss << ',' << last.v_loss << ',' << last.entropy
         << ',' << last.approx_kl << ',' << last.clip_frac << ',' << last.explained_var << ',' << last.grad_norm << ','
-        << net.log_std.array().exp().mean() << ',' << last.epochs_run << ',' << (last.kl_stop ? 1 : 0) << '\n';
+        << net.log_std.array().exp().mean() << ',' << last.epochs_run << ',' << (last.kl_stop ? 1 : 0) << ','
+        << ts.decisions << ',' << (clone ? 1 : 0) << '\n';
     log.flush();
     if (!cfg.quiet) {
-      std::printf("update %ld  steps %ld/%ld  episodes %ld  reward/step %.3f  ape %.3f m  r_acc %.3f r_exp %.3f "
+      std::printf("%s %ld  steps %ld/%ld  episodes %ld  reward/step %.3f  ape %.3f m  r_acc %.3f r_exp %.3f "
                   "r_smooth %.3f  kl %.4f clip %.2f ev %.2f std %.3f  %.1f steps/s\n",
-                  ts.updates, ts.steps, cfg.total_steps, ts.episodes, mean_of(recent_ret), mean_of(recent_ape),
+                  clone ? "clone" : "update", ts.updates, ts.steps, cfg.total_steps, ts.episodes, mean_of(recent_ret), mean_of(recent_ape),
                   sum_acc * f, sum_exp * f, sum_smooth * f, last.approx_kl, last.clip_frac, last.explained_var,
                   static_cast<double>(net.log_std.array().exp().mean()), sps);
       std::fflush(stdout);
@@ -726,6 +818,7 @@ int run_training(const TrainConfig& cfg_in, std::string* error) {
     net.flatten(reinterpret_cast<float*>(shm));
     for (int k = 0; k < cfg.envs; ++k) {
       SegHeader* h = lay.segment(shm, k).h;
+      h->clone = cloning(ts.steps) ? 1 : 0;
       h->steps = 0;
       h->episodes = 0;
       h->frames = 0;

@@ -6,6 +6,10 @@
 // Processes rather than threads: each stack's executive forbids heap allocation in its cycle
 // process-wide (Eigen's flag is global), and a worker that crashes cannot take the trainer down.
 //
+// Steps are environment frames (10 per simulated second). The policy decides every
+// ActionMap::hold_frames frames; a transition is one decision, its reward the sum over the frames it
+// held, and gamma and the GAE lambda per decision are the per-frame values to the hold's power.
+//
 // Episodes: a scene drawn from the list, a procedural seed drawn from the training seeds (the
 // evaluation uses seeds 1, 2, ...; the training range starts at 1000, so evaluation scenes are
 // never trained on; for a map, the first half of its planned path), the expert pilot, a fixed duration; an episode ends early when the LIO
@@ -48,6 +52,15 @@ struct TrainConfig {
   // Domain randomisation: every episode's vehicle draws each imperfection uniformly between zero
   // and this profile's value (sim::randomized); "off" flies the ideal vehicle.
   std::string randomize = "harsh";
+  // The warm start (paper's "action priors"): for the first bc_steps environment frames the workers
+  // fly an oracle (with noise on its actions, so the clone also sees how to recover) and the network
+  // is fitted to it, actor to its actions and critic to its returns; then PPO. Oracles: "rule" (the
+  // `--method rule` schedule, computed from the policy's own state), "table:FILE" (per scene, the
+  // best static lambda_obs: lines "scene lambda_obs"), "off".
+  std::string bc_oracle = "rule";
+  long bc_steps = 150000;
+  double bc_noise = 0.3;  // standard deviation of the oracle's pre-squash actions while cloning
+  std::vector<double> bc_table;  // filled from table:FILE, one lambda_obs per entry of `scenes`
 };
 
 // The draw weight of a scene when none is given: 1 + log2 of the spread of the static weights'

@@ -44,6 +44,36 @@ TEST_CASE("policy actions map to weights by the paper's linear scaling", "[mpc]"
   CHECK(w.lambda_a == 3.0);
 }
 
+TEST_CASE("policy actions map to weights on a log scale, centred on the defaults", "[mpc][policy]") {
+  const models::VehicleModel vm{};
+  const auto& lo = vm.weights_min;
+  const auto& hi = vm.weights_max;
+  models::MpcWeights w{};
+  CHECK(weights_from_actions({-1, -1, -1, -1, -1}, lo, hi, &w, true) == 0);
+  CHECK(w.lambda_obs == Approx(lo.lambda_obs));
+  CHECK(weights_from_actions({1, 1, 1, 1, 1}, lo, hi, &w, true) == 0);
+  CHECK(w.lambda_obs == Approx(hi.lambda_obs));
+  // a = 0: the geometric middle, the default weights but lambda_p and lambda_obs (their ranges
+  // reach further up than down).
+  CHECK(weights_from_actions({0, 0, 0, 0, 0}, lo, hi, &w, true) == 0);
+  CHECK(w.lambda_obs == Approx(std::sqrt(lo.lambda_obs * hi.lambda_obs)));
+  CHECK(w.lambda_v == Approx(vm.default_weights.lambda_v));
+  CHECK(w.lambda_a == Approx(vm.default_weights.lambda_a));
+  CHECK(w.lambda_yaw_rate == Approx(vm.default_weights.lambda_yaw_rate));
+  // Equal steps in the action are equal ratios of the weight; the inverse gives the actions back.
+  models::MpcWeights w1{}, w2{};
+  weights_from_actions({0, 0, 0, 0, 0.2}, lo, hi, &w1, true);
+  weights_from_actions({0, 0, 0, 0, 0.4}, lo, hi, &w2, true);
+  CHECK(w2.lambda_obs / w1.lambda_obs == Approx(w1.lambda_obs / w.lambda_obs));
+  const auto a = actions_from_weights(w2, lo, hi, true);
+  CHECK(a[4] == Approx(0.4));
+  CHECK(a[0] == Approx(0.0).margin(1e-12));
+  // The static sweep's 100..2000 spans about half the action range (a linear map: a twentieth).
+  const auto a100 = actions_from_weights(models::MpcWeights{.lambda_obs = 100.0}, lo, hi, true);
+  const auto a2000 = actions_from_weights(models::MpcWeights{.lambda_obs = 2000.0}, lo, hi, true);
+  CHECK(a2000[4] - a100[4] > 0.9);
+}
+
 TEST_CASE("the reference follows the pilot's world-frame velocity", "[mpc]") {
   static Task task;
   static MpcPlan<kN> plan;

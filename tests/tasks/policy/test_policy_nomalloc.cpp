@@ -22,7 +22,9 @@ TEST_CASE("zero heap allocations per policy step on every kernel", "[policy][nom
                              nullptr, &err));
   std::vector<std::uint8_t> file(policy::kQuantFileBytes);
   std::size_t n = 0;
-  REQUIRE(policy::encode_policy(*qp, {}, file.data(), file.size(), &n) == Status::kOk);
+  policy::StateEncoding enc{};
+  enc.action.hold_frames = 1;  // infer every step
+  REQUIRE(policy::encode_policy(*qp, enc, file.data(), file.size(), &n) == Status::kOk);
   static PolicyTask task;
   REQUIRE(task.load(file.data(), n) == Status::kOk);
   std::vector<float> pano(policy::kPanoInputs, 4.0f);

@@ -50,8 +50,22 @@ PolicyObservation observation(const std::vector<float>& pano) {
   o.pilot_vel_world_m_s = Vec3(1.0, 0.0, 0.0);
   for (int i = 0; i < kCobsInputs; ++i) o.c_obs[static_cast<std::size_t>(i)] = 100.0 * std::pow(10.0, 0.1 * i);
   o.c_obs_valid = true;
+  for (int i = 0; i < kCobsInputs; ++i) o.unknown_cobs[static_cast<std::size_t>(i)] = 0.1 * i;
+  o.best_yaw_body_rad = -kPi / 2;
+  o.j_best = 10.0;  // one decade below the current heading's 100
+  o.information_known = true;
+  o.position_info_min = 1000.0;
   o.pano_low_range_m = pano.data();
   return o;
+}
+
+// The file's bytes at `at` replaced by `v` (checksum fixed).
+template <typename T>
+std::vector<std::uint8_t> with_value(const std::vector<std::uint8_t>& file, std::size_t at, T v) {
+  auto f = file;
+  std::memcpy(f.data() + at, &v, sizeof(T));
+  fix_crc(&f);
+  return f;
 }
 }  // namespace
 
@@ -100,11 +114,14 @@ TEST_CASE("corrupt, truncated and mismatched policy files are rejected", "[polic
   CHECK(decode_policy(fx.file.data(), fx.file.size() - 1, out.get(), &enc, &why) == Status::kCorrupt);
   CHECK(decode_policy(fx.file.data(), 10, out.get(), &enc, &why) == Status::kCorrupt);
   CHECK(decode_policy(fx.file.data(), 0, out.get(), &enc, &why) == Status::kCorrupt);
-  // Valid checksum but another version or another network shape.
-  auto v2 = fx.file;
-  v2[8] = 2;
-  fix_crc(&v2);
-  CHECK(decode_policy(v2.data(), v2.size(), out.get(), &enc, &why) == Status::kInvalidArgument);
+  // Valid checksum but another version or another network shape. Version 1 (20 state inputs,
+  // linear actions) is named.
+  auto v1 = with_value<std::uint16_t>(fx.file, 8, 1);
+  CHECK(decode_policy(v1.data(), v1.size(), out.get(), &enc, &why) == Status::kInvalidArgument);
+  CHECK(std::strstr(why, "version 1") != nullptr);
+  auto v3 = with_value<std::uint16_t>(fx.file, 8, 3);
+  CHECK(decode_policy(v3.data(), v3.size(), out.get(), &enc, &why) == Status::kInvalidArgument);
+  CHECK(std::strstr(why, "unsupported") != nullptr);
   auto shape = fx.file;
   shape[20] = 0x41;  // the encoder's input count
   fix_crc(&shape);
@@ -127,10 +144,25 @@ TEST_CASE("corrupt, truncated and mismatched policy files are rejected", "[polic
   auto huge = with_float(first_scale, 1e30f);
   CHECK(decode_policy(huge.data(), huge.size(), out.get(), &enc, &why) == Status::kCorrupt);
   CHECK(std::strstr(why, "out of range") != nullptr);
-  const std::size_t encoding_at = first_scale - 7 * 4;  // StateEncoding: the 7 floats before the layers
-  auto tiny = with_float(encoding_at + 8, 1e-30f);      // dp_scale_m
+  const std::size_t action_at = first_scale - (2 * 5 * 8 + 4);  // ActionMap: before the layers
+  const std::size_t encoding_at = action_at - 8 * 4;             // StateEncoding: 8 floats before it
+  auto tiny = with_float(encoding_at + 8, 1e-30f);               // dp_scale_m
   CHECK(decode_policy(tiny.data(), tiny.size(), out.get(), &enc, &why) == Status::kCorrupt);
   CHECK(std::strstr(why, "state encoding") != nullptr);
+  // The action map: the file's bounds are read (lambda_obs max, the 10th double), and nonsense is
+  // refused: a hold of 0 frames, a log scale from 0, bounds out of order.
+  REQUIRE(decode_policy(fx.file.data(), fx.file.size(), out.get(), &enc, &why) == Status::kOk);
+  CHECK(enc.action.w_max.lambda_obs == models::VehicleModel{}.weights_max.lambda_obs);
+  CHECK(enc.action.hold_frames == ActionMap{}.hold_frames);
+  auto wide = with_value<double>(fx.file, action_at + 9 * 8, 9000.0);
+  REQUIRE(decode_policy(wide.data(), wide.size(), out.get(), &enc, &why) == Status::kOk);
+  CHECK(enc.action.w_max.lambda_obs == 9000.0);
+  for (const auto& f : {with_value<std::uint16_t>(fx.file, action_at + 82, 0),
+                        with_value<double>(fx.file, action_at + 4 * 8, 0.0),
+                        with_value<double>(fx.file, action_at + 9 * 8, 1.0)}) {
+    CHECK(decode_policy(f.data(), f.size(), out.get(), &enc, &why) == Status::kCorrupt);
+    CHECK(std::strstr(why, "action map") != nullptr);
+  }
   auto zp = fx.file;
   const std::int32_t bad_zp = 1000;
   std::memcpy(zp.data() + first_scale + 4, &bad_zp, 4);  // encoder in_zp (int8 input)
@@ -167,10 +199,23 @@ TEST_CASE("the policy task falls back to the static weights without a good polic
   CHECK(w.lambda_obs <= model.weights_max.lambda_obs);
   CHECK(w.lambda_p >= model.weights_min.lambda_p);
   CHECK(w.lambda_p <= model.weights_max.lambda_p);
-  // The weights are the paper's map of the network's own actions.
+  // The weights are the file's map (log-linear) of the network's own actions.
   models::MpcWeights expect{};
-  weights_from_actions(task.last_actions(), model.weights_min, model.weights_max, &expect);
+  const ActionMap m = task.encoding().action;
+  CHECK(m.log_scale);
+  weights_from_actions(task.last_actions(), m.w_min, m.w_max, &expect, m.log_scale);
   CHECK(w.lambda_v == expect.lambda_v);
+  CHECK(w.lambda_obs == expect.lambda_obs);
+  // A decision holds for hold_frames frames: the next ones keep its weights without inferring.
+  const models::MpcWeights first = w;
+  for (int i = 1; i < m.hold_frames; ++i) {
+    CHECK(task.step(observation(pano), model, fallback, &w) == st);
+    CHECK(w.lambda_obs == first.lambda_obs);
+  }
+  CHECK(task.stats().inferences == 1);
+  CHECK(task.stats().held_frames == static_cast<std::uint64_t>(m.hold_frames - 1));
+  (void)task.step(observation(pano), model, fallback, &w);
+  CHECK(task.stats().inferences == 2);
   // A bad load later keeps the good policy running.
   CHECK(task.load(bad.data(), 100) == Status::kCorrupt);
   CHECK(task.loaded());
@@ -203,6 +248,14 @@ TEST_CASE("the state encoding follows the paper's s_int and s_ext", "[policy]") 
   CHECK(in.state[12] == Approx(2.0 / enc.c_obs_decades));  // log10(100)
   CHECK(in.state[13] == Approx(0.1));                      // one tenth of a decade per offset here
   CHECK(in.state[19] == Approx(0.7));
+  // Coverage per offset, the LIO's information (flag, decades), the best heading and its gain.
+  CHECK(in.state[20] == Approx(0.0));
+  CHECK(in.state[27] == Approx(0.7));
+  CHECK(in.state[28] == 1.0f);
+  CHECK(in.state[29] == Approx(3.0 / enc.info_decades));
+  CHECK(in.state[30] == Approx(-1.0));  // best at -90 deg
+  CHECK(in.state[31] == Approx(0.0).margin(1e-6));
+  CHECK(in.state[32] == Approx(1.0 / enc.c_obs_decades));  // one decade better there
   // Non-finite kinematics are replaced and counted; nothing non-finite reaches the network.
   o.v_world_m_s.x() = std::nan("");
   o.c_obs_valid = false;
@@ -212,6 +265,8 @@ TEST_CASE("the state encoding follows the paper's s_int and s_ext", "[policy]") 
   CHECK(bad >= 1);
   for (float v : in.state) CHECK(std::isfinite(v));
   CHECK(in.state[12] == 0.0f);
+  CHECK(in.state[27] == 0.0f);  // no sweep: no coverage to report
+  CHECK(in.state[31] == 1.0f);  // nor a best heading (cos 0)
 }
 
 TEST_CASE("aware quantize refuses degenerate calibration sets", "[policy][fault]") {
