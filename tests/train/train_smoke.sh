@@ -9,7 +9,7 @@ rollout="${3:-64}"  # 32 under the sanitizers: the same checks on half the flyin
 r=$((rollout / 4))  # decisions per update; each holds 5 frames (steps are frames)
 rm -rf "$dir"
 mkdir -p "$dir"
-common="--rollout $r --batch $((r / 2)) --epochs 2 --envs 2 --episode-s 3 --scenes spine,tunnel --checkpoint-every 1 --bc-steps 1 --quiet"
+common="--rollout $r --batch $((r / 2)) --epochs 2 --envs 2 --episode-s 3 --scenes spine,tunnel --checkpoint-every 1 --bc-steps 1 --eval-every 1 --eval-episode-s 2 --quiet"
 "$aware" train --out "$dir/run" --steps 1 $common
 for f in policy.f32 policy.f32.json train_log.csv episodes.csv calib.states trainer.state; do
   test -s "$dir/run/$f" || { echo "missing $f"; exit 1; }
@@ -23,6 +23,13 @@ s2=$(tail -n 1 "$dir/run/train_log.csv" | cut -d, -f2)
 test "$(tail -n 1 "$dir/run/train_log.csv" | cut -d, -f1)" = 2
 test "$s2" -gt "$s1"
 grep -q "\"steps\": $s2" "$dir/run/policy.f32.json"
+# Each update was evaluated on held-out seeds: one row per update, one episode per scene.
+test "$(wc -l < "$dir/run/eval_log.csv")" = 3
+test "$(wc -l < "$dir/run/eval_episodes.csv")" = 5
+awk -F, 'NR > 1 && ($4 !~ /^-?[0-9.e+-]+$/ || $5 !~ /^[0-9.e+-]+$/) { print "bad eval row: " $0; exit 1 }' "$dir/run/eval_log.csv"
+# Evaluation seeds that overlap the training seeds are refused.
+if "$aware" train --out "$dir/bad" --steps 1 --eval-seed-base 1500 --quiet 2> "$dir/bad.txt"; then exit 1; fi
+grep -q "overlap the training seeds" "$dir/bad.txt"
 # The first update cloned the oracle (column clone), the second was PPO.
 awk -F, 'NR == 1 && $NF != "clone" { exit 1 } NR == 2 && $NF != 1 { exit 1 } NR == 3 && $NF != 0 { exit 1 }' "$dir/run/train_log.csv"
 # The learning rate follows the steps done over the paper's 3e6 (not --steps, which the resume

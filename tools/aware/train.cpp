@@ -19,7 +19,8 @@ const char* kUsage =
     "                   [--vf-coef C] [--ent-coef C] [--log-std-init L] [--alpha ACC,EXP,SMOOTH]\n"
     "                   [--rte-window FRAMES] [--rte-kernel log|exp[,G]|linear[,G]] [--exp-per-scan] [--sensor avia|mid70|mid360] [--checkpoint-every N]\n"
     "                   [--calib-states N] [--randomize harsh|nominal|FILE|off] [--start first-half|path-start]\n"
-    "                   [--bc-oracle rule|table:FILE|off] [--bc-steps N] [--bc-noise S] [--resume] [--quiet]\n"
+    "                   [--bc-oracle rule|table:FILE|off] [--bc-steps N] [--bc-noise S]\n"
+    "                   [--eval-every UPDATES] [--eval-episode-s S] [--eval-seed-base N] [--resume] [--quiet]\n"
     "  Trains the policy with PPO (paper, \"Training Implementation\"; the defaults are its\n"
     "  hyperparameters: 3e6 steps, rollout 1024, batch 512, 8 epochs, Adam 3e-4 -> 1e-4, gamma 0.99,\n"
     "  GAE 0.95, clip 0.2, KL 0.01, value 0.6, entropy 1e-4, 120 s episodes, rewards scaled online).\n"
@@ -50,6 +51,10 @@ const char* kUsage =
     "  network is fitted to it (actor to its actions, critic to its returns), then PPO goes on.\n"
     "  --bc-oracle rule (default: the --method rule schedule, from the policy's own state),\n"
     "  table:FILE (lines 'scene lambda_obs': the best static weight per scene), off.\n"
+    "  Held-out evaluation: every --eval-every updates (default 25; 0 off) a child process flies the\n"
+    "  deterministic policy once per scene, --eval-episode-s (default 60) from the path's start, on\n"
+    "  seeds --eval-seed-base + scene index (default 500: neither training nor evaluation seeds),\n"
+    "  nominal realism; eval_log.csv (reward per frame, APE) and eval_episodes.csv show the plateau.\n"
     "  Then: aware quantize --in DIR/policy.f32 --calib DIR/calib.states --out models/policy/aware.int8\n";
 
 bool parse_list(const std::string& s, std::vector<std::string>* out) {
@@ -100,6 +105,15 @@ int cmd_train(const std::vector<std::string>& args) {
     };
     if (a == "--out") {
       cfg.out_dir = v;
+    } else if (a == "--eval-every") {
+      if (!count(0, 1000000)) return 2;
+      cfg.eval_every = static_cast<int>(x);
+    } else if (a == "--eval-episode-s") {
+      if (!num(2, 3600)) return 2;
+      cfg.eval_episode_s = x;
+    } else if (a == "--eval-seed-base") {
+      if (!count(0, 1000000000000)) return 2;
+      cfg.eval_seed_base = static_cast<std::uint64_t>(x);
     } else if (a == "--bc-oracle") {
       cfg.bc_oracle = v;
     } else if (a == "--bc-steps") {

@@ -368,6 +368,90 @@ class Worker final : public sil::SilHooks {
   long acts_ = 0;
 };
 
+// The held-out evaluation's hooks: the deterministic action, the reward summed over the flight.
+class EvalHooks final : public sil::SilHooks {
+ public:
+  EvalHooks(const TrainConfig& cfg, ActorCritic<float>& net) : cfg_(cfg), net_(net), reward_(cfg.reward) {}
+
+  bool act(const pol::PolicyInput& in, std::array<double, pol::kActions>* actions) override {
+    if (!flying_) return false;
+#ifdef EIGEN_RUNTIME_NO_MALLOC
+    Eigen::internal::set_is_malloc_allowed(true);
+#endif
+    Mat<float> pano = Eigen::Map<const Mat<float>>(in.pano.data(), pol::kPanoInputs, 1);
+    Mat<float> state = Eigen::Map<const Mat<float>>(in.state.data(), pol::kStateInputs, 1);
+    Mat<float> mean, value;
+    net_.forward(pano, state, &mean, &value);
+    for (int j = 0; j < pol::kActions; ++j) (*actions)[static_cast<std::size_t>(j)] = std::tanh(mean(j, 0));
+#ifdef EIGEN_RUNTIME_NO_MALLOC
+    Eigen::internal::set_is_malloc_allowed(false);
+#endif
+    return true;
+  }
+
+  bool on_frame(const sil::SilFrameSample& s) override {
+    if (!s.flying) return true;
+    flying_ = true;
+    const RewardParts r = reward_.frame(s.have_estimate, s.truth, s.est, s.diverged, &s.frame->truth, &s.frame->scan,
+                                        1.0 / cfg_.sensor.rate_hz, s.yaw_rate_rad_s);
+    sum += r.total;
+    ++frames;
+    if (s.diverged) {
+      diverged = true;
+      return false;
+    }
+    return true;
+  }
+
+  double sum = 0.0;
+  long frames = 0;
+  bool diverged = false;
+
+ private:
+  const TrainConfig& cfg_;
+  ActorCritic<float>& net_;
+  RewardTracker reward_;
+  bool flying_ = false;
+};
+
+// One evaluation: every scene once; writes DIR/eval/update_N.csv (rows as eval_episodes.csv).
+void run_eval(const TrainConfig& cfg, const std::vector<std::string>& scenes,
+              const std::vector<std::string>& path_files, ActorCritic<float>& net, long update, long steps) {
+  sim::Realism nominal;
+  std::string why;
+  const bool have_nominal = sim::load_realism("nominal", &nominal, &why);
+  const std::string dir = cfg.out_dir + "/eval";
+  std::ostringstream rows;
+  for (std::size_t i = 0; i < scenes.size(); ++i) {
+    sil::SilConfig sc;
+    sc.scene = scenes[i];
+    sc.path_file = path_files[i];
+    sc.method = "aware";
+    sc.seed = cfg.eval_seed_base + i;
+    sc.duration_s = cfg.eval_episode_s;
+    sc.out_dir = dir + "/flight";
+    sc.sensor = cfg.sensor;
+    sc.clock = sil::SilClockKind::kSim;
+    sc.track_seen = false;
+    if (have_nominal) sc.realism = nominal;
+    EvalHooks hooks(cfg, net);
+    sc.hooks = &hooks;
+    std::string error;
+    if (sil::run_sil(sc, &error) == 2) continue;
+    const std::string m = read_text(sc.out_dir + "/metrics.json");
+    rows << update << ',' << steps << ',' << scenes[i] << ',' << sc.seed << ',' << hooks.frames << ','
+         << (hooks.frames > 0 ? hooks.sum / static_cast<double>(hooks.frames) : NAN) << ','
+         << json_number(m, "ape_rmse_m") << ',' << json_number(m, "lambda_obs_mean") << ','
+         << json_number(m, "yaw_rate_abs_mean") << ',' << (hooks.diverged ? 1 : 0) << '\n';
+  }
+  const std::string out = dir + "/update_" + std::to_string(update) + ".csv";
+  {
+    std::ofstream f(out + ".tmp");
+    f << rows.str();
+  }
+  std::filesystem::rename(out + ".tmp", out);
+}
+
 // The float network as the flight stack's checkpoint (the actor and the shared encoder).
 void export_policy(ActorCritic<float>& net, pol::FloatPolicy* fp) {
   auto copy = [](const Dense<float>& d, float* w, float* b) {
@@ -602,6 +686,13 @@ int run_training(const TrainConfig& cfg_in, std::string* error) {
       start_max_m[i] = 0.5 * sim::default_length_m(s);
     }
   }
+  if (cfg.eval_every > 0 && cfg.eval_seed_base < cfg.scene_seed_base + static_cast<std::uint64_t>(cfg.scene_seeds) &&
+      cfg.scene_seed_base < cfg.eval_seed_base + scenes.size()) {
+    *error = "--eval-seed-base: the evaluation seeds [" + std::to_string(cfg.eval_seed_base) + ", " +
+             std::to_string(cfg.eval_seed_base + scenes.size()) + ") overlap the training seeds [" +
+             std::to_string(cfg.scene_seed_base) + ", " + std::to_string(cfg.scene_seed_base + cfg.scene_seeds) + ")";
+    return 2;
+  }
   if (cfg.envs < 1 || cfg.ppo.n_steps < cfg.envs || cfg.ppo.batch < 1) {
     *error = "need envs >= 1, rollout steps >= envs and a batch >= 1";
     return 2;
@@ -693,6 +784,69 @@ int run_training(const TrainConfig& cfg_in, std::string* error) {
     eplog << "episode,update,worker,scene,seed,steps,return,ape_rmse_m,lambda_obs_mean,yaw_rate_abs_mean,path_m,"
              "collisions,diverged,start_along_m\n";
   }
+  // Held-out evaluation in a child process while the workers fly (TrainConfig::eval_every).
+  std::filesystem::create_directories(cfg.out_dir + "/eval", ec);
+  const bool fresh_eval = fresh_log || !std::filesystem::exists(cfg.out_dir + "/eval_log.csv");  // a run from before
+  std::ofstream evlog(cfg.out_dir + "/eval_log.csv", fresh_eval ? std::ios::trunc : std::ios::app);
+  std::ofstream evep(cfg.out_dir + "/eval_episodes.csv", fresh_eval ? std::ios::trunc : std::ios::app);
+  if (fresh_eval) {
+    evlog << "update,steps,episodes,reward_per_frame_mean,ape_rmse_mean_m,ape_rmse_median_m,diverged,lambda_obs_mean,"
+             "yaw_rate_abs_mean\n";
+    evep << "update,steps,scene,seed,frames,reward_per_frame,ape_rmse_m,lambda_obs_mean,yaw_rate_abs_mean,diverged\n";
+  }
+  pid_t eval_pid = -1;
+  long eval_update = -1, last_eval_update = -1;
+  auto start_eval = [&] {
+    std::fflush(stdout);
+    const pid_t p = fork();
+    if (p == 0) {
+      run_eval(cfg, scenes, path_files, net, ts.updates, ts.steps);
+      _exit(0);
+    }
+    if (p > 0) {
+      eval_pid = p;
+      eval_update = ts.updates;
+      last_eval_update = ts.updates;
+    }
+  };
+  auto collect_eval = [&](bool wait) {
+    if (eval_pid <= 0 || waitpid(eval_pid, nullptr, wait ? 0 : WNOHANG) != eval_pid) return;
+    eval_pid = -1;
+    std::ifstream f(cfg.out_dir + "/eval/update_" + std::to_string(eval_update) + ".csv");
+    std::string line;
+    std::vector<double> ape;
+    double sum_r = 0.0, sum_l = 0.0, sum_y = 0.0;
+    int n = 0, diverged = 0;
+    long steps = 0;
+    while (std::getline(f, line)) {
+      evep << line << '\n';
+      std::vector<std::string> c;
+      std::stringstream ls(line);
+      for (std::string x; std::getline(ls, x, ',');) c.push_back(x);
+      if (c.size() != 10) continue;
+      steps = std::atol(c[1].c_str());
+      sum_r += std::atof(c[5].c_str());
+      ape.push_back(std::atof(c[6].c_str()));
+      sum_l += std::atof(c[7].c_str());
+      sum_y += std::atof(c[8].c_str());
+      diverged += std::atoi(c[9].c_str());
+      ++n;
+    }
+    evep.flush();
+    if (n == 0) return;
+    std::sort(ape.begin(), ape.end());
+    double mean_ape = 0.0;
+    for (double a : ape) mean_ape += a / n;
+    const double median = n % 2 ? ape[static_cast<std::size_t>(n / 2)] : 0.5 * (ape[static_cast<std::size_t>(n / 2 - 1)] + ape[static_cast<std::size_t>(n / 2)]);
+    evlog << eval_update << ',' << steps << ',' << n << ',' << sum_r / n << ',' << mean_ape << ',' << median << ','
+          << diverged << ',' << sum_l / n << ',' << sum_y / n << '\n';
+    evlog.flush();
+    if (!cfg.quiet) {
+      std::printf("eval (update %ld, %ld steps): reward/frame %.3f  ape mean %.3f median %.3f m  diverged %d  lambda_obs %.0f\n",
+                  eval_update, steps, sum_r / n, mean_ape, median, diverged, sum_l / n);
+      std::fflush(stdout);
+    }
+  };
   // The calibration states the workers kept (every 25th they acted on), for aware quantize. Read
   // while every worker waits for its go, so none is writing.
   int calib_written = 0;
@@ -813,6 +967,8 @@ int run_training(const TrainConfig& cfg_in, std::string* error) {
         break;
       }
     }
+    collect_eval(false);
+    if (cfg.eval_every > 0 && eval_pid <= 0 && ts.updates % cfg.eval_every == 0) start_eval();
     if (done) break;
     // Hand the new weights out and let the workers go on.
     net.flatten(reinterpret_cast<float*>(shm));
@@ -832,6 +988,16 @@ int run_training(const TrainConfig& cfg_in, std::string* error) {
     if (status != 0) break;
   }
   stop_workers('S');
+  if (status == 0 && cfg.eval_every > 0) {  // the final network is evaluated too
+    collect_eval(true);
+    if (last_eval_update != ts.updates) {
+      start_eval();
+      collect_eval(true);
+    }
+  } else if (eval_pid > 0) {
+    kill(eval_pid, SIGTERM);
+    waitpid(eval_pid, nullptr, 0);
+  }
   munmap(mem, lay.total);
   if (status == 0 && !cfg.quiet) {
     std::printf("wrote %s/policy.f32 (+ .json), train_log.csv, episodes.csv, calib.states (%d states), trainer.state\n",

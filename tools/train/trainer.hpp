@@ -61,6 +61,14 @@ struct TrainConfig {
   long bc_steps = 150000;
   double bc_noise = 0.3;  // standard deviation of the oracle's pre-squash actions while cloning
   std::vector<double> bc_table;  // filled from table:FILE, one lambda_obs per entry of `scenes`
+  // Held-out evaluation (as Stable-Baselines3's EvalCallback): every eval_every updates a child
+  // process flies the deterministic policy, tanh(mean), one eval_episode_s episode per scene from its
+  // path's start, on seeds eval_seed_base + scene index (outside the training seeds), under the
+  // nominal profile without randomisation; eval_log.csv and eval_episodes.csv record its reward per
+  // frame and APE, the measure of a plateau. 0: off.
+  int eval_every = 25;
+  double eval_episode_s = 60.0;
+  std::uint64_t eval_seed_base = 500;
 };
 
 // The draw weight of a scene when none is given: 1 + log2 of the spread of the static weights'
@@ -71,7 +79,8 @@ double default_scene_weight(const std::string& scene);
 
 // Runs the training; returns the exit status (0, 2 with *error for bad input, 1 if it failed).
 // Writes out_dir/policy.f32 (+ .json manifest), train_log.csv, episodes.csv, calib.states,
-// trainer.state (to resume) and workers/envK/ (the last episode's flight files).
+// trainer.state (to resume), eval_log.csv, eval_episodes.csv and workers/envK/ (the last episode's
+// flight files).
 int run_training(const TrainConfig& cfg, std::string* error);
 
 }  // namespace aware::tools::train
