@@ -269,7 +269,11 @@ def plot_training(root):
         raise ValueError("%s/train_log.csv has no updates yet" % root)
     col = {h: np.array([float(r[i]) for r in rows]) for i, h in enumerate(head)}
     steps = col["steps"]
-    fig, axes = plt.subplots(2, 2, figsize=(12, 8))
+    fig, axes = plt.subplots(3, 2, figsize=(12, 12))
+    # The warm start (behaviour cloning) shaded in every panel over steps.
+    clone_end = None
+    if "clone" in col and (col["clone"] > 0).any():
+        clone_end = steps[col["clone"] > 0].max()
     ax = axes[0][0]
     for k in ("r_acc_mean", "r_exp_mean", "r_smooth_mean"):
         ax.plot(steps, col[k], label=k.replace("_mean", ""))
@@ -301,6 +305,37 @@ def plot_training(root):
     ax.set_ylim(-1.5, 1.5)
     ax.legend()
     ax.set_xlabel("steps")
+    # Held-out evaluation (eval_log.csv, eval_episodes.csv): the deterministic policy on unseen seeds.
+    vh, vr = read_csv(os.path.join(root, "eval_log.csv")) if os.path.exists(os.path.join(root, "eval_log.csv")) else ([], [])
+    ax_r, ax_a = axes[2][0], axes[2][1]
+    if vr:
+        v = {h: np.array([float(r[i]) for r in vr]) for i, h in enumerate(vh)}
+        ax_r.plot(v["steps"], v["reward_per_frame_mean"], "o-", label="reward per frame (mean over scenes)")
+        ax_a.plot(v["steps"], v["ape_rmse_mean_m"], "o-", label="mean")
+        ax_a.plot(v["steps"], v["ape_rmse_median_m"], "s-", label="median")
+        ph, pr = read_csv(os.path.join(root, "eval_episodes.csv"))
+        if pr:
+            pi = {h: i for i, h in enumerate(ph)}
+            for scene in sorted(set(r[pi["scene"]] for r in pr)):
+                sel = [r for r in pr if r[pi["scene"]] == scene]
+                ax_a.plot([float(r[pi["steps"]]) for r in sel], [float(r[pi["ape_rmse_m"]]) for r in sel], ".", ms=4,
+                          alpha=0.6, label=scene)
+        ax_a.set_yscale("log")
+        ax_r.legend(fontsize=8)
+        ax_a.legend(fontsize=7)
+    else:
+        for ax in (ax_r, ax_a):
+            ax.text(0.5, 0.5, "no held-out evaluation yet", ha="center", va="center", transform=ax.transAxes)
+    ax_r.set_title("held-out evaluation: reward per frame")
+    ax_a.set_title("held-out evaluation: APE rmse (m)")
+    for ax in (ax_r, ax_a):
+        ax.set_xlabel("steps (frames)")
+    if clone_end is not None:
+        for row in axes:
+            for ax in row:
+                if ax is not axes[0][1]:
+                    ax.axvspan(0, clone_end, color="0.9", zorder=0)
+        axes[0][0].text(0.01, 0.97, "warm start (cloning)", transform=axes[0][0].transAxes, va="top", fontsize=8)
     out = os.path.join(root, "training.png")
     fig.savefig(out, dpi=100, bbox_inches="tight")
     plt.close(fig)
