@@ -92,6 +92,9 @@ if(NOT AWARE_SANITIZE)  # the same bench code runs under the sanitizers in the t
                        LABELS "cluster" SKIP_RETURN_CODE 77 RUN_SERIAL TRUE TIMEOUT 300)
 endif()
 aware_add_test(test_sil LABELS sim SOURCES board/test_sil.cpp LIBS aware_sil_flight aware_quantize)
+if(EXISTS "${AWARE_SHARED_DIR}/maps/mine_drift_jinchuan.pcd")
+  target_compile_definitions(test_sil PRIVATE AWARE_SHARED_DIR="${AWARE_SHARED_DIR}")
+endif()
 # Recording and replay: MCAP and its JSON, then a flight recorded and replayed through the command line.
 aware_add_test(test_mcap LABELS unit fault SOURCES board/test_mcap.cpp LIBS aware_board_record)
 add_test(NAME "aware replay: a --clock sim recording replays bit for bit, a truncated one up to its last chunk"

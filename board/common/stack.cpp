@@ -213,8 +213,8 @@ Status sfc_row(Stack& s, const FrameInfo& f) {
   const double horizon_s = Capacity::kMpcHorizon * s.cfg.mpc.vehicle.dt_s;
   const Vec3 ref_end = x.p_world_m + s.in.pilot.get().vel_world_m_s * horizon_s;
   const LioMap* map = odom.valid ? t.lio_map.get().of : nullptr;
-  if (odom.reset_counter != s.tasks.sfc_resets) {  // the odometry re-initialised: its old frame's memories go
-    s.tasks.obstacles.forget();
+  if (odom.reset_counter != s.tasks.sfc_resets) {  // the odometry re-initialised (SfcConfig::keep_memory_on_reset)
+    if (!s.cfg.sfc.keep_memory_on_reset) s.tasks.obstacles.forget();
     s.tasks.sfc_resets = odom.reset_counter;
   }
   if (s.tasks.sfc_scans.take_new(t.scan) && odom.valid) {  // this frame's scan, at the pose lio just estimated

@@ -40,6 +40,12 @@ struct SfcConfig {
   // virtual wall. 0 turns it off.
   double trail_tolerance_m = 0.2;
   NearFieldConfig near_field{};  // the near-field memory (tasks/sfc/near_field.hpp)
+  // An odometry reset keeps the pose (the LIO re-anchors its new map there), so what the corridor
+  // remembers stays in the same frame, off by the estimate's error at the reset: the near-field
+  // memory, the trail and the virtual walls are kept. Forgetting them left a wall seen a scan before
+  // a false divergence (a close wall filling the view where the young map had nothing) unknown
+  // beside the vehicle, and a pushing pilot reached it. false: forget them.
+  bool keep_memory_on_reset = true;
   // The LIO map keeps a few points per 0.5 m voxel, so the surface can lie this much nearer than
   // its nearest sample (a trunk beside the path: 0.53 m to the nearest sample, 0.22 m to the
   // bark): map points are taken this much nearer to the vehicle.

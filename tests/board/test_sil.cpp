@@ -215,6 +215,37 @@ TEST_CASE("a push the registration pulls onto a wrong alignment is caught as a r
 }
 #endif
 
+#if defined(AWARE_SHARED_DIR) && !defined(AWARE_SANITIZE)  // two 30 s flights in a real map
+TEST_CASE("the corridor keeps its memory across an odometry reset: a wall seen before it stays an obstacle",
+          "[sim][sil][sfc]") {
+  // The shared mine map, a pilot pushing into the wall: 7 s in, the wall fills the view at 1-2 m where
+  // the young LIO map has nothing, the registration counts as lost and the LIO re-anchors at the same
+  // pose. Forgetting the corridor's near-field memory then left that wall unknown beside the vehicle
+  // (the ablation below reaches it); kept, the plan holds off it.
+  sil::SilConfig c = flight("static:500", "", 30.0);
+  c.scene = "map:" AWARE_SHARED_DIR "/maps/mine_drift_jinchuan.pcd";
+  c.pilot = "wall-push";
+  c.seed = 4;
+  std::string error;
+  REQUIRE(sim::load_realism("nominal", &c.realism, &error));
+  c.corridor_memory_on_reset = false;
+  c.out_dir = "/tmp/aware_test_sil_reset_forget";
+  REQUIRE(sil::run_sil(c, &error) == 0);
+  const std::string forget = slurp(c.out_dir + "/metrics.json");
+  INFO(forget);
+  REQUIRE(field(forget, "lio_resets") >= 1);  // the scenario: if no reset happens, this test checks nothing
+  CHECK(field(forget, "collisions_seen") > 0);
+  c.corridor_memory_on_reset = true;
+  c.out_dir = "/tmp/aware_test_sil_reset_keep";
+  REQUIRE(sil::run_sil(c, &error) == 0);
+  const std::string keep = slurp(c.out_dir + "/metrics.json");
+  INFO(keep);
+  CHECK(field(keep, "lio_resets") >= 1);
+  CHECK(field(keep, "collisions_seen") == 0);
+  CHECK(field(keep, "min_clearance_seen_m") > 0.25);
+}
+#endif
+
 TEST_CASE("bad flags, scenes, files and methods are refused with one line", "[sim][sil][fault]") {
   sil::SilConfig c;
   std::string error;

@@ -176,6 +176,7 @@ int Flight::setup(std::string* error) {
   sc.sensor = cfg_.sensor;
   sc.mount = cfg_.mount;
   sc.observability = cfg_.observability;
+  sc.sfc.keep_memory_on_reset = cfg_.corridor_memory_on_reset;
   char why[512] = "";
   if (!board::configure_method(cfg_.method.c_str(), &sc, why, sizeof why)) {
     *error = why;

@@ -58,6 +58,7 @@ struct SilConfig {
   std::string record_file;        // --record FILE.mcap: inputs and outputs (board/record/recorder.hpp)
   std::string record_states;      // write the policy's encoded state every major frame (tools/quantize)
   std::string path_file;          // expert path for a map (x y z per line) instead of planning one
+  bool corridor_memory_on_reset = true;  // SfcConfig::keep_memory_on_reset (false: the ablation)
   double start_along_m = 0.0;     // start this far along the expert path (training draws it in the first half)
   SilClockKind clock = SilClockKind::kWall;  // kSim: compute takes no simulated time (deterministic)
   bool progress = false;          // a progress line on stderr
