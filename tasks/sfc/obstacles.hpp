@@ -183,11 +183,10 @@ class SfcObstacles {
     bool covered = false;
     for (const auto& w : walls_) covered = covered || w.normal.dot(u_world) > std::cos(0.6);
     if (!covered) {
-      // A wall behind the push goes: walls raised on opposite sides from nearby positions would box the
-      // vehicle into less room than its radius and margin, and the plans would bounce between them.
+      // SfcConfig::unseen_drop_opposite: a wall behind the push goes.
       std::size_t kept = 0;
       for (std::size_t i = 0; i < walls_.size(); ++i)
-        if (walls_[i].normal.dot(u_world) > -0.5) walls_[kept++] = walls_[i];
+        if (!cfg_.unseen_drop_opposite || walls_[i].normal.dot(u_world) > -0.5) walls_[kept++] = walls_[i];
       (void)walls_.resize_down(kept);
       if (walls_.full()) (void)walls_.resize_down(walls_.size() - 1);
       (void)walls_.push_back(UnseenWall{p_world_m + u_world * wall_m, u_world});

@@ -39,6 +39,13 @@ struct SfcConfig {
   // of the way to where the virtual wall would stand within this of a trail position) raises no
   // virtual wall. 0 turns it off.
   double trail_tolerance_m = 0.2;
+  // A push the other way drops the virtual wall behind it: walls on opposite sides box the vehicle
+  // in (the ideal wall-push flights of test_sil then plan with 0.17 to 0.43 m of corridor slack).
+  // The price: each wall is raised from where the vehicle is, so a pilot pushing back and forth
+  // between two unseen walls (the nearest wall flipping in a narrow passage) gets a new one a little
+  // nearer at every reversal and creeps toward them (wall-push in the subt_urban map, seeds 1 to 4:
+  // least clearance 0.018 m with the drop, 0.094 m without). false keeps them.
+  bool unseen_drop_opposite = true;
   NearFieldConfig near_field{};  // the near-field memory (tasks/sfc/near_field.hpp)
   // An odometry reset keeps the pose (the LIO re-anchors its new map there), so what the corridor
   // remembers stays in the same frame, off by the estimate's error at the reset: the near-field

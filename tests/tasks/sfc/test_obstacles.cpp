@@ -353,20 +353,35 @@ TEST_CASE("the backup never moves the vehicle toward unseen space", "[sfc]") {
   CHECK(out.backup_world_m_s.isZero(0.0));
 }
 
-TEST_CASE("a push the other way drops the virtual wall behind it, so opposite walls never box the vehicle in", "[sfc]") {
-  static Obs obs;
-  obs.configure(SfcConfig{});
-  FakeBlock block;
-  FakePano pano;  // nothing seen
-  const Mat3 R = Mat3::Identity();
-  obs.begin(block);
-  obs.add_unseen_walls(pano, R, Vec3::Zero(), Vec3::Zero(), Vec3(3, 0, 0));  // push +x
-  obs.begin(block);
-  obs.add_unseen_walls(pano, R, Vec3::Zero(), Vec3::Zero(), Vec3(0, 3, 0));  // then +y: both stand
-  REQUIRE(obs.walls().size() == 2);
-  obs.begin(block);
-  obs.add_unseen_walls(pano, R, Vec3::Zero(), Vec3::Zero(), Vec3(-3, 0, 0));  // then -x: the +x wall goes
-  REQUIRE(obs.walls().size() == 2);
-  for (const auto& w : obs.walls()) CHECK(w.normal.x() < 0.5);
-  CHECK(obs.stats().unseen_walls_added == 3);
+TEST_CASE("a push the other way drops the virtual wall behind it (or, configured, keeps it where it stood)", "[sfc]") {
+  for (const bool drop : {false, true}) {
+    static Obs obs;
+    SfcConfig cfg;
+    cfg.unseen_drop_opposite = drop;
+    obs.configure(cfg);
+    obs.forget();
+    FakeBlock block;
+    FakePano pano;  // nothing seen
+    const Mat3 R = Mat3::Identity();
+    const std::uint64_t added0 = obs.stats().unseen_walls_added;
+    obs.begin(block);
+    obs.add_unseen_walls(pano, R, Vec3::Zero(), Vec3::Zero(), Vec3(3, 0, 0));  // push +x
+    obs.begin(block);
+    obs.add_unseen_walls(pano, R, Vec3::Zero(), Vec3::Zero(), Vec3(0, 3, 0));  // then +y: both stand
+    REQUIRE(obs.walls().size() == 2);
+    // Then -x from 0.1 m on: by default the +x wall goes; kept, it stays where it was raised, so
+    // the reversal gains no room toward it.
+    obs.begin(block);
+    obs.add_unseen_walls(pano, R, Vec3(0.1, 0, 0), Vec3::Zero(), Vec3(-3, 0, 0));
+    INFO("drop_opposite " << drop);
+    CHECK(obs.walls().size() == (drop ? 2u : 3u));
+    bool plus_x = false;
+    for (const auto& w : obs.walls()) plus_x = plus_x || w.normal.x() > 0.5;
+    CHECK(plus_x == !drop);
+    if (!drop) {
+      for (const auto& w : obs.walls())
+        if (w.normal.x() > 0.5) CHECK(w.point.x() == Approx(SfcConfig{}.unseen_obstacle_m));
+    }
+    CHECK(obs.stats().unseen_walls_added - added0 == 3);
+  }
 }
