@@ -19,7 +19,7 @@ const char* kUsage =
     "                   [--vf-coef C] [--ent-coef C] [--log-std-init L] [--alpha ACC,EXP,SMOOTH]\n"
     "                   [--rte-window FRAMES] [--rte-kernel log|exp[,G]|linear[,G]] [--exp-per-scan] [--sensor avia|mid70|mid360] [--checkpoint-every N]\n"
     "                   [--calib-states N] [--randomize harsh|nominal|FILE|off] [--start first-half|path-start]\n"
-    "                   [--bc-oracle rule|table:FILE|off] [--bc-steps N] [--bc-noise S]\n"
+    "                   [--bc-oracle rule|table:FILE|off] [--bc-steps N] [--bc-noise S] [--bc-buffer N] [--bc-final-epochs E]\n"
     "                   [--eval-every UPDATES] [--eval-episode-s S] [--eval-seed-base N] [--resume] [--quiet]\n"
     "  Trains the policy with PPO (paper, \"Training Implementation\"; the defaults are its\n"
     "  hyperparameters: 3e6 steps, rollout 1024, batch 512, 8 epochs, Adam 3e-4 -> 1e-4, gamma 0.99,\n"
@@ -48,7 +48,10 @@ const char* kUsage =
     "  gamma and the GAE lambda apply per frame (per decision: to the hold's power).\n"
     "  Warm start (the paper's action priors): for the first --bc-steps frames (default 150000) the\n"
     "  workers fly an oracle with noise --bc-noise (default 0.3, pre-squash) on its actions and the\n"
-    "  network is fitted to it (actor to its actions, critic to its returns), then PPO goes on.\n"
+    "  network is fitted to it (actor to its actions, critic to its returns), then PPO goes on. The\n"
+    "  cloning rollouts are kept (--bc-buffer decisions, default 40000, a reservoir sample beyond);\n"
+    "  each cloning update fits on 8192 drawn from them, the last on all of them (--bc-final-epochs,\n"
+    "  default 10). A run resumed during the warm start begins a new dataset.\n"
     "  --bc-oracle rule (default: the --method rule schedule, from the policy's own state),\n"
     "  table:FILE (lines 'scene lambda_obs': the best static weight per scene), off.\n"
     "  Held-out evaluation: every --eval-every updates (default 25; 0 off) a child process flies the\n"
@@ -114,6 +117,12 @@ int cmd_train(const std::vector<std::string>& args) {
     } else if (a == "--eval-seed-base") {
       if (!count(0, 1000000000000)) return 2;
       cfg.eval_seed_base = static_cast<std::uint64_t>(x);
+    } else if (a == "--bc-buffer") {
+      if (!count(0, 100000000)) return 2;
+      cfg.bc_buffer = static_cast<int>(x);
+    } else if (a == "--bc-final-epochs") {
+      if (!count(0, 1000)) return 2;
+      cfg.bc_final_epochs = static_cast<int>(x);
     } else if (a == "--bc-oracle") {
       cfg.bc_oracle = v;
     } else if (a == "--bc-steps") {

@@ -14,6 +14,7 @@
 #include <ctime>
 #include <deque>
 #include <new>
+#include <numeric>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -559,7 +560,8 @@ bool write_checkpoint(const TrainConfig& cfg, const std::vector<std::string>& sc
     << "\", \"decisions\": " << ts.decisions << ", \"hold_frames\": " << pol::ActionMap{}.hold_frames
     << ", \"log_scale_actions\": " << (pol::ActionMap{}.log_scale ? "true" : "false")
     << ", \"action_space\": \"squashed Gaussian\", \"bc_oracle\": \"" << cfg.bc_oracle << "\", \"bc_steps\": " << cfg.bc_steps
-    << ", \"bc_noise\": " << cfg.bc_noise << ", \"scenes\": [";
+    << ", \"bc_noise\": " << cfg.bc_noise << ", \"bc_buffer\": " << cfg.bc_buffer << ", \"bc_final_epochs\": "
+    << cfg.bc_final_epochs << ", \"scenes\": [";
   for (std::size_t i = 0; i < scenes.size(); ++i) m << (i ? ", " : "") << '"' << scenes[i] << '"';
   m << "], \"scene_weights\": [";
   const std::vector<double> w = scene_weights(cfg, scenes);
@@ -642,7 +644,14 @@ int run_training(const TrainConfig& cfg_in, std::string* error) {
       }
       cfg.bc_table.push_back(it->second);
     }
-  } else if (cfg.bc_oracle != "rule" && cfg.bc_oracle != "off") {
+  }
+  // The cloning dataset is allocated when the warm start begins: bounded here (16 GiB).
+  if (cfg.bc_buffer < 0 || static_cast<double>(cfg.bc_buffer) * sizeof(float) *
+                                   (pol::kPanoInputs + pol::kStateInputs + pol::kActions + 1) > 16.0 * (1ull << 30)) {
+    *error = "--bc-buffer: " + std::to_string(cfg.bc_buffer) + " decisions would need more than 16 GiB";
+    return 2;
+  }
+  if (cfg.bc_oracle.rfind("table:", 0) != 0 && cfg.bc_oracle != "rule" && cfg.bc_oracle != "off") {
     *error = "--bc-oracle must be rule, table:FILE or off, got '" + cfg.bc_oracle + "'";
     return 2;
   }
@@ -872,6 +881,55 @@ int run_training(const TrainConfig& cfg_in, std::string* error) {
   std::vector<float> rew(static_cast<std::size_t>(T)), a(static_cast<std::size_t>(T)), r(static_cast<std::size_t>(T));
   std::deque<double> recent_ret, recent_ape;
   UpdateStats last;
+  // The warm start's dataset: every cloning rollout is kept (a reservoir sample once full), and each
+  // cloning update fits on a draw from all of it, not on its own rollout alone (on its own, each
+  // update forgot the scenes of the ones before).
+  const std::size_t bc_cap = cfg.bc_oracle == "off" ? 0 : static_cast<std::size_t>(std::max(0, cfg.bc_buffer));
+  Mat<float> bc_pano, bc_state, bc_target;
+  Vec<float> bc_ret;
+  long bc_n = 0, bc_seen = 0;
+  const auto bc_keep = [&] {
+    if (bc_pano.cols() == 0 && bc_cap > 0) {
+      const auto c = static_cast<Eigen::Index>(bc_cap);
+      bc_pano.resize(pol::kPanoInputs, c);
+      bc_state.resize(pol::kStateInputs, c);
+      bc_target.resize(pol::kActions, c);
+      bc_ret.resize(c);
+    }
+    for (int i = 0; i < N && bc_cap > 0; ++i) {
+      ++bc_seen;
+      long slot = bc_n;
+      if (bc_n < static_cast<long>(bc_cap)) {
+        ++bc_n;
+      } else {
+        slot = std::uniform_int_distribution<long>(0, bc_seen - 1)(rng);
+        if (slot >= static_cast<long>(bc_cap)) continue;
+      }
+      bc_pano.col(slot) = pano.col(i);
+      bc_state.col(slot) = state.col(i);
+      bc_target.col(slot) = action.col(i);
+      bc_ret(slot) = ret(i);
+    }
+  };
+  // Cloning on `n` columns drawn from the dataset (all of it when n >= its size), `epochs` passes.
+  const auto bc_fit = [&](long n, int epochs, double lr) {
+    n = std::min(n, bc_n);
+    Mat<float> p(pol::kPanoInputs, n), st(pol::kStateInputs, n), tg(pol::kActions, n);
+    Vec<float> rt(n), unused = Vec<float>::Zero(n);
+    std::vector<long> idx(static_cast<std::size_t>(bc_n));
+    std::iota(idx.begin(), idx.end(), 0L);
+    std::shuffle(idx.begin(), idx.end(), rng);
+    for (long k = 0; k < n; ++k) {
+      const long j = idx[static_cast<std::size_t>(k)];
+      p.col(k) = bc_pano.col(j);
+      st.col(k) = bc_state.col(j);
+      tg.col(k) = bc_target.col(j);
+      rt(k) = bc_ret(j);
+    }
+    PpoConfig c = cfg.ppo;
+    c.epochs = epochs;
+    return ppo_update(net, opt, p, st, tg, unused, unused, rt, unused, c, lr, rng, true);
+  };
   const auto t_start = std::chrono::steady_clock::now();
   const double wall0 = ts.wall_s;
   int status = 0;
@@ -931,9 +989,23 @@ int run_training(const TrainConfig& cfg_in, std::string* error) {
     }
     eplog.flush();
     const double lr = learning_rate(cfg.ppo, static_cast<double>(ts.steps));
-    last = ppo_update(net, opt, pano, state, action, logp, adv, ret, value, cfg.ppo, lr, rng, clone);
+    if (clone && bc_cap > 0) {
+      bc_keep();
+      last = bc_fit(cfg.bc_fit_columns, cfg.ppo.epochs, lr);
+    } else {
+      last = ppo_update(net, opt, pano, state, action, logp, adv, ret, value, cfg.ppo, lr, rng, clone);
+    }
     ts.steps += frames;
     ts.decisions += N;
+    if (clone && bc_cap > 0 && !cloning(ts.steps)) {
+      // The end of the warm start: a last fit on the whole dataset before PPO takes over.
+      last = bc_fit(bc_n, cfg.bc_final_epochs, lr);
+      if (!cfg.quiet) {
+        std::printf("warm start done: %ld decisions kept of %ld, imitation error %.4f after %d epochs\n", bc_n, bc_seen,
+                    last.pg_loss, cfg.bc_final_epochs);
+        std::fflush(stdout);
+      }
+    }
     ++ts.updates;
     ts.wall_s = wall0 + std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
     auto mean_of = [](const std::deque<double>& d) {

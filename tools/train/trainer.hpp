@@ -60,6 +60,9 @@ struct TrainConfig {
   std::string bc_oracle = "rule";
   long bc_steps = 150000;
   double bc_noise = 0.3;  // standard deviation of the oracle's pre-squash actions while cloning
+  int bc_buffer = 40000;        // decisions kept for cloning (4 x 40000 x 3239 bytes: 518 MB)
+  long bc_fit_columns = 8192;   // each cloning update fits on this many drawn from them
+  int bc_final_epochs = 10;     // and the last one on all of them, this many passes
   std::vector<double> bc_table;  // filled from table:FILE, one lambda_obs per entry of `scenes`
   // Held-out evaluation (as Stable-Baselines3's EvalCallback): every eval_every updates a child
   // process flies the deterministic policy, tanh(mean), one eval_episode_s episode per scene from its
