@@ -64,6 +64,28 @@ std::array<float, pol::kActions> oracle_u(double lambda_obs, const pol::ActionMa
   return u;
 }
 
+// Training runs the float network inside the executive's cycle: Eigen's heap is allowed for the
+// scope of this guard only.
+struct HeapAllowed {
+#ifdef EIGEN_RUNTIME_NO_MALLOC
+  HeapAllowed() { Eigen::internal::set_is_malloc_allowed(true); }
+  ~HeapAllowed() { Eigen::internal::set_is_malloc_allowed(false); }
+#endif
+};
+
+// The actor-critic on one encoded state.
+void forward_one(ActorCritic<float>& net, const pol::PolicyInput& in, Mat<float>* mean, Mat<float>* value) {
+  const Mat<float> pano = Eigen::Map<const Mat<float>>(in.pano.data(), pol::kPanoInputs, 1);
+  const Mat<float> state = Eigen::Map<const Mat<float>>(in.state.data(), pol::kStateInputs, 1);
+  net.forward(pano, state, mean, value);
+}
+
+// One flown frame's reward (tools/train/reward.hpp).
+RewardParts frame_reward(RewardTracker* reward, const TrainConfig& cfg, const sil::SilFrameSample& s) {
+  return reward->frame(s.have_estimate, s.truth, s.est, s.diverged, &s.frame->truth, &s.frame->scan,
+                       1.0 / cfg.sensor.rate_hz, s.yaw_rate_rad_s);
+}
+
 constexpr int kMaxEpisodes = 64;  // per worker and rollout
 
 struct EpisodeRecord {
@@ -240,14 +262,9 @@ class Worker final : public sil::SilHooks {
 
   bool act(const pol::PolicyInput& in, std::array<double, pol::kActions>* actions) override {
     if (!flying_) return false;  // the hover for the LIO's initialisation: static weights, no step
-#ifdef EIGEN_RUNTIME_NO_MALLOC
-    // Training runs the float network inside the executive's cycle: allow Eigen's heap here only.
-    Eigen::internal::set_is_malloc_allowed(true);
-#endif
-    Mat<float> pano = Eigen::Map<const Mat<float>>(in.pano.data(), pol::kPanoInputs, 1);
-    Mat<float> state = Eigen::Map<const Mat<float>>(in.state.data(), pol::kStateInputs, 1);
+    const HeapAllowed heap;
     Mat<float> mean, value;
-    net_.forward(pano, state, &mean, &value);
+    forward_one(net_, in, &mean, &value);
     if (pending_) {
       seg_.done[seg_.h->steps] = 0;
       seg_.bootstrap[seg_.h->steps] = 0.0f;
@@ -257,7 +274,7 @@ class Worker final : public sil::SilHooks {
       if (seg_.h->steps >= lay_.steps) {
         seg_.h->last_value = value(0, 0);
         sync();
-        net_.forward(pano, state, &mean, &value);  // with the new weights
+        forward_one(net_, in, &mean, &value);  // with the new weights
       }
     }
     const int t = seg_.h->steps;
@@ -287,17 +304,13 @@ class Worker final : public sil::SilHooks {
       std::copy(in.pano.begin(), in.pano.end(), seg_.calib_pano + static_cast<std::size_t>(c) * pol::kPanoInputs);
       std::copy(in.state.begin(), in.state.end(), seg_.calib_state + static_cast<std::size_t>(c) * pol::kStateInputs);
     }
-#ifdef EIGEN_RUNTIME_NO_MALLOC
-    Eigen::internal::set_is_malloc_allowed(false);
-#endif
     return true;
   }
 
   bool on_frame(const sil::SilFrameSample& s) override {
     if (!s.flying) return true;
     flying_ = true;
-    const RewardParts r = reward_.frame(s.have_estimate, s.truth, s.est, s.diverged, &s.frame->truth, &s.frame->scan,
-                                        1.0 / cfg_.sensor.rate_hz, s.yaw_rate_rad_s);
+    const RewardParts r = frame_reward(&reward_, cfg_, s);
     if (pending_) {
       seg_.reward[seg_.h->steps] += static_cast<float>(r.total);
       episode_return_ += r.total;
@@ -376,25 +389,17 @@ class EvalHooks final : public sil::SilHooks {
 
   bool act(const pol::PolicyInput& in, std::array<double, pol::kActions>* actions) override {
     if (!flying_) return false;
-#ifdef EIGEN_RUNTIME_NO_MALLOC
-    Eigen::internal::set_is_malloc_allowed(true);
-#endif
-    Mat<float> pano = Eigen::Map<const Mat<float>>(in.pano.data(), pol::kPanoInputs, 1);
-    Mat<float> state = Eigen::Map<const Mat<float>>(in.state.data(), pol::kStateInputs, 1);
+    const HeapAllowed heap;
     Mat<float> mean, value;
-    net_.forward(pano, state, &mean, &value);
+    forward_one(net_, in, &mean, &value);
     for (int j = 0; j < pol::kActions; ++j) (*actions)[static_cast<std::size_t>(j)] = std::tanh(mean(j, 0));
-#ifdef EIGEN_RUNTIME_NO_MALLOC
-    Eigen::internal::set_is_malloc_allowed(false);
-#endif
     return true;
   }
 
   bool on_frame(const sil::SilFrameSample& s) override {
     if (!s.flying) return true;
     flying_ = true;
-    const RewardParts r = reward_.frame(s.have_estimate, s.truth, s.est, s.diverged, &s.frame->truth, &s.frame->scan,
-                                        1.0 / cfg_.sensor.rate_hz, s.yaw_rate_rad_s);
+    const RewardParts r = frame_reward(&reward_, cfg_, s);
     sum += r.total;
     ++frames;
     if (s.diverged) {
