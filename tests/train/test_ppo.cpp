@@ -5,7 +5,9 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <vector>
 
+#include "tasks/policy/weight_rule.hpp"
 #include "tools/train/ppo.hpp"
 #include "tools/train/rollout.hpp"
 #include "tools/train/reward.hpp"
@@ -434,4 +436,40 @@ TEST_CASE("Behaviour cloning: its gradient matches finite differences and the cl
   INFO("before " << before << " after " << after);
   CHECK(after < 0.05 * before);
   CHECK(last.pg_loss < 0.05);  // the imitation error
+}
+
+TEST_CASE("The warm start's oracle is the rule's schedule, read back from the encoded state", "[train]") {
+  namespace pol = aware::tasks::policy;
+  const pol::StateEncoding enc{};
+  std::vector<float> pano(pol::kPanoInputs, 5.0f);
+  struct Case {
+    bool known;
+    double info, j_current, j_best, unknown;
+  };
+  for (const Case& k : {Case{true, 40.0, 100.0, 90.0, 0.0}, Case{true, 90.0, 100.0, 90.0, 0.1},
+                        Case{true, 500.0, 100.0, 90.0, 0.0}, Case{true, 90.0, 100.0, 20.0, 0.0},
+                        Case{true, 90.0, 100.0, 20.0, 0.8}, Case{false, 0.0, 100.0, 90.0, 0.0}}) {
+    pol::PolicyObservation o;
+    o.pano_low_range_m = pano.data();
+    o.c_obs.fill(k.j_current);
+    o.c_obs_valid = true;
+    o.unknown_cobs.fill(k.unknown);
+    o.j_best = k.j_best;
+    o.best_yaw_body_rad = 1.0;
+    o.information_known = k.known;
+    o.position_info_min = k.info;
+    pol::PolicyInput in;
+    std::uint64_t bad = 0;
+    REQUIRE(pol::encode_state(enc, o, &in, &bad) == aware::Status::kOk);
+    aware::tasks::WeightRuleInput r;
+    r.information_known = k.known;
+    r.position_info_min = k.info;
+    r.sweep_valid = true;
+    r.j_current = k.j_current;
+    r.j_best = k.j_best;
+    r.unknown_current = k.unknown;
+    INFO("info " << k.info << " gain " << k.j_current / k.j_best << " unknown " << k.unknown);
+    CHECK(rule_lambda_from_state(in, enc) ==
+          Approx(aware::tasks::WeightRule::schedule(aware::tasks::WeightRuleConfig{}, r)).epsilon(1e-4));
+  }
 }

@@ -40,19 +40,6 @@ namespace {
 namespace pol = tasks::policy;
 static_assert(NetDims{}.state == pol::kStateInputs, "the trainer's network and the flight network's state differ");
 
-// The rule baseline's lambda_obs (tasks/policy/weight_rule.hpp) from the encoded state: the
-// oracle a worker clones, computed from what the policy itself sees.
-double rule_lambda_from_state(const pol::PolicyInput& in, const pol::StateEncoding& enc) {
-  const auto& s = in.state;
-  tasks::WeightRuleInput r;
-  r.information_known = s[28] > 0.5f;
-  r.position_info_min = std::pow(10.0, static_cast<double>(s[29]) * enc.info_decades);
-  r.sweep_valid = s[12] != 0.0f;
-  r.j_current = std::pow(10.0, static_cast<double>(s[12]) * enc.c_obs_decades);
-  r.j_best = r.j_current / std::pow(10.0, static_cast<double>(s[32]) * enc.c_obs_decades);
-  r.unknown_current = s[20];
-  return tasks::WeightRule::schedule(tasks::WeightRuleConfig{}, r);
-}
 
 // The pre-squash actions that fly the default weights with this lambda_obs.
 std::array<float, pol::kActions> oracle_u(double lambda_obs, const pol::ActionMap& m) {
@@ -590,6 +577,18 @@ bool write_checkpoint(const TrainConfig& cfg, const std::vector<std::string>& sc
 }
 
 }  // namespace
+
+double rule_lambda_from_state(const pol::PolicyInput& in, const pol::StateEncoding& enc) {
+  const auto& s = in.state;
+  tasks::WeightRuleInput r;
+  r.information_known = s[28] > 0.5f;
+  r.position_info_min = std::pow(10.0, static_cast<double>(s[29]) * enc.info_decades);
+  r.sweep_valid = s[12] != 0.0f;
+  r.j_current = std::pow(10.0, static_cast<double>(s[12]) * enc.c_obs_decades);
+  r.j_best = r.j_current / std::pow(10.0, static_cast<double>(s[32]) * enc.c_obs_decades);
+  r.unknown_current = s[20];
+  return tasks::WeightRule::schedule(tasks::WeightRuleConfig{}, r);
+}
 
 double default_scene_weight(const std::string& scene) {
   // Worst over best static-weight mean APE per family (README, Results: the quick suite).

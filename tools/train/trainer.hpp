@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "models/sensor.hpp"
+#include "tasks/policy/state_encoding.hpp"
 #include "tools/train/ppo.hpp"
 #include "tools/train/reward.hpp"
 
@@ -79,6 +80,10 @@ struct TrainConfig {
 // 2026-12-23), so families where the weight matters come up more often and every one still does;
 // 1 for a family without that measurement and for maps.
 double default_scene_weight(const std::string& scene);
+
+// The rule baseline's lambda_obs (tasks/policy/weight_rule.hpp, WeightRule::schedule) from the
+// encoded state: the warm start's default oracle, computed from what the policy itself sees.
+double rule_lambda_from_state(const tasks::policy::PolicyInput& in, const tasks::policy::StateEncoding& enc);
 
 // Runs the training; returns the exit status (0, 2 with *error for bad input, 1 if it failed).
 // Writes out_dir/policy.f32 (+ .json manifest), train_log.csv, episodes.csv, calib.states,
