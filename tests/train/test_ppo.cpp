@@ -317,7 +317,9 @@ TEST_CASE("Adam and gradient clipping", "[train]") {
 }
 
 TEST_CASE("The learning rate depends on the steps done only: a resumed run does not re-base its schedule", "[train]") {
-  PpoConfig c;  // the paper's: 3e-4 -> 1e-4 over 3e6 steps
+  PpoConfig c;
+  c.lr_start = 3e-4;  // the paper's: 3e-4 -> 1e-4 over 3e6 steps
+  c.lr_end = 1e-4;
   CHECK(learning_rate(c, 0.0) == Approx(3e-4));
   CHECK(learning_rate(c, 1.5e6) == Approx(2e-4));
   CHECK(learning_rate(c, 3e6) == Approx(1e-4));

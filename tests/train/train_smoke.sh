@@ -11,7 +11,7 @@ rm -rf "$dir"
 mkdir -p "$dir"
 common="--rollout $r --batch $((r / 2)) --epochs 2 --envs 2 --episode-s 3 --scenes spine,tunnel --checkpoint-every 1 --bc-steps 1 --eval-every 1 --eval-episode-s 2 --quiet"
 "$aware" train --out "$dir/run" --steps 1 $common
-for f in policy.f32 policy.f32.json train_log.csv episodes.csv calib.states trainer.state; do
+for f in policy.f32 policy.f32.json train_log.csv episodes.csv calib.states trainer.state warm_start.f32; do
   test -s "$dir/run/$f" || { echo "missing $f"; exit 1; }
 done
 # One update; its steps are the frames flown: about 5 per decision.
@@ -33,8 +33,10 @@ grep -q "overlap the training seeds" "$dir/bad.txt"
 # The first update cloned the oracle (column clone), the second was PPO.
 awk -F, 'NR == 1 && $NF != "clone" { exit 1 } NR == 2 && $NF != 1 { exit 1 } NR == 3 && $NF != 0 { exit 1 }' "$dir/run/train_log.csv"
 # The learning rate follows the steps done over the paper's 3e6 (not --steps, which the resume
-# changed): a few hundred steps in, every update ran within 0.1 % of the start value.
-awk -F, 'NR > 1 && ($6 < 2.997e-4 || $6 > 3e-4) { print "update " $1 ": learning rate " $6; exit 1 }' "$dir/run/train_log.csv"
+# changed): a few hundred steps in, the PPO update ran within 0.1 % of the start value (1e-4); the
+# cloning one at --bc-lr (3e-4).
+awk -F, 'NR == 2 && $6 != 0.0003 { print "cloning learning rate " $6; exit 1 }
+         NR > 2 && ($6 < 0.999e-4 || $6 > 1e-4) { print "update " $1 ": learning rate " $6; exit 1 }' "$dir/run/train_log.csv"
 # Finite rewards and losses in every row.
 awk -F, 'NR > 1 { for (i = 9; i <= NF; i++) if ($i !~ /^-?[0-9.e+-]+$/) { print "bad field " i ": " $i; exit 1 } }' "$dir/run/train_log.csv"
 # Episodes start along their paths (the first half), not all at the start.

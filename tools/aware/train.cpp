@@ -19,10 +19,10 @@ const char* kUsage =
     "                   [--vf-coef C] [--ent-coef C] [--log-std-init L] [--alpha ACC,EXP,SMOOTH]\n"
     "                   [--rte-window FRAMES] [--rte-kernel log|exp[,G]|linear[,G]] [--exp-per-scan] [--sensor avia|mid70|mid360] [--checkpoint-every N]\n"
     "                   [--calib-states N] [--randomize harsh|nominal|FILE|off] [--start first-half|path-start]\n"
-    "                   [--bc-oracle rule|table:FILE|off] [--bc-steps N] [--bc-noise S] [--bc-buffer N] [--bc-final-epochs E]\n"
+    "                   [--bc-oracle rule|table:FILE|off] [--bc-steps N] [--bc-noise S] [--bc-buffer N] [--bc-final-epochs E] [--bc-lr LR]\n"
     "                   [--eval-every UPDATES] [--eval-episode-s S] [--eval-seed-base N] [--resume] [--quiet]\n"
     "  Trains the policy with PPO (paper, \"Training Implementation\"; the defaults are its\n"
-    "  hyperparameters: 3e6 steps, rollout 1024, batch 512, 8 epochs, Adam 3e-4 -> 1e-4, gamma 0.99,\n"
+    "  hyperparameters: 3e6 steps, rollout 1024, batch 512, 8 epochs, gamma 0.99,\n"
     "  GAE 0.95, clip 0.2, KL 0.01, value 0.6, entropy 1e-4, 120 s episodes, rewards scaled online).\n"
     "  K worker processes (default 2) each fly the whole onboard stack in the SIL simulator (simulated\n"
     "  clock) with the expert pilot; the policy sets the MPC weights (held 5 frames). Scenes: a\n"
@@ -42,8 +42,10 @@ const char* kUsage =
     "  Writes DIR/policy.f32 and policy.f32.json (every --checkpoint-every updates and at the end),\n"
     "  train_log.csv (one row per update), episodes.csv, calib.states (states for aware quantize\n"
     "  --calib) and trainer.state (--resume continues from it, --steps is then the new total).\n"
-    "  The learning rate falls linearly from START to END over --lr-decay-steps (default 3e6, the\n"
-    "  paper's run), then stays at END: it depends on the steps done, not on --steps.\n"
+    "  PPO's learning rate falls linearly from START to END (default 1e-4 -> 5e-5, not the paper's\n"
+    "  3e-4 -> 1e-4: after the warm start 3e-4 passed the KL limit within one minibatch) over\n"
+    "  --lr-decay-steps (default 3e6, the paper's run), then stays at END: it depends on the steps\n"
+    "  done, not on --steps. Cloning uses --bc-lr (default 3e-4).\n"
     "  Steps are environment frames; the policy decides every 5 frames (its action map's hold), and\n"
     "  gamma and the GAE lambda apply per frame (per decision: to the hold's power).\n"
     "  Warm start (the paper's action priors): for the first --bc-steps frames (default 150000) the\n"
@@ -117,6 +119,9 @@ int cmd_train(const std::vector<std::string>& args) {
     } else if (a == "--eval-seed-base") {
       if (!count(0, 1000000000000)) return 2;
       cfg.eval_seed_base = static_cast<std::uint64_t>(x);
+    } else if (a == "--bc-lr") {
+      if (!num(1e-8, 1)) return 2;
+      cfg.bc_lr = x;
     } else if (a == "--bc-buffer") {
       if (!count(0, 100000000)) return 2;
       cfg.bc_buffer = static_cast<int>(x);

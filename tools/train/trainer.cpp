@@ -992,7 +992,7 @@ int run_training(const TrainConfig& cfg_in, std::string* error) {
       }
     }
     eplog.flush();
-    const double lr = learning_rate(cfg.ppo, static_cast<double>(ts.steps));
+    const double lr = clone ? cfg.bc_lr : learning_rate(cfg.ppo, static_cast<double>(ts.steps));
     if (clone && bc_cap > 0) {
       bc_keep();
       last = bc_fit(cfg.bc_fit_columns, cfg.ppo.epochs, lr);
@@ -1004,9 +1004,20 @@ int run_training(const TrainConfig& cfg_in, std::string* error) {
     if (clone && bc_cap > 0 && !cloning(ts.steps)) {
       // The end of the warm start: a last fit on the whole dataset before PPO takes over.
       last = bc_fit(bc_n, cfg.bc_final_epochs, lr);
+      // PPO starts with a fresh optimiser: Adam's second moments from the converged fit are tiny, so
+      // the first policy gradients would take huge steps (every PPO update of a run that kept them
+      // stopped at its KL limit after one minibatch).
+      opt.init(net.params());
+      // The clone is kept beside the run (warm_start.f32): the baseline PPO has to improve on.
+      auto fp = std::make_unique<pol::FloatPolicy>();
+      export_policy(net, fp.get());
+      if (!quantize::write_float_checkpoint(cfg.out_dir + "/warm_start.f32", *fp, pol::StateEncoding{}, error)) {
+        status = 1;
+        break;
+      }
       if (!cfg.quiet) {
-        std::printf("warm start done: %ld decisions kept of %ld, imitation error %.4f after %d epochs\n", bc_n, bc_seen,
-                    last.pg_loss, cfg.bc_final_epochs);
+        std::printf("warm start done: %ld decisions kept of %ld, imitation error %.4f after %d epochs (warm_start.f32)\n",
+                    bc_n, bc_seen, last.pg_loss, cfg.bc_final_epochs);
         std::fflush(stdout);
       }
     }

@@ -64,6 +64,7 @@ struct TrainConfig {
   int bc_buffer = 40000;        // decisions kept for cloning (4 x 40000 x 3239 bytes: 518 MB)
   long bc_fit_columns = 8192;   // each cloning update fits on this many drawn from them
   int bc_final_epochs = 10;     // and the last one on all of them, this many passes
+  double bc_lr = 3e-4;          // Adam's learning rate while cloning (PPO's: PpoConfig)
   std::vector<double> bc_table;  // filled from table:FILE, one lambda_obs per entry of `scenes`
   // Held-out evaluation (as Stable-Baselines3's EvalCallback): every eval_every updates a child
   // process flies the deterministic policy, tanh(mean), one eval_episode_s episode per scene from its
