@@ -888,7 +888,13 @@ int run_training(const TrainConfig& cfg_in, std::string* error) {
   // The warm start's dataset: every cloning rollout is kept (a reservoir sample once full), and each
   // cloning update fits on a draw from all of it, not on its own rollout alone (on its own, each
   // update forgot the scenes of the ones before).
-  const std::size_t bc_cap = cfg.bc_oracle == "off" ? 0 : static_cast<std::size_t>(std::max(0, cfg.bc_buffer));
+  // At most what the warm start can fill (its frames over the hold, plus a rollout's overshoot).
+  const std::size_t bc_cap =
+      cfg.bc_oracle == "off"
+          ? 0
+          : std::min(static_cast<std::size_t>(std::max(0, cfg.bc_buffer)),
+                     static_cast<std::size_t>(std::max(0L, cfg.bc_steps)) / static_cast<std::size_t>(hold) +
+                         2 * static_cast<std::size_t>(N));
   Mat<float> bc_pano, bc_state, bc_target;
   Vec<float> bc_ret;
   long bc_n = 0, bc_seen = 0;
