@@ -25,7 +25,7 @@ Status PolicyTask::load(const std::uint8_t* bytes, std::size_t n) {
   return Status::kOk;
 }
 
-Status PolicyTask::step(const policy::PolicyObservation& obs, const models::VehicleModel& model,
+Status PolicyTask::step(const policy::PolicyObservation& obs, const models::VehicleModel& /*model: the file carries its bounds*/,
                         const models::MpcWeights& fallback, models::MpcWeights* out) {
   // Encoded even without a policy, so flights with any method can record training and
   // calibration states.
@@ -38,8 +38,8 @@ Status PolicyTask::step(const policy::PolicyObservation& obs, const models::Vehi
   if (hold(out)) return held_status_;
   const Status net_st = net_.infer(q_, input_, &actions_);
   ++stats_.inferences;
-  const Status st = apply_actions(enc_st == Status::kOk && net_st == Status::kOk ? Status::kOk : Status::kDegraded,
-                                  model, fallback, out);
+  const Status st =
+      apply_actions(enc_st == Status::kOk && net_st == Status::kOk ? Status::kOk : Status::kDegraded, fallback, out);
   return decided(st, *out);
 }
 
@@ -59,7 +59,7 @@ Status PolicyTask::decided(Status st, const models::MpcWeights& w) {
 }
 
 Status PolicyTask::step_from(const ActionSource& src, const policy::PolicyObservation& obs,
-                             const models::VehicleModel& model, const models::MpcWeights& fallback,
+                             const models::VehicleModel& /*model*/, const models::MpcWeights& fallback,
                              models::MpcWeights* out) {
   const Status enc_st = policy::encode_state(enc_, obs, &input_, &stats_.nonfinite_inputs);
   if (hold(out)) return held_status_;
@@ -69,11 +69,10 @@ Status PolicyTask::step_from(const ActionSource& src, const policy::PolicyObserv
     return Status::kSkipped;
   }
   ++stats_.inferences;
-  return decided(apply_actions(enc_st, model, fallback, out), *out);
+  return decided(apply_actions(enc_st, fallback, out), *out);
 }
 
-Status PolicyTask::apply_actions(Status prior, const models::VehicleModel& /*model*/,
-                                 const models::MpcWeights& fallback, models::MpcWeights* out) {
+Status PolicyTask::apply_actions(Status prior, const models::MpcWeights& fallback, models::MpcWeights* out) {
   // The file's action map, not this build's model bounds: the network acts as it was trained.
   const policy::ActionMap& m = enc_.action;
   models::MpcWeights w{};

@@ -78,8 +78,7 @@ class PolicyTask {
 
   bool hold(models::MpcWeights* out);
   Status decided(Status st, const models::MpcWeights& w);
-  Status apply_actions(Status prior, const models::VehicleModel& model, const models::MpcWeights& fallback,
-                       models::MpcWeights* out);
+  Status apply_actions(Status prior, const models::MpcWeights& fallback, models::MpcWeights* out);
 };
 
 }  // namespace aware::tasks

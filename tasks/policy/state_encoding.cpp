@@ -70,7 +70,7 @@ Status encode_state(const StateEncoding& enc, const PolicyObservation& obs, Poli
   out->state[static_cast<std::size_t>(k++)] = best ? static_cast<float>(std::cos(obs.best_yaw_body_rad)) : 1.0f;
   out->state[static_cast<std::size_t>(k++)] =
       best ? static_cast<float>(std::max(0.0, std::log10(c0 / obs.j_best)) / enc.c_obs_decades) : 0.0f;
-  static_assert(3 + 3 + 3 + 2 + 1 + 2 * kCobsInputs + 2 + 3 == kStateInputs, "state layout");
+  static_assert(kStateBest + 3 == kStateInputs, "state layout");
   if (nonfinite != nullptr) *nonfinite += bad;
   return bad > 0 ? Status::kDegraded : Status::kOk;
 }

@@ -22,6 +22,13 @@ namespace aware::tasks::policy {
 
 inline constexpr int kCobsInputs = 8;  // as the observability sweep reports them
 
+// Where each part of s_int starts (encode_state writes them in this order).
+inline constexpr int kStateCobs = 3 + 3 + 3 + 2 + 1;            // after dp, v, a, sin/cos yaw, yaw rate
+inline constexpr int kStateCoverage = kStateCobs + kCobsInputs;  // unknown share per c_obs offset
+inline constexpr int kStateInfo = kStateCoverage + kCobsInputs;  // LIO information: flag, decades
+inline constexpr int kStateBest = kStateInfo + 2;                // best heading: sin, cos, gain
+static_assert(kStateBest + 3 == kStateInputs, "state layout");
+
 // The network's outputs as MPC weights (tasks/mpc weights_from_actions), and how long one decision
 // holds: yaw pays off over seconds, so an action lasts hold_frames major frames (the trainer's
 // transitions are these decisions and their rewards the sum over the hold).

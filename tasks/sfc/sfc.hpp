@@ -40,18 +40,15 @@ struct SfcConfig {
   // virtual wall. 0 turns it off.
   double trail_tolerance_m = 0.2;
   // A push the other way drops the virtual wall behind it: walls on opposite sides box the vehicle
-  // in (the ideal wall-push flights of test_sil then plan with 0.17 to 0.43 m of corridor slack).
-  // The price: each wall is raised from where the vehicle is, so a pilot pushing back and forth
-  // between two unseen walls (the nearest wall flipping in a narrow passage) gets a new one a little
-  // nearer at every reversal and creeps toward them (wall-push in the subt_urban map, seeds 1 to 4:
-  // least clearance 0.018 m with the drop, 0.094 m without). false keeps them.
+  // in. The price: each wall is raised from where the vehicle is, so a pilot pushing back and forth
+  // between two unseen walls gets another one a little nearer at every reversal and creeps toward
+  // them (README, Results). false keeps them.
   bool unseen_drop_opposite = true;
   NearFieldConfig near_field{};  // the near-field memory (tasks/sfc/near_field.hpp)
-  // An odometry reset keeps the pose (the LIO re-anchors its new map there), so what the corridor
+  // An odometry reset keeps the pose (the LIO re-anchors its map there), so what the corridor
   // remembers stays in the same frame, off by the estimate's error at the reset: the near-field
-  // memory, the trail and the virtual walls are kept. Forgetting them left a wall seen a scan before
-  // a false divergence (a close wall filling the view where the young map had nothing) unknown
-  // beside the vehicle, and a pushing pilot reached it. false: forget them.
+  // memory, the trail and the virtual walls are kept, or a wall seen just before a false divergence
+  // is unknown beside the vehicle afterwards. false: forget them.
   bool keep_memory_on_reset = true;
   // The LIO map keeps a few points per 0.5 m voxel, so the surface can lie this much nearer than
   // its nearest sample (a trunk beside the path: 0.53 m to the nearest sample, 0.22 m to the

@@ -35,9 +35,8 @@ struct PpoConfig {
   // Linear in the steps done, from lr_start to lr_end over lr_decay_steps (the paper's whole run),
   // then lr_end: a function of the steps alone, so a resumed run with a new --steps goes on where
   // its schedule was instead of re-basing it on the new total.
-  // The paper's schedule is 3e-4 -> 1e-4; after the warm start that moved the policy past the KL
-  // limit in one minibatch (the actor's output is the pre-squash mean, undamped by tanh): every
-  // update stopped after its first minibatch at 3e-4, and ran its 8 epochs at KL 0.004-0.009 at 1e-4.
+  // Below the paper's 3e-4 -> 1e-4: after the warm start the actor's output is an undamped
+  // pre-squash mean, and at 3e-4 one minibatch's step already passed the KL limit (README).
   double lr_start = 1e-4, lr_end = 5e-5;
   double lr_decay_steps = 3e6;
   double max_grad_norm = 0.5;

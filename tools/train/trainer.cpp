@@ -579,14 +579,14 @@ bool write_checkpoint(const TrainConfig& cfg, const std::vector<std::string>& sc
 }  // namespace
 
 double rule_lambda_from_state(const pol::PolicyInput& in, const pol::StateEncoding& enc) {
-  const auto& s = in.state;
+  const auto at = [&](int i) { return static_cast<double>(in.state[static_cast<std::size_t>(i)]); };
   tasks::WeightRuleInput r;
-  r.information_known = s[28] > 0.5f;
-  r.position_info_min = std::pow(10.0, static_cast<double>(s[29]) * enc.info_decades);
-  r.sweep_valid = s[12] != 0.0f;
-  r.j_current = std::pow(10.0, static_cast<double>(s[12]) * enc.c_obs_decades);
-  r.j_best = r.j_current / std::pow(10.0, static_cast<double>(s[32]) * enc.c_obs_decades);
-  r.unknown_current = s[20];
+  r.information_known = at(pol::kStateInfo) > 0.5;
+  r.position_info_min = std::pow(10.0, at(pol::kStateInfo + 1) * enc.info_decades);
+  r.sweep_valid = at(pol::kStateCobs) != 0.0;
+  r.j_current = std::pow(10.0, at(pol::kStateCobs) * enc.c_obs_decades);
+  r.j_best = r.j_current / std::pow(10.0, at(pol::kStateBest + 2) * enc.c_obs_decades);
+  r.unknown_current = at(pol::kStateCoverage);
   return tasks::WeightRule::schedule(tasks::WeightRuleConfig{}, r);
 }
 
