@@ -7,9 +7,10 @@ aware="$1"
 dir="$2"
 rollout="${3:-64}"  # 32 under the sanitizers: the same checks on half the flying
 r=$((rollout / 4))  # decisions per update; each holds 5 frames (steps are frames)
+ep=3; [ "$rollout" -lt 64 ] && ep=2  # episodes short enough that some end within the two updates
 rm -rf "$dir"
 mkdir -p "$dir"
-common="--rollout $r --batch $((r / 2)) --epochs 2 --envs 2 --episode-s 3 --scenes spine,tunnel --checkpoint-every 1 --bc-steps 1 --eval-every 1 --eval-episode-s 2 --quiet"
+common="--rollout $r --batch $((r / 2)) --epochs 2 --envs 2 --episode-s $ep --scenes spine,tunnel --checkpoint-every 1 --bc-steps 1 --eval-every 1 --eval-episode-s 2 --quiet"
 "$aware" train --out "$dir/run" --steps 1 $common
 for f in policy.f32 policy.f32.json train_log.csv episodes.csv calib.states trainer.state warm_start.f32; do
   test -s "$dir/run/$f" || { echo "missing $f"; exit 1; }

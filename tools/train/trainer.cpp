@@ -286,7 +286,7 @@ class Worker final : public sil::SilHooks {
     seg_.reward[t] = 0.0f;
     pending_ = true;
     for (int j = 0; j < pol::kActions; ++j) (*actions)[static_cast<std::size_t>(j)] = std::tanh(u(j));
-    if (++acts_ % 5 == 0 && seg_.h->calib < lay_.calib) {  // every 5 decisions: every 25 frames
+    if (acts_++ % 5 == 0 && seg_.h->calib < lay_.calib) {  // every 5th decision from the first
       const int c = seg_.h->calib++;
       std::copy(in.pano.begin(), in.pano.end(), seg_.calib_pano + static_cast<std::size_t>(c) * pol::kPanoInputs);
       std::copy(in.state.begin(), in.state.end(), seg_.calib_state + static_cast<std::size_t>(c) * pol::kStateInputs);
