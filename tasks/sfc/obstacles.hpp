@@ -272,6 +272,13 @@ Status sfc_frame(SfcBuilder<MaxH, MaxPoints>& builder, SfcObstacles<B, M, W, P, 
   obstacles.add_unseen_walls(pano, R_world_body, p_world_m, v_world_m_s, ref_end_world);
   const Status st = builder.build(obstacles.x(), obstacles.y(), obstacles.z(), obstacles.size(), R_world_body,
                                   p_world_m, ref_end_world, &out->faces);
+  if (builder.config().margin_faces == SfcConfig::MarginFaces::kKeepWhereSeen) {
+    // A face that cuts the vehicle off moves it along -n: only where that way is seen.
+    for (auto& f : out->faces) {
+      const double offset_m = f.d - f.n.dot(p_world_m);
+      if (offset_m < 0.0 && !obstacles.seen_towards(pano, R_world_body.transpose() * -f.n)) f.d = f.n.dot(p_world_m);
+    }
+  }
   // The builder's backup vector is zero outside the margin and on rejected (non-finite) input. It
   // never backs the vehicle toward space no scan has shown (away from one wall, onto another unseen).
   const Vec3& backup_body = builder.stats().backup_body_m;

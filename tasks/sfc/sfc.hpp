@@ -57,6 +57,15 @@ struct SfcConfig {
   // Back away from obstacles inside the margin (as ArduPilot's AVOID_BACKUP_SPD): the pilot's
   // velocity gets the builder's backup vector times this gain, at most backup_speed_m_s. The
   // corridor alone only stops the vehicle going deeper. 0 turns it off.
+  // A vehicle already within r of an obstacle: how its face is placed.
+  // kKeep: the face keeps r, cutting the vehicle off, so the MPC's soft rows move it back out;
+  // faces that keep r on opposite walls of a passage narrower than 2 r both move to the plane
+  // midway between them. kKeepWhereSeen: the same where the way back is seen (obstacles.hpp), else
+  // through the vehicle. kThrough: through the vehicle; it may slide along or back off, but each
+  // frame's tracking error toward the wall becomes the next face and it ratchets in (shrinking r
+  // does the same). The README compares the three under a pushing pilot.
+  enum class MarginFaces : std::uint8_t { kThrough, kKeepWhereSeen, kKeep };
+  MarginFaces margin_faces = MarginFaces::kKeep;
   double backup_gain_1_s = 1.0;
   double backup_speed_m_s = 0.5;
 };

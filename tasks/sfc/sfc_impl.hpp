@@ -40,9 +40,7 @@ Status SfcBuilder<MaxH, MaxPoints>::build(const float* x, const float* y, const 
   const double nearest_to_vehicle = std::sqrt(static_cast<double>(nearest2f));
   stats_.points_considered = static_cast<int>(m);
   Status st = Status::kOk;
-  // Already within r of an obstacle: keep r, but no face may cut off the vehicle itself (below,
-  // offsets are clamped at the vehicle). Shrinking r instead let it creep in by the shrink factor
-  // every frame, down to the wall; a face through the vehicle lets it slide along or back off only.
+  // Already within r of an obstacle: keep r (SfcConfig::margin_faces).
   if (nearest_to_vehicle < r) {
     stats_.inside_margin = true;
     st = Status::kDegraded;
@@ -60,6 +58,27 @@ Status SfcBuilder<MaxH, MaxPoints>::build(const float* x, const float* y, const 
   for (std::size_t i = 0; i < m; ++i) clearance = std::min<double>(clearance, cd_[i]);
   stats_.seed_clearance_m = m > 0 ? clearance : reach;
   const std::size_t alive = nearest_first_faces(m, sd, r, emit);
+  if (cfg_.margin_faces != SfcConfig::MarginFaces::kThrough) {
+    // Two faces that face each other and leave no room (a passage narrower than 2 r) become one
+    // plane midway between them, both faces along their mean normal: the largest clearance the
+    // passage has, and no wedge between slightly tilted faces for the plan to slide along (out of
+    // the passage, up or down).
+    const std::size_t faces = out->size();
+    for (std::size_t i = 0; i < faces; ++i)
+      for (std::size_t j = i + 1; j < faces; ++j) {
+        Halfspace &a = (*out)[i], &b = (*out)[j];
+        if (a.n.dot(b.n) > -0.9) continue;
+        // Offsets from the vehicle (world offsets carry n . p).
+        const double oa = a.d - a.n.dot(p_world_body), ob = b.d - b.n.dot(p_world_body);
+        if (oa + ob >= 0.0) continue;
+        const Vec3 m = (a.n - b.n).normalized();
+        const double mid = 0.5 * (oa - ob);
+        a.n = m;
+        a.d = m.dot(p_world_body) + mid;
+        b.n = -m;
+        b.d = -m.dot(p_world_body) - mid;
+      }
+  }
   if (alive > 0) {
     // Out of faces: shrink the box until every remaining point is at least r outside one of its
     // faces (in the seed frame a point (a, b, c) needs e <= max(-a, a - L, |b|, |c|) - r).
@@ -202,7 +221,9 @@ std::size_t SfcBuilder<MaxH, MaxPoints>::nearest_first_faces(std::size_t m, cons
     }
     const Vec3 nrm = off.normalized();
     const double nq = nrm.dot(q);
-    emit(nrm, std::max(nq - r, 0.0));  // 0: the face through the vehicle (body origin)
+    // Within r: the face keeps r and cuts the vehicle off, or passes through it (SfcConfig::margin_faces;
+    // with kKeepWhereSeen sfc_frame puts faces back through the vehicle where the way back is unseen).
+    emit(nrm, cfg_.margin_faces != SfcConfig::MarginFaces::kThrough ? nq - r : std::max(nq - r, 0.0));
     ++faces;
     // One pass: drop what this face keeps r away, compact the rest (branch-free, as above) and
     // find the nearest survivor for the next face.

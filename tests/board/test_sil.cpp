@@ -228,6 +228,9 @@ TEST_CASE("the corridor keeps its memory across an odometry reset: a wall seen b
   c.seed = 4;
   std::string error;
   REQUIRE(sim::load_realism("nominal", &c.realism, &error));
+  // The memory alone, with the faces of the corridor before 2026-12-24 (through the vehicle inside
+  // the margin): the default faces hold this pilot off the wall even without the memory.
+  c.margin_faces = tasks::SfcConfig::MarginFaces::kThrough;
   c.corridor_memory_on_reset = false;
   c.out_dir = "/tmp/aware_test_sil_reset_forget";
   REQUIRE(sil::run_sil(c, &error) == 0);
@@ -243,6 +246,13 @@ TEST_CASE("the corridor keeps its memory across an odometry reset: a wall seen b
   CHECK(field(keep, "lio_resets") >= 1);
   CHECK(field(keep, "collisions_seen") == 0);
   CHECK(field(keep, "min_clearance_seen_m") > 0.25);
+  c.margin_faces = tasks::SfcConfig::MarginFaces::kKeep;  // the default stack
+  c.out_dir = "/tmp/aware_test_sil_reset_default";
+  REQUIRE(sil::run_sil(c, &error) == 0);
+  const std::string dflt = slurp(c.out_dir + "/metrics.json");
+  INFO(dflt);
+  CHECK(field(dflt, "collisions_seen") == 0);
+  CHECK(field(dflt, "min_clearance_seen_m") > 0.25);
 }
 #endif
 

@@ -177,6 +177,7 @@ int Flight::setup(std::string* error) {
   sc.mount = cfg_.mount;
   sc.observability = cfg_.observability;
   sc.sfc.keep_memory_on_reset = cfg_.corridor_memory_on_reset;
+  sc.sfc.margin_faces = cfg_.margin_faces;
   char why[512] = "";
   if (!board::configure_method(cfg_.method.c_str(), &sc, why, sizeof why)) {
     *error = why;
@@ -546,6 +547,11 @@ void Flight::write_metrics(const eval::ApeStats& a, bool ape_ok) const {
     << ", \"corridor_violation_max_m\": " << jnum(corridor_violation_max_)
     << ", \"corridor_violated_solves\": " << st.tasks.mpc.status().violated_solves
     << ", \"corridor_backup_frames\": " << st.diag.backup_frames
+    << ", \"sfc_margin_faces\": \""
+    << (cfg_.margin_faces == tasks::SfcConfig::MarginFaces::kThrough ? "through"
+        : cfg_.margin_faces == tasks::SfcConfig::MarginFaces::kKeepWhereSeen ? "seen"
+                                                                               : "keep")
+    << "\""
     << ", \"sfc_near_cells\": " << st.tasks.obstacles.near_field_cells()
     << ", \"sfc_near_dropped\": " << st.tasks.obstacles.near_field_dropped()
     << ", \"push_refused_frames\": " << st.diag.push_refused_frames
@@ -712,7 +718,7 @@ const char* sil_usage() {
          "                 [--policy FILE] [--path FILE] [--record-states FILE] [--lidar-points N]\n"
          "                 [--clock wall|sim] [--whole-path] [--mount KEYS|FILE]\n"
          "                 [--realism ideal|nominal|harsh|FILE] [--obs-guide RATIO] [--obs KEY=V,...]\n"
-         "                 [--record FILE.mcap] [--start-along M] [--progress]\n"
+         "                 [--record FILE.mcap] [--start-along M] [--margin-faces through|seen|keep] [--progress]\n"
          "  Flies the onboard stack (LIO, perception, observability, corridor, MPC, output) in lockstep\n"
          "  with the simulator and writes DIR/metrics.json, gt.tum, est.tum, trace.csv, landscape.csv, timing.json.\n"
          "  METHOD: fixed-slow (1 rad/s), fixed-fast (8 rad/s), static:LAMBDA (lambda_obs fixed, e.g.\n"
@@ -755,6 +761,9 @@ const char* sil_usage() {
          "  panorama's normals, the paper's score), lio_view_memory_s (10), yaw_rate_max_rad_s (0: the\n"
          "  vehicle's 8 rad/s; the fastest the MPC turns for the score). metrics.json \"observability\"\n"
          "  echoes them.\n"
+         "  --margin-faces: where the vehicle is already within the corridor's margin of an obstacle, the\n"
+         "  face keeps the margin and the plan backs out (keep, default), only where that way is seen\n"
+         "  (seen), or the face passes through the vehicle (through: the corridor before 2026-12-24).\n"
          "  --fault: lidar-dropout, imu-gap, nan-points, clock-jump, overrun, pilot-loss, lio-kick (the\n"
          "  odometry's state pushed 3 m, 0.7 m/s and 29 deg of yaw away) at mid-flight.\n"
          "  Scenes: aware scenes. The flight starts with 1.5 s of hover for the LIO's static initialisation.\n";
@@ -849,6 +858,12 @@ bool parse_sil_args(const std::vector<std::string>& args, SilConfig* cfg, std::s
     } else if (a == "--obs-guide") {
       if (!parse_real("--obs-guide", v.c_str(), 0.0, 0.95, &x, why, sizeof why)) return (*error = why, false);
       cfg->observability.guide_ratio = x;
+    } else if (a == "--margin-faces") {
+      using MF = tasks::SfcConfig::MarginFaces;
+      if (v == "through") cfg->margin_faces = MF::kThrough;
+      else if (v == "seen") cfg->margin_faces = MF::kKeepWhereSeen;
+      else if (v == "keep") cfg->margin_faces = MF::kKeep;
+      else return (*error = "unknown --margin-faces '" + v + "' (through, seen, keep)", false);
     } else if (a == "--obs") {
       if (!board::parse_observability(v.c_str(), &cfg->observability, why, sizeof why)) return (*error = why, false);
     } else {

@@ -11,6 +11,7 @@
 #include "models/sensor.hpp"
 #include "tasks/observability/observability.hpp"
 #include "tasks/policy/policy.hpp"
+#include "tasks/sfc/sfc.hpp"
 #include "tools/sim/realism.hpp"
 #include "tools/sim/world.hpp"
 
@@ -59,6 +60,7 @@ struct SilConfig {
   std::string record_states;      // write the policy's encoded state every major frame (tools/quantize)
   std::string path_file;          // expert path for a map (x y z per line) instead of planning one
   bool corridor_memory_on_reset = true;  // SfcConfig::keep_memory_on_reset (false: the ablation)
+  tasks::SfcConfig::MarginFaces margin_faces = tasks::SfcConfig::MarginFaces::kKeep;  // --margin-faces
   double start_along_m = 0.0;     // start this far along the expert path (training draws it in the first half)
   SilClockKind clock = SilClockKind::kWall;  // kSim: compute takes no simulated time (deterministic)
   bool progress = false;          // a progress line on stderr

@@ -353,6 +353,36 @@ TEST_CASE("the backup never moves the vehicle toward unseen space", "[sfc]") {
   CHECK(out.backup_world_m_s.isZero(0.0));
 }
 
+TEST_CASE("inside the margin the face keeps it (keep) or only where the way back is seen (seen)", "[sfc]") {
+  using MF = SfcConfig::MarginFaces;
+  FakeBlock block;
+  block.pts = {Vec3(0.3, 0, 0)};  // 0.25 m inside the 0.55 m margin
+  const Mat3 R = Mat3::Identity();
+  const Vec3 p = Vec3::Zero();
+  FakePano behind_seen;
+  behind_seen.range_m = 5.0f;
+  behind_seen.see(Vec3(-1, 0, 0));
+  const FakePano nothing;
+  // Whether the vehicle (the origin) is cut off: the face keeps the margin (x <= -0.25).
+  auto cut_off = [&](MF mode, const FakePano& pano) {
+    static Obs obs;
+    static Builder builder;
+    SfcConfig cfg;
+    cfg.margin_faces = mode;
+    obs.configure(cfg);
+    builder.configure(cfg);
+    msg::SafeCorridor<kH> out;
+    (void)sfc_frame(builder, obs, block, static_cast<const FakeMap*>(nullptr), pano, R, p, Vec3::Zero(),
+                    Vec3(3, 0, 0), &out);
+    return worst_inside(out.faces, p) > 1e-9;
+  };
+  CHECK(cut_off(MF::kKeep, behind_seen));
+  CHECK(cut_off(MF::kKeep, nothing));
+  CHECK(cut_off(MF::kKeepWhereSeen, behind_seen));
+  CHECK_FALSE(cut_off(MF::kKeepWhereSeen, nothing));  // backing out would go where no scan has shown
+  CHECK_FALSE(cut_off(MF::kThrough, behind_seen));
+}
+
 TEST_CASE("a push the other way drops the virtual wall behind it (or, configured, keeps it where it stood)", "[sfc]") {
   for (const bool drop : {false, true}) {
     static Obs obs;

@@ -98,7 +98,8 @@ TEST_CASE("open space: only the box, which leaves the pilot's path alone", "[sfc
   CHECK(e_with == Approx(e_without).epsilon(0.05));
 }
 
-TEST_CASE("the vehicle already inside the margin: it may slide along or back off, never approach", "[sfc][fault]") {
+TEST_CASE("the vehicle already inside the margin: its face keeps the margin so it backs off and never approaches",
+          "[sfc][fault]") {
   static Builder sfc;
   static Corridor<kH> corridor;
   Cloud wall;
@@ -109,21 +110,84 @@ TEST_CASE("the vehicle already inside the margin: it may slide along or back off
                   Vec3(3, 0, 0), &corridor) == Status::kDegraded);
   CHECK(sfc.stats().inside_margin);
   CHECK(sfc.stats().inflation_m == Approx(0.55));  // the margin is not given up
+  CHECK(worst_inside(corridor, Vec3::Zero()) > 0.0);              // the face cuts the vehicle off
+  CHECK(worst_inside(corridor, Vec3(-0.14, 0, 0)) > 0.0);
+  CHECK(worst_inside(corridor, Vec3(-0.16, 0, 0)) <= 1e-9);       // 0.55 m from the wall
+  CHECK(worst_inside(corridor, Vec3(-0.16, 0.3, 0)) <= 1e-9);     // and along it
+  // Repeated frames while the pilot keeps pushing and the vehicle goes as far toward the wall as
+  // the corridor lets it, or back to it when cut off: it ends 0.55 m from the wall.
+  auto fly = [&](const SfcConfig& cfg) {
+    sfc.configure(cfg);
+    Vec3 p = Vec3::Zero();
+    for (int frame = 0; frame < 50; ++frame) {
+      Cloud body;  // the wall seen from p (body frame = world frame shifted)
+      for (std::size_t i = 0; i < wall.size(); ++i) body.add(Vec3(wall.x[i], wall.y[i], wall.z[i]) - p);
+      REQUIRE(sfc.build(body.x.data(), body.y.data(), body.z.data(), body.size(), Mat3::Identity(), p,
+                        p + Vec3(3, 0, 0), &corridor) != Status::kInvalidArgument);
+      double x = p.x() - 0.6;  // the farthest point toward the wall the corridor keeps
+      while (x < p.x() + 0.4 && worst_inside(corridor, Vec3(x + 0.01, p.y(), p.z())) <= 1e-9) x += 0.01;
+      p.x() = x;
+    }
+    return p.x();
+  };
+  CHECK(fly(SfcConfig{}) == Approx(-0.15).margin(0.011));
+  // Configured to pass the face through the vehicle: it may slide along or back off, never
+  // approach, but stays where it was caught (and a tracking error would become the next face).
+  SfcConfig through;
+  through.margin_faces = SfcConfig::MarginFaces::kThrough;
+  sfc.configure(through);
+  REQUIRE(sfc.build(wall.x.data(), wall.y.data(), wall.z.data(), wall.size(), Mat3::Identity(), Vec3::Zero(),
+                    Vec3(3, 0, 0), &corridor) == Status::kDegraded);
   CHECK(worst_inside(corridor, Vec3::Zero()) <= 1e-9);
-  CHECK(worst_inside(corridor, Vec3(0.05, 0, 0)) > 0.0);   // no closer to the wall
-  CHECK(worst_inside(corridor, Vec3(-0.3, 0, 0)) <= 1e-9);  // backing off is allowed
-  CHECK(worst_inside(corridor, Vec3(0, 0.3, 0)) <= 1e-9);   // and so is sliding along it
-  // Repeated frames while the pilot keeps pushing: the allowed region never reaches the wall
-  // (the old shrink-r rule let the vehicle creep in by 10 % of the gap per frame).
-  Vec3 p = Vec3::Zero();
-  for (int frame = 0; frame < 50; ++frame) {
-    REQUIRE(sfc.build(wall.x.data(), wall.y.data(), wall.z.data(), wall.size(), Mat3::Identity(), p, Vec3(3, 0, 0),
-                      &corridor) != Status::kInvalidArgument);
-    double step = 0.0;  // the farthest the corridor lets it go toward the wall
-    while (step < 0.4 && worst_inside(corridor, p + Vec3(step + 0.01, 0, 0)) <= 1e-9) step += 0.01;
-    p.x() += step;
+  CHECK(worst_inside(corridor, Vec3(0.05, 0, 0)) > 0.0);
+  CHECK(worst_inside(corridor, Vec3(-0.3, 0, 0)) <= 1e-9);
+  CHECK(worst_inside(corridor, Vec3(0, 0.3, 0)) <= 1e-9);
+  CHECK(fly(through) == Approx(0.0).margin(1e-9));
+  sfc.configure(SfcConfig{});
+}
+
+TEST_CASE("a passage narrower than twice the margin: the faces of both walls meet midway", "[sfc][fault]") {
+  static Builder sfc;
+  static Corridor<kH> corridor;
+  Cloud walls;  // x = 0.3 and x = -0.5: 0.8 m across, the vehicle 0.1 m off the middle
+  for (double y = -3; y <= 3; y += 0.1)
+    for (double z = -2; z <= 2; z += 0.1) {
+      walls.add(Vec3(0.3, y, z));
+      walls.add(Vec3(-0.5, y, z));
+    }
+  REQUIRE(sfc.build(walls.x.data(), walls.y.data(), walls.z.data(), walls.size(), Mat3::Identity(), Vec3::Zero(),
+                    Vec3(3, 0, 0), &corridor) == Status::kDegraded);
+  CHECK(worst_inside(corridor, Vec3(-0.1, 0, 0)) <= 1e-6);  // the middle
+  CHECK(worst_inside(corridor, Vec3(-0.1, 1.0, 0)) <= 1e-6);  // and along it
+  CHECK(worst_inside(corridor, Vec3(-0.05, 0, 0)) > 0.0);
+  CHECK(worst_inside(corridor, Vec3(-0.15, 0, 0)) > 0.0);
+  // Closed loop with the MPC: the pilot pushes into one wall and each frame the vehicle ends 2 cm
+  // nearer to it than planned (tracking error, which used to ratchet into the wall).
+  static MpcTask<30, kH> mpc;
+  static MpcPlan<30> plan;
+  MpcInput<kH> in;
+  in.pilot.vel_world_m_s = Vec3(1.0, 0.3, 0);
+  double nearest_m = 1.0;
+  for (int frame = 0; frame < 60; ++frame) {
+    Cloud body;
+    for (std::size_t i = 0; i < walls.size(); ++i)
+      body.add(Vec3(walls.x[i], walls.y[i], walls.z[i]) - in.state.p_world_m);
+    const Vec3 ref_end = in.state.p_world_m + in.pilot.vel_world_m_s * 3.0;
+    (void)sfc.build(body.x.data(), body.y.data(), body.z.data(), body.size(), Mat3::Identity(), in.state.p_world_m,
+                    ref_end, &in.corridor);
+    const Status mst = mpc.step(in, &plan);
+    REQUIRE(mst != Status::kInvalidArgument);
+    in.state.p_world_m = plan.p[1] + Vec3(0.02, 0, 0);
+    in.state.v_world_m_s = plan.v[1];
+    in.state.a_world_m_s2 = plan.a[1];
+    in.state.jerk_prev_m_s3 = plan.jerk[0];
+    nearest_m = std::min({nearest_m, 0.3 - in.state.p_world_m.x(), in.state.p_world_m.x() + 0.5});
   }
-  CHECK(p.x() <= 1e-9);
+  INFO("nearest " << nearest_m << " m, x " << in.state.p_world_m.x() << " m");
+  CHECK(nearest_m > 0.25);                                       // no contact: the vehicle's radius is 0.25 m
+  CHECK(in.state.p_world_m.x() == Approx(-0.1).margin(0.05));     // held near the middle
+  CHECK(std::abs(in.state.p_world_m.z()) < 0.1);                  // not squeezed up or down out of it
+  CHECK(in.state.p_world_m.y() > 1.0);                            // free to move along the passage
 }
 
 TEST_CASE("inside the margin the corridor says which way and how far to back off, and opposite walls cancel",
