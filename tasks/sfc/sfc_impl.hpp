@@ -71,12 +71,12 @@ Status SfcBuilder<MaxH, MaxPoints>::build(const float* x, const float* y, const 
         // Offsets from the vehicle (world offsets carry n . p).
         const double oa = a.d - a.n.dot(p_world_body), ob = b.d - b.n.dot(p_world_body);
         if (oa + ob >= 0.0) continue;
-        const Vec3 m = (a.n - b.n).normalized();
+        const Vec3 n_mean = (a.n - b.n).normalized();
         const double mid = 0.5 * (oa - ob);
-        a.n = m;
-        a.d = m.dot(p_world_body) + mid;
-        b.n = -m;
-        b.d = -m.dot(p_world_body) - mid;
+        a.n = n_mean;
+        a.d = n_mean.dot(p_world_body) + mid;
+        b.n = -n_mean;
+        b.d = -n_mean.dot(p_world_body) - mid;
       }
   }
   if (alive > 0) {
