@@ -54,9 +54,6 @@ struct SfcConfig {
   // its nearest sample (a trunk beside the path: 0.53 m to the nearest sample, 0.22 m to the
   // bark): map points are taken this much nearer to the vehicle.
   double map_gap_m = 0.3;
-  // Back away from obstacles inside the margin (as ArduPilot's AVOID_BACKUP_SPD): the pilot's
-  // velocity gets the builder's backup vector times this gain, at most backup_speed_m_s. The
-  // corridor alone only stops the vehicle going deeper. 0 turns it off.
   // A vehicle already within r of an obstacle: how its face is placed.
   // kKeep: the face keeps r, cutting the vehicle off, so the MPC's soft rows move it back out;
   // faces that keep r on opposite walls of a passage narrower than 2 r both move to the plane
@@ -66,6 +63,9 @@ struct SfcConfig {
   // does the same). The README compares the three under a pushing pilot.
   enum class MarginFaces : std::uint8_t { kThrough, kKeepWhereSeen, kKeep };
   MarginFaces margin_faces = MarginFaces::kKeep;
+  // Back away from obstacles inside the margin (as ArduPilot's AVOID_BACKUP_SPD): the pilot's
+  // velocity gets the builder's backup vector times this gain, at most backup_speed_m_s. The
+  // corridor alone only stops the vehicle going deeper. 0 turns it off.
   double backup_gain_1_s = 1.0;
   double backup_speed_m_s = 0.5;
 };

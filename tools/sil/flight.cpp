@@ -29,6 +29,20 @@
 namespace aware::sil {
 namespace {
 
+// --margin-faces and metrics.json sfc_margin_faces (SfcConfig::MarginFaces).
+struct MarginFacesName {
+  const char* name;
+  tasks::SfcConfig::MarginFaces value;
+};
+constexpr MarginFacesName kMarginFaces[] = {{"keep", tasks::SfcConfig::MarginFaces::kKeep},
+                                            {"seen", tasks::SfcConfig::MarginFaces::kKeepWhereSeen},
+                                            {"through", tasks::SfcConfig::MarginFaces::kThrough}};
+const char* margin_faces_name(tasks::SfcConfig::MarginFaces v) {
+  for (const auto& m : kMarginFaces)
+    if (m.value == v) return m.name;
+  return "keep";
+}
+
 constexpr double kVehicleRadius_m = 0.25;
 constexpr double kHover_s = 1.5;  // the LIO's static initialisation
 constexpr double kFairProgress = 0.8;  // below this share of the pilot's plan a flight stopped short
@@ -547,11 +561,7 @@ void Flight::write_metrics(const eval::ApeStats& a, bool ape_ok) const {
     << ", \"corridor_violation_max_m\": " << jnum(corridor_violation_max_)
     << ", \"corridor_violated_solves\": " << st.tasks.mpc.status().violated_solves
     << ", \"corridor_backup_frames\": " << st.diag.backup_frames
-    << ", \"sfc_margin_faces\": \""
-    << (cfg_.margin_faces == tasks::SfcConfig::MarginFaces::kThrough ? "through"
-        : cfg_.margin_faces == tasks::SfcConfig::MarginFaces::kKeepWhereSeen ? "seen"
-                                                                               : "keep")
-    << "\""
+    << ", \"sfc_margin_faces\": \"" << margin_faces_name(cfg_.margin_faces) << "\""
     << ", \"sfc_near_cells\": " << st.tasks.obstacles.near_field_cells()
     << ", \"sfc_near_dropped\": " << st.tasks.obstacles.near_field_dropped()
     << ", \"push_refused_frames\": " << st.diag.push_refused_frames
@@ -859,11 +869,10 @@ bool parse_sil_args(const std::vector<std::string>& args, SilConfig* cfg, std::s
       if (!parse_real("--obs-guide", v.c_str(), 0.0, 0.95, &x, why, sizeof why)) return (*error = why, false);
       cfg->observability.guide_ratio = x;
     } else if (a == "--margin-faces") {
-      using MF = tasks::SfcConfig::MarginFaces;
-      if (v == "through") cfg->margin_faces = MF::kThrough;
-      else if (v == "seen") cfg->margin_faces = MF::kKeepWhereSeen;
-      else if (v == "keep") cfg->margin_faces = MF::kKeep;
-      else return (*error = "unknown --margin-faces '" + v + "' (through, seen, keep)", false);
+      const auto* it = std::find_if(std::begin(kMarginFaces), std::end(kMarginFaces),
+                                    [&](const MarginFacesName& m) { return v == m.name; });
+      if (it == std::end(kMarginFaces)) return (*error = "unknown --margin-faces '" + v + "' (keep, seen, through)", false);
+      cfg->margin_faces = it->value;
     } else if (a == "--obs") {
       if (!board::parse_observability(v.c_str(), &cfg->observability, why, sizeof why)) return (*error = why, false);
     } else {
