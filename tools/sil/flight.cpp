@@ -564,6 +564,7 @@ void Flight::write_metrics(const eval::ApeStats& a, bool ape_ok) const {
     << ", \"sfc_margin_faces\": \"" << margin_faces_name(cfg_.margin_faces) << "\""
     << ", \"sfc_near_cells\": " << st.tasks.obstacles.near_field_cells()
     << ", \"sfc_near_dropped\": " << st.tasks.obstacles.near_field_dropped()
+    << ", \"sfc_unseen_walls\": " << st.tasks.obstacles.stats().unseen_walls_added
     << ", \"push_refused_frames\": " << st.diag.push_refused_frames
     << ", \"push_unseen_frames\": " << st.diag.push_unseen_frames
     << ", \"push_unseen_above_frames\": " << st.diag.push_unseen_above_frames
