@@ -74,7 +74,9 @@ std::vector<std::string> split_list(const std::string& s) {
 
 Suite default_suite() {
   Suite s;
-  s.methods = {"fixed-fast", "fixed-slow", "static:100", "static:500", "static:1000", "static:1500", "static:2000", "rule", "aware"};
+  // static:25 extends the paper's sweep (100 to 2000) to where the learned policy's lambda_obs lies.
+  s.methods = {"fixed-fast", "fixed-slow", "static:25",   "static:100", "static:500",
+               "static:1000", "static:1500", "static:2000", "rule",       "aware"};
   s.scenes = sim::scene_names();
   return s;
 }
