@@ -24,6 +24,7 @@ int bench_lio(const std::vector<std::string>& args) {
                   "                       [--sensor avia|mid70|mid360] [--scan-voxel M] [--no-deskew] [--json]\n"
                   "                       [--realism ideal|nominal|harsh|FILE] [--mount FILE|KEY=V,...]\n"
                   "                       [--estimate-calibration LIST] [--calibration-sigma R,T,D] [--excite R[,Y]]\n"
+                  "                       [--in-place]\n"
                   "  Flies the scene's expert path for T s (default 60; scene default building) at a constant\n"
                   "  yaw rate R rad/s (default 0) with the LIO task on the simulated IMU and LiDAR; prints the\n"
                   "  per-scan LIO time (p50, p99, max), APE after SE(3) alignment, drift rate, the map's size\n"
@@ -33,7 +34,8 @@ int bench_lio(const std::vector<std::string>& args) {
                   "  key estimate_calibration): the LIO refines them online, from prior sigmas R deg, T mm, D ms\n"
                   "  (--calibration-sigma; default 2,20,10); the calibration error before and after is printed.\n"
                   "  --excite R[,Y]: a calibration manoeuvre on top of the path, a 0.7 Hz horizontal circle of\n"
-                  "  radius R m (it tilts the vehicle) and a 0.4 Hz yaw swing of Y rad.\n");
+                  "  radius R m (it tilts the vehicle) and a 0.4 Hz yaw swing of Y rad. --in-place: a calibration\n"
+                  "  flight that stays over the path's start (turning at the --yaw-rate, the manoeuvre on top).\n");
       return 0;
     } else if (a == "--json") {
       json = true;
@@ -72,6 +74,8 @@ int bench_lio(const std::vector<std::string>& args) {
       }
       cfg.excite_circle_m = r;
       cfg.excite_yaw_rad = n == 2 ? y : 0.0;
+    } else if (a == "--in-place") {
+      cfg.in_place = true;
     } else if (a == "--no-deskew") {
       cfg.lio.deskew = false;
     } else if (a == "--scene" && i + 1 < args.size()) {

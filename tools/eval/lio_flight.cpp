@@ -36,7 +36,13 @@ bool fly_lio(const LioFlightConfig& cfg, LioFlightResult* out, std::string* erro
     world.advance(
         [&](const sim::QuadState& s) {
           if (hovering) return hold;
-          sim::Setpoint sp = tracker(s);
+          sim::Setpoint sp = hold;
+          if (cfg.in_place) {
+            sp.yaw_rad = yaw0 + cfg.yaw_rate_rad_s * (s.t_s - cfg.hover_s);
+            sp.yaw_rate_rps = cfg.yaw_rate_rad_s;
+          } else {
+            sp = tracker(s);
+          }
           if (cfg.excite_circle_m > 0.0 || cfg.excite_yaw_rad > 0.0) {
             const double w = 2.0 * kPi * 0.7, wy = 2.0 * kPi * 0.4, t = s.t_s - cfg.hover_s, r = cfg.excite_circle_m;
             sp.p_world_m += r * Eigen::Vector3d(std::cos(w * t) - 1.0, std::sin(w * t), 0.0);

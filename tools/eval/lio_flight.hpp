@@ -33,6 +33,9 @@ struct LioFlightConfig {
   // tilt sweeps round, exciting roll and pitch) and a 0.4 Hz yaw swing of this amplitude (the yaw
   // rate varies, so a time offset and a yaw misalignment differ).
   double excite_circle_m = 0.0, excite_yaw_rad = 0.0;
+  // A calibration flight in place: the vehicle stays over the path's start (turning at the yaw
+  // rate, with the manoeuvre on top) instead of flying the path, so every scan sees the same scene.
+  bool in_place = false;
 };
 
 struct LioFlightResult {

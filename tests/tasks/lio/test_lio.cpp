@@ -149,6 +149,27 @@ TEST_CASE("online calibration: a 1 deg / 3 ms error is corrected to within a thi
   }
 }
 
+TEST_CASE("a calibration flight in place stays over the start while it turns", "[lio]") {
+  LioFlightConfig cfg;
+  cfg.seconds = 8.0;
+  cfg.yaw_rate_rad_s = 2.0;
+  cfg.excite_circle_m = 0.15;
+  cfg.in_place = true;
+  LioFlightResult r;
+  std::string error;
+  REQUIRE(fly_lio(cfg, &r, &error));
+  REQUIRE(r.gt.size() > 50);
+  double far_m = 0.0, yaw_turned = 0.0;
+  for (std::size_t i = 1; i < r.gt.size(); ++i) {
+    far_m = std::max(far_m, (r.gt[i].p_world_m - r.gt.front().p_world_m).norm());
+    yaw_turned += Eigen::AngleAxisd(r.gt[i - 1].q_world_body.inverse() * r.gt[i].q_world_body).angle();
+  }
+  CHECK(r.flown_m == 0.0);       // the pilot never moved along the path
+  CHECK(far_m < 0.5);            // the excitation circle, its tilt and the tracking error only
+  CHECK(yaw_turned > 0.8 * 2.0 * 8.0);  // it still turned at the yaw rate
+  CHECK(r.status.divergences == 0);
+}
+
 TEST_CASE("the IMU is integrated without lag: from a perfect start the time offset stays within 0.5 ms", "[lio]") {
   // Holding each IMU sample until the next lags the state by half a sample (2.5 ms at 200 Hz);
   // the time-offset state would then settle there.
