@@ -27,6 +27,11 @@ for f in ape_table.md ape_table.csv ape_table.json flights.csv; do
   cmp -s "$work/j1/$f" "$work/j2/$f" || fail "$f differs between --jobs 1 and --jobs 2"
   cmp -s "$work/shards/$f" "$work/j1/$f" || fail "$f: three shards merged differ from the unsharded run"
 done
+# What each method did: the behaviour table, and static:500 flew its weight (flights.csv column 15).
+grep -q '^What each method did' "$work/j1/ape_table.md" || fail "ape_table.md has no behaviour table"
+grep -q '"behaviour": {"lambda_obs_mean": 500,' "$work/j1/ape_table.json" || fail "ape_table.json: no behaviour of static:500"
+awk -F, 'NR > 1 && $2 == "static:500" && $15 != 500 { bad = 1 } END { exit bad }' "$work/j1/flights.csv" ||
+  fail "flights.csv: static:500's lambda_obs_mean is not 500"
 # Same directory, another suite: refused with one line and status 2.
 "$aware" bench accuracy --scenes building --methods static:500 --seeds 1 --duration 5 --out "$work/j1" > /dev/null 2>&1
 [ $? -eq 2 ] || fail "a different suite into the same directory was not refused"
