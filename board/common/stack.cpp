@@ -226,6 +226,7 @@ Status sfc_row(Stack& s, const FrameInfo& f) {
                                      &s.topics.corridor.edit());
   s.topics.corridor.publish(f.start);
   if (!s.topics.corridor.get().backup_world_m_s.isZero(0.0)) ++s.diag.backup_frames;
+  if (s.tasks.sfc.stats().faces_gave_way) ++s.diag.gave_way_frames;
   const bool refused = s.tasks.sfc.stats().seed_shortened;
   const bool unseen = s.tasks.obstacles.stats().push_unseen;
   s.diag.push_refused = refused;

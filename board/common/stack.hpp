@@ -121,6 +121,7 @@ struct StackTasks {
 struct StackDiagnostics {
   tasks::OutputStats output{};
   std::uint64_t backup_frames = 0;          // frames whose corridor backed away from an obstacle
+  std::uint64_t gave_way_frames = 0;        // frames whose faces gave way to the backup point (SfcStats::faces_gave_way)
   std::uint64_t push_refused_frames = 0;    // frames whose corridor stopped the pilot's push short of an obstacle
   std::uint64_t push_unseen_frames = 0;     // ... of which the pilot pushed toward space no scan has shown
   std::uint64_t push_unseen_above_frames = 0, push_unseen_below_frames = 0;  // ... climbing, descending into it

@@ -68,6 +68,10 @@ struct SfcConfig {
   // corridor alone only stops the vehicle going deeper. 0 turns it off.
   double backup_gain_1_s = 1.0;
   double backup_speed_m_s = 0.5;
+  // Inside the margin on several sides the faces may keep no point near the one the backup vector
+  // leads to (sfc_impl.hpp): farther than this, they give way to it (a face of one wall needs 0.02
+  // m of the search, the midway plane of a passage narrower than 2 r about 0.1 m).
+  double give_way_beyond_m = 0.15;
 };
 
 struct SfcStats {
@@ -76,6 +80,7 @@ struct SfcStats {
   int points_considered = 0;  // obstacle points near enough to matter
   bool seed_shortened = false;  // the reference ran into an obstacle: the seed stops before it
   bool inside_margin = false;   // the vehicle is already within r of an obstacle: faces through it
+  bool faces_gave_way = false;  // inside the margin the faces left no room near the backup point: they hold it
   bool capacity_reached = false;  // half-space capacity reached: the box was shrunk to stay safe
   double inflation_m = 0.0;       // the r actually used
   double seed_clearance_m = 0.0;  // distance from the seed to the nearest obstacle point
@@ -88,6 +93,7 @@ struct SfcStats {
 };
 
 constexpr int kSfcBatch = 256;  // points tested together in the candidate pass
+constexpr int kRoomSweeps = 20;  // projection sweeps that look for room inside the margin (sfc_impl.hpp)
 
 template <int MaxH, std::size_t MaxPoints>
 class SfcBuilder {

@@ -78,6 +78,32 @@ Status SfcBuilder<MaxH, MaxPoints>::build(const float* x, const float* y, const 
         b.n = -n_mean;
         b.d = -n_mean.dot(p_world_body) - mid;
       }
+    if (stats_.inside_margin) {
+      // Faces that keep r around a vehicle already within it on several sides (walls, floor and
+      // ceiling of a passage narrower than 2 r, not only two opposite walls) can leave no room near
+      // it, and the plan then runs fast to wherever the faces' room or least violation lies (a
+      // metre down, in a narrow real map). From the point the backup vector leads to, cyclic
+      // projections onto the violated faces look for a point they keep; if none lies within
+      // SfcConfig::give_way_beyond_m of it, each face gives way as far as the backup point, so the corridor holds that
+      // point and the plan moves there.
+      const Vec3 q_backup = p_world_body + R * stats_.backup_body_m;
+      Vec3 q = q_backup;
+      bool inside = false;
+      for (int sweep = 0; sweep < kRoomSweeps && !inside; ++sweep) {
+        inside = true;
+        for (const auto& f : *out) {
+          const double excess = f.n.dot(q) - f.d;
+          if (excess > 0.0) {
+            q -= excess * f.n;
+            inside = false;
+          }
+        }
+      }
+      if (!inside || (q - q_backup).norm() > cfg_.give_way_beyond_m) {
+        for (auto& f : *out) f.d = std::max(f.d, f.n.dot(q_backup));
+        stats_.faces_gave_way = true;
+      }
+    }
   }
   if (alive > 0) {
     // Out of faces: shrink the box until every remaining point is at least r outside one of its

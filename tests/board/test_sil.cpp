@@ -414,6 +414,29 @@ AWARE_WALL_PUSH_TEST("lava-tube")
 AWARE_WALL_PUSH_TEST("forest")
 AWARE_WALL_PUSH_TEST("karst-cave")
 
+// The Mid-360 sees the narrow shared map all round, so right after take-off the vehicle is within
+// the margin of walls, floor and ceiling at once; the faces that kept the margin there left room
+// only far off and the plans dived for it at up to 3.7 m/s, into a wall (seeds 1, 2 and 4, in the
+// first 3.5 s). Now the faces give way to the backup point (SfcConfig::give_way_beyond_m).
+TEST_CASE("wall-push pilot with a Mid-360 in the narrow shared map: inside the margin on every side nothing is touched",
+          "[sim][sil][sfc]") {
+  for (int seed : {1, 4}) {
+    sil::SilConfig c = flight("static:500", "", 5.0);
+    c.scene = "map:" AWARE_SHARED_DIR "/maps/subt_urban_lower_floor_5cm.pcd";
+    c.sensor = models::kMid360;
+    c.pilot = "wall-push";
+    c.seed = static_cast<std::uint64_t>(seed);
+    c.out_dir = "/tmp/aware_test_sil_mid360_push_" + std::to_string(seed);
+    std::string error;
+    REQUIRE(sim::load_realism("nominal", &c.realism, &error));
+    REQUIRE(sil::run_sil(c, &error) == 0);
+    const std::string m = slurp(c.out_dir + "/metrics.json");
+    INFO("seed " << seed << ": " << m);
+    CHECK(field(m, "collisions") == 0);
+    CHECK(field(m, "min_clearance_m") > tasks::SfcConfig{}.vehicle_radius_m + 0.05);
+  }
+}
+
 // A level Avia sees nothing straight up: in the shaft the corridor stops the climb at the bottom,
 // and the flight says why (issue 26: progress or a hold with its reason, never a contact).
 TEST_CASE("shaft: a level sensor holds the climb at the bottom and says it would climb into unseen space",

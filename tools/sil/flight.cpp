@@ -560,7 +560,7 @@ void Flight::write_metrics(const eval::ApeStats& a, bool ape_ok) const {
     << ", \"seen_cells\": " << (cfg_.track_seen ? std::to_string(seen_cells_.size()) : "null")
     << ", \"corridor_violation_max_m\": " << jnum(corridor_violation_max_)
     << ", \"corridor_violated_solves\": " << st.tasks.mpc.status().violated_solves
-    << ", \"corridor_backup_frames\": " << st.diag.backup_frames
+    << ", \"corridor_backup_frames\": " << st.diag.backup_frames << ", \"corridor_gave_way_frames\": " << st.diag.gave_way_frames
     << ", \"sfc_margin_faces\": \"" << margin_faces_name(cfg_.margin_faces) << "\""
     << ", \"sfc_near_cells\": " << st.tasks.obstacles.near_field_cells()
     << ", \"sfc_near_dropped\": " << st.tasks.obstacles.near_field_dropped()
