@@ -79,7 +79,7 @@ struct SfcStats {
   int halfspaces = 0;
   int points_considered = 0;  // obstacle points near enough to matter
   bool seed_shortened = false;  // the reference ran into an obstacle: the seed stops before it
-  bool inside_margin = false;   // the vehicle is already within r of an obstacle: faces through it
+  bool inside_margin = false;   // the vehicle is already within r of an obstacle (SfcConfig::margin_faces)
   bool faces_gave_way = false;  // inside the margin the faces left no room near the backup point: they hold it
   bool capacity_reached = false;  // half-space capacity reached: the box was shrunk to stay safe
   double inflation_m = 0.0;       // the r actually used
