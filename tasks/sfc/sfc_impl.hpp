@@ -84,8 +84,8 @@ Status SfcBuilder<MaxH, MaxPoints>::build(const float* x, const float* y, const 
       // it, and the plan then runs fast to wherever the faces' room or least violation lies (a
       // metre down, in a narrow real map). From the point the backup vector leads to, cyclic
       // projections onto the violated faces look for a point they keep; if none lies within
-      // SfcConfig::give_way_beyond_m of it, each face gives way as far as the backup point, so the corridor holds that
-      // point and the plan moves there.
+      // SfcConfig::give_way_beyond_m of it, each face gives way as far as the backup point, so the
+      // corridor holds that point and the plan moves there.
       const Vec3 q_backup = p_world_body + R * stats_.backup_body_m;
       Vec3 q = q_backup;
       bool inside = false;

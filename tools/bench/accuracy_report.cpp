@@ -1,9 +1,11 @@
 // The comparison tables of `aware bench accuracy`, built from the flights' files alone.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <sstream>
 
@@ -15,6 +17,15 @@ namespace {
 
 constexpr double kFairProgress = 0.8;  // a flight below this share of its plan is flagged (metrics.json stop_reason)
 
+// What the method did (metrics.json keys, also flights.csv's columns and ape_table.json's `behaviour`), and how
+// the behaviour table prints each: the paper's "r_obs_real" table and the predictor's gap.
+constexpr const char* kBehaviourKeys[] = {"lambda_obs_mean", "yaw_rate_abs_mean", "heading_gap_deg_median",
+                                          "obs_gain_over_2_frac"};
+constexpr const char* kBehaviourMd[] = {"%.0f", "%.3f", "%.0f", "%.2f"};
+constexpr std::size_t kBehaviour = std::size(kBehaviourKeys);
+using Behaviour = std::array<double, kBehaviour>;
+constexpr Behaviour kNoBehaviour{NAN, NAN, NAN, NAN};
+
 struct Flight {
   const Run* run = nullptr;
   bool present = false;  // flown (status 0 or 1) with a metrics.json
@@ -23,8 +34,7 @@ struct Flight {
   double ape_m = NAN, ape_max_m = NAN, drift_pct = NAN, progress = NAN, path_m = NAN, flown_s = NAN, clearance_m = NAN;
   int collisions = 0;
   bool diverged = false;
-  // What the method did (metrics.json): the paper's "r_obs_real" table and the predictor's gap.
-  double lambda_obs = NAN, yaw_rate = NAN, heading_gap_deg = NAN, gain_over_2 = NAN;
+  Behaviour behaviour = kNoBehaviour;
   std::string stop_reason;
   bool fair() const { return !(progress < kFairProgress); }  // NaN (wall-push) counts as fair
 };
@@ -48,10 +58,7 @@ Flight read_flight(const Run& r) {
   f.collisions = static_cast<int>(json_number(m, "collisions"));
   f.diverged = m.find("\"diverged\": true") != std::string::npos;
   f.stop_reason = json_string(m, "stop_reason");
-  f.lambda_obs = json_number(m, "lambda_obs_mean");
-  f.yaw_rate = json_number(m, "yaw_rate_abs_mean");
-  f.heading_gap_deg = json_number(m, "heading_gap_deg_median");
-  f.gain_over_2 = json_number(m, "obs_gain_over_2_frac");
+  for (std::size_t k = 0; k < kBehaviour; ++k) f.behaviour[k] = json_number(m, kBehaviourKeys[k]);
   return f;
 }
 
@@ -64,8 +71,7 @@ struct Cell {
   eval::Interval ci{NAN, NAN};
   int failed = 0, unfair = 0, missing = 0;
   double progress_min = NAN;
-  // Means over the flown seeds of what the method did (Flight's behaviour fields).
-  double lambda_obs = NAN, yaw_rate = NAN, heading_gap_deg = NAN, gain_over_2 = NAN;
+  Behaviour behaviour = kNoBehaviour;  // means over the flown seeds
   bool eligible() const { return failed == 0 && unfair == 0 && missing == 0 && std::isfinite(mean); }
 };
 
@@ -112,16 +118,12 @@ Table build_table(const Suite& s, const std::vector<Row>& rows, const std::map<s
         if (!f.fair()) ++c.unfair;
         if (std::isfinite(f.progress)) c.progress_min = std::isfinite(c.progress_min) ? std::min(c.progress_min, f.progress) : f.progress;
       }
-      auto mean_of = [&](double Flight::*field) {
+      for (std::size_t k = 0; k < kBehaviour; ++k) {
         std::vector<double> v;
         for (const Flight& f : it->second)
-          if (f.present && std::isfinite(f.*field)) v.push_back(f.*field);
-        return v.empty() ? NAN : eval::mean(v);
-      };
-      c.lambda_obs = mean_of(&Flight::lambda_obs);
-      c.yaw_rate = mean_of(&Flight::yaw_rate);
-      c.heading_gap_deg = mean_of(&Flight::heading_gap_deg);
-      c.gain_over_2 = mean_of(&Flight::gain_over_2);
+          if (f.present && std::isfinite(f.behaviour[k])) v.push_back(f.behaviour[k]);
+        if (!v.empty()) c.behaviour[k] = eval::mean(v);
+      }
       if (!c.ape.empty()) {
         c.mean = eval::mean(c.ape);
         c.median = eval::median(c.ape);
@@ -273,10 +275,13 @@ void write_markdown(const Suite& s, const std::vector<Row>& rows, const Table& t
   md << '\n';
   for (std::size_t ri = 0; ri < rows.size(); ++ri) {
     md << "| " << rows[ri].name << " |";
-    auto val = [](double v, const char* f) { return std::isfinite(v) ? fmt(v, f) : std::string("-"); };
-    for (const Cell& c : t.cells[ri])
-      md << ' ' << val(c.lambda_obs, "%.0f") << " / " << val(c.yaw_rate, "%.3f") << " / " << val(c.heading_gap_deg, "%.0f")
-         << " / " << val(c.gain_over_2, "%.2f") << " |";
+    for (const Cell& c : t.cells[ri]) {
+      for (std::size_t k = 0; k < kBehaviour; ++k) {
+        const double v = c.behaviour[k];
+        md << (k ? " / " : " ") << (std::isfinite(v) ? fmt(v, kBehaviourMd[k]) : std::string("-"));
+      }
+      md << " |";
+    }
     md << '\n';
   }
   for (const auto& sk : s.skipped) md << "\nSkipped: " << sk << '\n';
@@ -307,9 +312,10 @@ void write_json(const Suite& s, const std::vector<Row>& rows, const Table& t, co
       for (std::size_t k = 0; k < c.ape_by_seed.size(); ++k) js << (k ? ", " : "") << fmt(c.ape_by_seed[k], "%.6g");
       js << "], \"failed\": " << c.failed << ", \"missing\": " << c.missing << ", \"below_progress\": " << c.unfair
          << ", \"progress_min\": " << fmt(c.progress_min, "%.4g") << ", \"ranked\": " << (c.eligible() ? "true" : "false")
-         << ", \"behaviour\": {\"lambda_obs_mean\": " << fmt(c.lambda_obs, "%.6g") << ", \"yaw_rate_abs_mean\": "
-         << fmt(c.yaw_rate, "%.6g") << ", \"heading_gap_deg_median\": " << fmt(c.heading_gap_deg, "%.6g")
-         << ", \"obs_gain_over_2_frac\": " << fmt(c.gain_over_2, "%.6g") << '}';
+         << ", \"behaviour\": {";
+      for (std::size_t k = 0; k < kBehaviour; ++k)
+        js << (k ? ", " : "") << '"' << kBehaviourKeys[k] << "\": " << fmt(c.behaviour[k], "%.6g");
+      js << '}';
       if (ref < static_cast<int>(s.methods.size()) && static_cast<int>(m) != ref) {
         const Paired p = pair_with(c, t.cells[ri][static_cast<std::size_t>(ref)]);
         js << ", \"paired\": {\"wins\": " << p.wins << ", \"n\": " << p.n << ", \"short_pairs\": " << p.short_pairs
@@ -357,8 +363,9 @@ bool write_report(const Suite& s, const std::vector<Row>& rows, const std::vecto
   std::map<std::pair<std::string, std::string>, std::vector<Flight>> by_cell;
   std::ofstream fl(out_dir + "/flights.csv");
   fl << "scene,method,seed,status,ape_rmse_m,ape_max_m,drift_rate_pct,path_progress,stop_reason,path_length_m,"
-        "duration_s,collisions,min_clearance_m,diverged,lambda_obs_mean,yaw_rate_abs_mean,heading_gap_deg_median,"
-        "obs_gain_over_2_frac\n";
+        "duration_s,collisions,min_clearance_m,diverged";
+  for (const char* k : kBehaviourKeys) fl << ',' << k;
+  fl << '\n';
   double cpu = 0.0, flown = 0.0;
   std::size_t present = 0;
   for (const auto& r : runs) {
@@ -374,8 +381,9 @@ bool write_report(const Suite& s, const std::vector<Row>& rows, const std::vecto
     fl << r.row << ',' << r.method << ',' << r.seed << ',' << f.rc << ',' << fmt(f.ape_m, "%.6g") << ','
        << fmt(f.ape_max_m, "%.6g") << ',' << fmt(f.drift_pct, "%.6g") << ',' << fmt(f.progress, "%.6g") << ','
        << f.stop_reason << ',' << fmt(f.path_m, "%.6g") << ',' << fmt(f.flown_s, "%.6g") << ',' << f.collisions << ','
-       << fmt(f.clearance_m, "%.6g") << ',' << (f.diverged ? "true" : "false") << ',' << fmt(f.lambda_obs, "%.6g") << ','
-       << fmt(f.yaw_rate, "%.6g") << ',' << fmt(f.heading_gap_deg, "%.6g") << ',' << fmt(f.gain_over_2, "%.6g") << '\n';
+       << fmt(f.clearance_m, "%.6g") << ',' << (f.diverged ? "true" : "false");
+    for (double v : f.behaviour) fl << ',' << fmt(v, "%.6g");
+    fl << '\n';
   }
   if (present == 0) {
     *error = out_dir + ": no flown flights to report";
